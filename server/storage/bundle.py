@@ -15,6 +15,7 @@ import io
 import json
 import os
 import re
+import struct
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -39,7 +40,17 @@ MAX_MEMBERS = 4096
 _IMAGE_MEMBER = re.compile(r"^images/.+\.png$")
 _DOS_EPOCH = (1980, 1, 1, 0, 0, 0)
 _UNIX = 3
-_READ_FAILURES = (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError)
+# What zipfile raises on damaged archives (a bad seek is ValueError on BytesIO, OSError on files).
+_READ_FAILURES = (
+    zipfile.BadZipFile,
+    zlib.error,
+    EOFError,
+    NotImplementedError,
+    RuntimeError,
+    ValueError,
+    OSError,
+    struct.error,
+)
 
 BundleSource = str | os.PathLike[str] | bytes | bytearray | memoryview | IO[bytes]
 BundleTarget = str | os.PathLike[str] | IO[bytes]
@@ -89,11 +100,12 @@ def write_bundle(
         blobs[mapping[key]] = data
     stored = document.rekeyed(mapping)
     text = json.dumps(stored.model_dump(mode="json"), sort_keys=True, indent=2, ensure_ascii=False)
+    payload = (text + "\n").encode("utf-8")
     if isinstance(target, str | os.PathLike):
         with atomic_output(target) as handle:
-            _write_zip(handle, (text + "\n").encode("utf-8"), blobs)
+            _write_zip(handle, payload, blobs)
     else:
-        _write_zip(target, (text + "\n").encode("utf-8"), blobs)
+        _write_zip(target, payload, blobs)
     return stored
 
 
@@ -130,12 +142,26 @@ def read_bundle(
         unsupported ``schema_version`` or not a valid document (the message gives
         the field path), or an image is missing, corrupt (its bytes do not hash to
         its name) or cannot be decoded.
+    ValueError
+        If ``max_pixels`` or ``max_total_bytes`` is not a positive integer.
     """
+    for name, limit in (("max_pixels", max_pixels), ("max_total_bytes", max_total_bytes)):
+        if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
+            raise ValueError(f"{name}: must be a positive integer, got {limit!r}")
     if isinstance(source, bytes | bytearray | memoryview):
-        source = io.BytesIO(bytes(source))
+        return _read_zip(io.BytesIO(bytes(source)), max_pixels, max_total_bytes)
+    if isinstance(source, str | os.PathLike):
+        with open(source, "rb") as handle:
+            return _read_zip(handle, max_pixels, max_total_bytes)
+    return _read_zip(source, max_pixels, max_total_bytes)
+
+
+def _read_zip(
+    handle: IO[bytes], max_pixels: int, max_total_bytes: int
+) -> tuple[Document, dict[str, np.ndarray]]:
     try:
-        archive = zipfile.ZipFile(source)
-    except (zipfile.BadZipFile, EOFError) as exc:
+        archive = zipfile.ZipFile(handle)
+    except _READ_FAILURES as exc:
         raise BundleError("not a .mock3d bundle (not a zip file)") from exc
     with archive:
         members = _check_members(archive, max_total_bytes)
@@ -265,7 +291,7 @@ def _read_images(
         digest = hashlib.sha256(data).hexdigest()
         key = name[len("images/") : -len(".png")]
         if digest != key:
-            raise BundleError(f"image {name!r} is corrupt: its bytes hash to {digest}")
+            raise BundleError(f"image {name!r} is corrupt or misnamed: its bytes hash to {digest}")
         if key not in keys:
             continue
         try:

@@ -35,8 +35,16 @@ _PNG_COLOR_TYPES = {
     4: (2, (8, 16)),
     6: (4, (8, 16)),
 }
-_ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2))
-_ADAM7 += ((0, 1, 1, 2),)
+# Adam7 passes as (first col, first row, col step, row step), PNG spec §8.2.
+_ADAM7 = (
+    (0, 0, 8, 8),
+    (4, 0, 8, 8),
+    (0, 4, 4, 8),
+    (2, 0, 4, 4),
+    (0, 2, 2, 4),
+    (1, 0, 2, 2),
+    (0, 1, 1, 2),
+)
 # Signatures recognised only to name them in the error message.
 _OTHER_SIGNATURES = (
     (b"GIF87a", "GIF"),
@@ -84,7 +92,7 @@ class ImageEncodeError(ValueError):
     """An array that cannot be written as PNG; ``argument`` names the offending parameter."""
 
     def __init__(self, argument: str, message: str) -> None:
-        super().__init__(f"{argument} {message}")
+        super().__init__(f"{argument}: {message}")
         self.argument = argument
 
 
@@ -119,6 +127,8 @@ def decode_image(data: bytes, *, max_pixels: int = MAX_PIXELS) -> np.ndarray:
         If the header declares more than ``max_pixels`` pixels.
     ImageDecodeError
         If the data is empty, truncated or corrupt.
+    ValueError
+        If ``max_pixels`` is not a positive integer.
     """
     _check_max_pixels(max_pixels)
     kind = sniff_format(data)
@@ -177,6 +187,8 @@ def decode_png(data: bytes, *, max_pixels: int = MAX_PIXELS) -> np.ndarray:
     ImageDecodeError
         If ``data`` is not a PNG, is truncated (no IEND) or corrupt (a CRC mismatch, or
         image data that inflates to more than IHDR implies).
+    ValueError
+        If ``max_pixels`` is not a positive integer.
     """
     _check_max_pixels(max_pixels)
     header = _read_png_header(data)
@@ -275,7 +287,7 @@ def _fsync_folder(folder: str) -> None:
 
 def _check_max_pixels(max_pixels: int) -> None:
     if isinstance(max_pixels, bool) or not isinstance(max_pixels, int) or max_pixels < 1:
-        raise ValueError(f"max_pixels must be a positive integer, got {max_pixels!r}")
+        raise ValueError(f"max_pixels: must be a positive integer, got {max_pixels!r}")
 
 
 def _check_pixels(width: int, height: int, max_pixels: int) -> None:
@@ -287,6 +299,7 @@ def _check_pixels(width: int, height: int, max_pixels: int) -> None:
 
 def _png_chunks(data: bytes) -> Iterator[tuple[bytes, bytes]]:
     """Yield ``(type, body)`` for each chunk up to IEND, refusing truncation and bad CRCs."""
+    view = memoryview(data)
     position = len(PNG_SIGNATURE)
     while True:
         if position + 12 > len(data):
@@ -296,7 +309,7 @@ def _png_chunks(data: bytes) -> Iterator[tuple[bytes, bytes]]:
         if body_end + 4 > len(data):
             raise ImageDecodeError(f"PNG is truncated inside its {kind!r} chunk")
         (crc,) = struct.unpack_from(">I", data, body_end)
-        if zlib.crc32(data[position + 4 : body_end]) != crc:
+        if zlib.crc32(view[position + 4 : body_end]) != crc:
             raise ImageDecodeError(f"PNG chunk {kind!r} is corrupt (CRC mismatch)")
         yield kind, data[position + 8 : body_end]
         if kind == b"IEND":

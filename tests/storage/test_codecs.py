@@ -106,7 +106,7 @@ def test_encode_png_writes_only_image_chunks(dtype, depth):
 @pytest.mark.parametrize("dtype", [np.float32, np.float64, np.int16, np.int32, np.bool_])
 def test_encode_png_refuses_other_dtypes(dtype):
     """Floats, signed integers and booleans are refused, naming ``array``."""
-    with pytest.raises(ImageEncodeError, match="^array must have dtype uint8 or uint16") as info:
+    with pytest.raises(ImageEncodeError, match="^array: must have dtype uint8 or uint16") as info:
         encode_png(np.zeros((2, 3), dtype))
     assert info.value.argument == "array" and isinstance(info.value, ValueError)
 
@@ -114,13 +114,13 @@ def test_encode_png_refuses_other_dtypes(dtype):
 @pytest.mark.parametrize("shape", [(3,), (2, 3, 2), (2, 3, 5), (0, 3), (2, 0, 4), (1, 2, 3, 4)])
 def test_encode_png_refuses_other_shapes(shape):
     """Shapes other than (rows, cols[, 1|3|4]) with rows, cols >= 1 are refused."""
-    with pytest.raises(ImageEncodeError, match="^array must have"):
+    with pytest.raises(ImageEncodeError, match="^array: must have"):
         encode_png(np.zeros(shape, np.uint8))
 
 
 def test_encode_png_refuses_non_arrays():
     """A nested list is not an image."""
-    with pytest.raises(ImageEncodeError, match="^array must be a numpy.ndarray, got list"):
+    with pytest.raises(ImageEncodeError, match="^array: must be a numpy.ndarray, got list"):
         encode_png([[0, 1]])
 
 
@@ -314,7 +314,7 @@ def test_decode_image_max_pixels_is_inclusive(kind):
 @pytest.mark.parametrize("max_pixels", [0, -1, 1.5, True])
 def test_decode_image_refuses_bad_max_pixels(max_pixels):
     """max_pixels must be a positive integer."""
-    with pytest.raises(ValueError, match="^max_pixels must be a positive integer"):
+    with pytest.raises(ValueError, match="^max_pixels: must be a positive integer"):
         decode_image(encode_png(np.zeros((1, 1), np.uint8)), max_pixels=max_pixels)
 
 

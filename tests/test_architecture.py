@@ -1,0 +1,88 @@
+"""Import boundaries of DESIGN.md §11, checked by parsing the sources."""
+
+from __future__ import annotations
+
+import ast
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = sorted((ROOT / "server" / "scene").rglob("*.py"))
+ALLOWED_THIRD_PARTY = {"numpy", "pydantic"}
+FORBIDDEN_STDLIB = {
+    "os",
+    "io",
+    "pathlib",
+    "shutil",
+    "tempfile",
+    "glob",
+    "socket",
+    "urllib",
+    "http",
+    "zipfile",
+    "tarfile",
+    "subprocess",
+    "sqlite3",
+    "pickle",
+    "shelve",
+}
+FORBIDDEN_CALLS = {"open", "print", "input", "exec", "eval"}
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_scene_modules_found() -> None:
+    """The check below has something to check."""
+    assert len(SCENE) >= 10
+
+
+@pytest.mark.parametrize("path", SCENE, ids=lambda p: p.name)
+def test_scene_imports_only_numpy_pydantic_stdlib(path: Path) -> None:
+    """server/scene imports no web, GL, imaging or file-I/O module."""
+    bad = {
+        name
+        for name in _imports(path)
+        if name != "server"
+        and name not in ALLOWED_THIRD_PARTY
+        and (name not in sys.stdlib_module_names or name in FORBIDDEN_STDLIB)
+    }
+    assert not bad, f"{path.name} imports {sorted(bad)}"
+
+
+@pytest.mark.parametrize("path", SCENE, ids=lambda p: p.name)
+def test_scene_imports_no_other_server_package(path: Path) -> None:
+    """server/scene depends on nothing else in the server (dependencies point one way)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("server."):
+            assert node.module.startswith("server.scene"), f"{path.name} imports {node.module}"
+
+
+@pytest.mark.parametrize("path", SCENE, ids=lambda p: p.name)
+def test_scene_calls_no_io_builtins(path: Path) -> None:
+    """server/scene never opens files or prints."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    calls = {
+        node.func.id
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+    }
+    assert not calls & FORBIDDEN_CALLS, f"{path.name} calls {sorted(calls & FORBIDDEN_CALLS)}"
+
+
+def test_architecture_check_catches_a_forbidden_import(tmp_path: Path) -> None:
+    """The parser sees `import PIL` and `from fastapi import X` (the check can fail)."""
+    probe = tmp_path / "probe.py"
+    probe.write_text("import PIL.Image\nfrom fastapi import FastAPI\nimport numpy\n")
+    assert _imports(probe) == {"PIL", "fastapi", "numpy"}

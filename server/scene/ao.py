@@ -1,10 +1,9 @@
 """Ambient occlusion (DESIGN.md §3): horizon-based, or the ShapeMap divergence filter.
 
 Horizon AO looks, from a layer's front surface, along ``K`` directions up to ``R_ao``
-over the *top surface of the scene* (the highest front surface of any layer, heights
-of the primary light). In each direction the occlusion is the sine of the horizon
-angle minus the sine of the surface's own tangent angle (so a convex dome is not
-darkened by its own curvature), and ``AO = 1 − strength · mean``.
+over the solids of every layer (heights of the primary light). In each direction the
+occlusion is measured in sines of elevation above the surface's own tangent (so a
+convex dome is not darkened by its own curvature), and ``AO = 1 − strength · mean``.
 """
 
 from __future__ import annotations
@@ -15,62 +14,41 @@ from collections.abc import Sequence
 import numpy as np
 
 from server.scene.sampling import bilinear, masked_bilinear
-
-
-def top_surface(
-    tops: Sequence[np.ndarray], domains: Sequence[np.ndarray]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Highest front surface over all layers, and where any layer is present.
-
-    Parameters
-    ----------
-    tops : sequence of ndarray of shape (rows, cols)
-        Each layer's ``z_b + F0``.
-    domains : sequence of bool ndarray of shape (rows, cols)
-
-    Returns
-    -------
-    height : ndarray of shape (rows, cols), 0 where no layer is present
-    present : bool ndarray of shape (rows, cols)
-    """
-    height = np.full(tops[0].shape, -np.inf)
-    for top, domain in zip(tops, domains, strict=True):
-        height = np.where(domain, np.maximum(height, top), height)
-    present = np.isfinite(height)
-    return np.where(present, height, 0.0), present
+from server.scene.shadows import Blocker
 
 
 def horizon_ao(
-    receiver_top: np.ndarray,
-    receiver_field: np.ndarray,
-    support: np.ndarray,
-    scene_height: np.ndarray,
-    scene_present: np.ndarray,
+    receiver: int,
+    solids: Sequence[Blocker],
     *,
     radius_px: float,
     directions: int = 8,
     strength: float = 1.0,
-    s0: float = 1.0,
 ) -> np.ndarray:
-    """Horizon AO of one layer, on the canvas grid.
+    """Horizon AO of one layer, on the canvas grid, against every layer's solid.
+
+    Along each of ``K`` directions, samples at distances ``r_j ≤ R_ao`` see each solid
+    ``[bottom, top]`` as a band of elevations; the occlusion of the direction is the
+    measure, in ``sin(elevation)``, of the union of those bands above the surface's own
+    tangent (its slope along the direction, by central differences of its heights over
+    1 px: for a non-conservative field the solid's slope across the rays is not the
+    field's, so the field cannot give the tangent). For solids that reach down past the
+    receiver (a height field) this is the classic ``sin(horizon) − sin(tangent)``; a
+    raised layer occludes only the band it spans, so light still comes from under it,
+    as in the two-sided shadow test.
 
     Parameters
     ----------
-    receiver_top : ndarray of shape (rows, cols)
-        The layer's ``z_b + F0``.
-    receiver_field : ndarray of shape (rows, cols, 2)
-        Canvas-frame field; the tangent slope along ``e`` is ``−s0 · N·e``.
-    support : bool ndarray of shape (rows, cols)
-        Pixels to evaluate; 1 elsewhere.
-    scene_height, scene_present : from :func:`top_surface`
+    receiver : int
+        Index of the receiving layer in ``solids``; AO is computed over its support.
+    solids : sequence of Blocker
+        Every layer's solid for the primary light.
     radius_px : float
         Search radius ``R_ao``.
     directions : int
         ``K``.
     strength : float
         Scales the occlusion.
-    s0 : float
-        The layer's field scale (tangents follow the heights).
 
     Returns
     -------
@@ -78,31 +56,56 @@ def horizon_ao(
     """
     if radius_px <= 0.0:
         raise ValueError(f"radius_px: expected a positive radius, got {radius_px!r}")
-    out = np.ones(receiver_top.shape)
+    own = solids[receiver]
+    support = own.heights.support
+    out = np.ones(support.shape)
     rows, cols = np.nonzero(support)
     if rows.size == 0:
         return out
-    x, y, z = cols + 0.5, rows + 0.5, receiver_top[support]
-    field = receiver_field[support]
+    x, y = cols + 0.5, rows + 0.5
+    z = own.base[support] + own.heights.f0[support]
     samples = max(2, min(16, int(math.ceil(radius_px))))
-    mask = scene_present.astype(np.float64)
     occlusion = np.zeros(x.shape)
     for k in range(directions):
         theta = 2.0 * math.pi * (k + 0.5) / directions
         ex, ey = math.cos(theta), math.sin(theta)
-        tangent = -s0 * (field[:, 0] * ex + field[:, 1] * ey)
-        sin_tangent = tangent / np.sqrt(1.0 + tangent**2)
-        sin_horizon = sin_tangent.copy()
+        tangent = _slope(own, x, y, z, ex, ey)
+        floor = tangent / np.sqrt(1.0 + tangent**2)
+        bands_lo, bands_hi = [], []
         for j in range(1, samples + 1):
             r = radius_px * j / samples
-            qx, qy = x + r * ex, y + r * ey
-            valid = bilinear(mask, qx, qy) >= 0.5
-            rise = masked_bilinear(scene_height, mask, qx, qy) - z
-            sin_elev = rise / np.sqrt(r * r + rise * rise)
-            sin_horizon = np.where(valid, np.maximum(sin_horizon, sin_elev), sin_horizon)
-        occlusion += np.clip(sin_horizon - sin_tangent, 0.0, 1.0)
+            for solid in solids:
+                inside, bottom, top = solid.solid_at(x + r * ex, y + r * ey)
+                lo, hi = (rise / np.sqrt(r * r + rise * rise) for rise in (bottom - z, top - z))
+                bands_lo.append(np.where(inside, lo, 2.0))
+                bands_hi.append(np.where(inside, hi, 2.0))
+        occlusion += _union_above(np.stack(bands_lo, 1), np.stack(bands_hi, 1), floor)
     out[support] = np.clip(1.0 - strength * occlusion / directions, 0.0, 1.0)
     return out
+
+
+def _slope(
+    own: Blocker, x: np.ndarray, y: np.ndarray, z: np.ndarray, ex: float, ey: float
+) -> np.ndarray:
+    """Slope of a layer's front surface along ``(ex, ey)``: central differences over 1 px,
+    one-sided where the surface ends on one side, 0 where it ends on both."""
+    in_f, _, top_f = own.solid_at(x + ex, y + ey)
+    in_b, _, top_b = own.solid_at(x - ex, y - ey)
+    central = 0.5 * (top_f - top_b)
+    return np.where(in_f & in_b, central, np.where(in_f, top_f - z, np.where(in_b, z - top_b, 0.0)))
+
+
+def _union_above(lo: np.ndarray, hi: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """Length of the union of intervals ``[lo, hi]`` (rows of (P, n)) above ``floor`` (P,).
+
+    Empty slots are marked with ``lo = hi = 2`` (above every sine).
+    """
+    order = np.argsort(lo, axis=1)
+    lo = np.take_along_axis(lo, order, axis=1)
+    hi = np.take_along_axis(np.minimum(hi, 1.0), order, axis=1)
+    reach = np.maximum.accumulate(np.maximum(hi, floor[:, None]), axis=1)
+    before = np.concatenate([floor[:, None], reach[:, :-1]], axis=1)
+    return np.sum(np.clip(hi - np.maximum(lo, before), 0.0, None), axis=1)
 
 
 def divergence_ao(

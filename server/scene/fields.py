@@ -101,3 +101,41 @@ def constant_shape(
     coverage_y = np.clip(np.minimum(y - y0, y1 - y) + 0.5, 0.0, 1.0)
     n = np.broadcast_to(np.array(field, dtype=np.float64), (rows, cols, 2))
     return _pack(n, np.full((rows, cols), thickness), coverage_x * coverage_y)
+
+
+def ring_shape(
+    rows: int,
+    cols: int,
+    inner: float,
+    outer: float,
+    twist: float = 0.35,
+    centre: tuple[float, float] | None = None,
+    thickness: float = 0.4,
+) -> np.ndarray:
+    """A tube bent into a ring whose field also turns around it: an endless staircase.
+
+    Across the tube the field is a dome profile (outward from the tube's mid-line);
+    along it a constant tangential part ``twist`` climbs forever, which no height can
+    do: the field has curl, so each light sees its own solid.
+
+    Parameters
+    ----------
+    inner, outer : float
+        Radii of the ring's edges in pixels, ``0 < inner < outer``.
+    twist : float
+        Tangential component (counter-clockwise on screen), in [−1, 1].
+    """
+    if not 0.0 < inner < outer:
+        raise ValueError(f"inner, outer: expected 0 < inner < outer, got {inner}, {outer}")
+    o = centre if centre is not None else (cols / 2.0, rows / 2.0)
+    x, y = _grid(rows, cols)
+    dx, dy = x - o[0], y - o[1]
+    rho = np.maximum(np.hypot(dx, dy), 1e-9)
+    radial = np.stack([dx / rho, dy / rho], axis=-1)
+    tangent = np.stack([dy / rho, -dx / rho], axis=-1)
+    mid, half = (inner + outer) / 2.0, (outer - inner) / 2.0
+    across = np.clip((rho - mid) / half, -1.0, 1.0) * 0.9
+    field = across[..., None] * radial + twist * tangent
+    alpha = np.clip(np.minimum(outer - rho, rho - inner) + 0.5, 0.0, 1.0)
+    t = thickness * np.clip(1.0 - ((rho - mid) / half) ** 2, 0.0, 1.0)
+    return _pack(field, t, alpha)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.scene.ao import divergence_ao, horizon_ao, top_surface
+from server.scene.ao import divergence_ao, horizon_ao
 from server.scene.compose import (
     LayerPaint,
     background_plane,
@@ -146,31 +146,23 @@ def light_visibility(
 def ambient_occlusion(
     document: Document, layers: Sequence[PreparedLayer], primary: Sequence[Heights]
 ) -> list[np.ndarray]:
-    """Per-layer AO from the primary light's front surfaces (DESIGN.md §3)."""
+    """Per-layer AO from the primary light's solids (DESIGN.md §3)."""
     settings = document.render
     shape = (document.canvas.height, document.canvas.width)
     radius = settings.ao_radius * document.canvas.width
-    tops = [p.base + h.f0 for p, h in zip(layers, primary, strict=True)]
-    scene_height, present = (
-        top_surface(tops, [h.domain for h in primary]) if layers else (None, None)
-    )
+    solids = [_blocker(p, h) for p, h in zip(layers, primary, strict=True)]
     out = []
-    for prepared, heights, top in zip(layers, primary, tops, strict=True):
+    for index, (prepared, heights) in enumerate(zip(layers, primary, strict=True)):
         if settings.ao == "off" or not prepared.layer.material.receives_ao:
             out.append(np.ones(shape))
         elif settings.ao == "horizon":
-            assert scene_height is not None and present is not None
             out.append(
                 horizon_ao(
-                    top,
-                    prepared.field,
-                    prepared.support,
-                    scene_height,
-                    present,
+                    index,
+                    solids,
                     radius_px=radius,
                     directions=settings.ao_directions,
                     strength=settings.ao_strength,
-                    s0=prepared.layer.material.s0,
                 )
             )
         else:

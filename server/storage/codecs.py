@@ -255,7 +255,8 @@ def atomic_output(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
 
     The data goes to a temporary file in the same folder, which is fsynced and then
     renamed over ``path`` with ``os.replace``; on any error it is removed. The new
-    file has mode 0600 (the temporary file's), whatever ``path`` had before.
+    file gets the mode a plain ``open`` would give it (0666 less the umask), not the
+    temporary file's private 0600.
     """
     target = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(target))
@@ -263,6 +264,7 @@ def atomic_output(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
         dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp"
     )
     try:
+        os.fchmod(descriptor, 0o666 & ~_umask())
         with os.fdopen(descriptor, "wb") as handle:
             yield handle
             handle.flush()
@@ -273,6 +275,13 @@ def atomic_output(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
             os.unlink(temp)
         raise
     _fsync_folder(folder)
+
+
+def _umask() -> int:
+    # os.umask can only be read by setting it; put it straight back.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _fsync_folder(folder: str) -> None:

@@ -1,11 +1,13 @@
 """Tests for server/storage/codecs.py: PNG/JPEG/WebP decoding, PNG encoding, files."""
 
 import io
+import os
 import re
 import struct
 import time
 import tracemalloc
 import zlib
+from pathlib import Path
 
 import numpy as np
 import png
@@ -344,3 +346,14 @@ def test_atomic_output_removes_temporary_on_error(tmp_path):
         handle.write(b"partial")
         raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_output_gives_an_ordinary_file_mode(tmp_path: Path) -> None:
+    """Files written atomically are readable like any other (0666 less the umask), not 0600."""
+    mask = os.umask(0o022)
+    try:
+        with atomic_output(tmp_path / "a.bin") as handle:
+            handle.write(b"x")
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "a.bin").stat().st_mode & 0o777 == 0o644

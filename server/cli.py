@@ -1,0 +1,436 @@
+"""The ``mock3d`` command line: render documents, heights of one shape map, the demo.
+
+Commands (``mock3d COMMAND --help`` for each)::
+
+    mock3d render DOC.mock3d [--light SPEC]... --out OUT.png [--backend numpy]
+    mock3d heights SHAPE.png --light SPEC --out OUT.npz [material and ray options]
+    mock3d demo --out DEMO.mock3d [--size 128]
+    mock3d start [--data-dir ./data] [--size 256]
+
+A light ``SPEC`` is ``point:X,Y,Z`` or ``dir:WX,WY,WZ`` (``directional:`` too), in scene
+units (DESIGN.md §1, §3). Every user error prints exactly one line
+``mock3d: error: …`` to stderr and gives exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import TypeVar
+
+import numpy as np
+from pydantic import ValidationError
+
+from server.scene.demo import build_demo
+from server.scene.heights import Heights, layer_heights
+from server.scene.model import (
+    Canvas,
+    DirectionalLight,
+    Document,
+    Layer,
+    Light,
+    Material,
+    PointLight,
+    RenderSettings,
+    ShapeImport,
+)
+from server.scene.render import PreparedLayer, prepare_layer, render_document
+from server.scene.shadows import Blocker, visibility
+from server.storage.bundle import read_bundle, write_bundle
+from server.storage.codecs import atomic_output, read_image_file, write_png_file
+
+PROG = "mock3d"
+EXIT_USAGE = 2
+LIGHT_SYNTAX = "expected point:X,Y,Z or dir:WX,WY,WZ"
+LIGHT_HELP = "point:X,Y,Z or dir:WX,WY,WZ (scene px; dir needs WZ > 0)"
+LIGHT_KINDS = {"point": "point", "dir": "directional", "directional": "directional"}
+DEMO_BUNDLE = "demo.mock3d"
+DEMO_RENDER = "demo.png"
+SHAPE_KEY = "shape"
+T = TypeVar("T")
+#: ``heights`` options by the model field they set, so that errors name what was typed.
+HEIGHT_OPTIONS = {
+    **{name: f"--{name}" for name in ("s0", "s1", "s2", "n", "convention", "blue")},
+    "step_px": "--step",
+    "default_ray_angle_deg": "--default-ray-angle",
+}
+
+
+class CliError(Exception):
+    """A user error; its message is printed as one line after ``mock3d: error:``."""
+
+
+def validation_message(error: ValidationError, options: Mapping[str, str] | None = None) -> str:
+    """One line naming each invalid field (or the option that set it) and why."""
+    parts = []
+    for item in error.errors(include_url=False):
+        field = ".".join(str(part) for part in item["loc"])
+        label = (options or {}).get(field, field) or error.title
+        message = item["msg"].removeprefix("Value error, ")
+        got = f" (got {item['input']!r})" if field else ""
+        parts.append(f"{label}: {message}{got}")
+    return "; ".join(parts)
+
+
+def _reason(error: OSError) -> str:
+    return error.strerror or str(error)
+
+
+@contextlib.contextmanager
+def _naming(path: Path, verb: str = "read") -> Iterator[None]:
+    """Turn errors of reading, decoding or writing ``path`` into a CliError naming it."""
+    try:
+        yield
+    except ValidationError as exc:
+        raise CliError(f"{path}: {validation_message(exc)}") from exc
+    except ValueError as exc:
+        raise CliError(f"{path}: {exc}") from exc
+    except OSError as exc:
+        raise CliError(f"cannot {verb} {path}: {_reason(exc)}") from exc
+
+
+def _three_numbers(text: str) -> tuple[float, float, float] | None:
+    parts = text.split(",")
+    if len(parts) != 3:
+        return None
+    try:
+        x, y, z = (float(part) for part in parts)
+    except ValueError:
+        return None
+    if not all(math.isfinite(value) for value in (x, y, z)):
+        return None
+    return x, y, z
+
+
+def parse_light(spec: str) -> Light:
+    """A light from ``point:X,Y,Z``, ``dir:WX,WY,WZ`` or ``directional:WX,WY,WZ``.
+
+    Raises
+    ------
+    CliError
+        If the syntax is wrong, a number is not a finite float, or the model refuses
+        the light (a direction must have ``z > 0``); the message quotes ``spec``.
+    """
+    kind, colon, rest = spec.partition(":")
+    numbers = _three_numbers(rest) if colon and kind in LIGHT_KINDS else None
+    if numbers is None:
+        raise CliError(f"--light {spec!r}: {LIGHT_SYNTAX}")
+    try:
+        if LIGHT_KINDS[kind] == "point":
+            return PointLight(position=numbers)
+        return DirectionalLight(direction=numbers)
+    except ValidationError as exc:
+        raise CliError(f"--light {spec!r}: {validation_message(exc)}") from exc
+
+
+def load_bundle(path: Path) -> tuple[Document, dict[str, np.ndarray]]:
+    """Read a ``.mock3d`` bundle; errors name ``path``."""
+    with _naming(path):
+        return read_bundle(path)
+
+
+def render_png(
+    document: Document,
+    images: Mapping[str, np.ndarray],
+    out: Path,
+    lights: Sequence[Light] | None,
+    source: Path,
+) -> float:
+    """Render with the numpy reference, write an 8-bit RGBA PNG; return seconds spent."""
+    start = time.perf_counter()
+    with _naming(source):
+        rgba = render_document(document, images, lights=lights).rgba
+    elapsed = time.perf_counter() - start
+    pixels = np.rint(np.clip(rgba, 0.0, 1.0) * 255.0).astype(np.uint8)
+    with _naming(out, "write"):
+        write_png_file(out, pixels)
+    return elapsed
+
+
+def _render_line(out: Path, document: Document, backend: str, seconds: float) -> str:
+    canvas = document.canvas
+    return f"wrote {out} ({canvas.width}×{canvas.height}, {backend} render {seconds:.2f} s)"
+
+
+def run_render(args: argparse.Namespace) -> None:
+    """``mock3d render``: a bundle to a PNG, optionally under other lights."""
+    lights = [parse_light(spec) for spec in args.light] if args.light else None
+    document, images = load_bundle(args.document)
+    seconds = render_png(document, images, args.out, lights, args.document)
+    print(_render_line(args.out, document, args.backend, seconds))
+
+
+def _validated(build: Callable[[], T]) -> T:
+    """``build()``, with a validation error turned into one line naming the options."""
+    try:
+        return build()
+    except ValidationError as exc:
+        raise CliError(validation_message(exc, HEIGHT_OPTIONS)) from exc
+
+
+def shape_layer(args: argparse.Namespace) -> tuple[Layer, RenderSettings]:
+    """The ``heights`` layer (identity placement) and march settings, from the options."""
+    material = _validated(lambda: Material(s0=args.s0, s1=args.s1, s2=args.s2, n=args.n))
+    shape_import = _validated(lambda: ShapeImport(convention=args.convention, blue=args.blue))
+    render = _validated(lambda: RenderSettings(step_px=args.step))
+    layer = Layer(
+        id=SHAPE_KEY, channels={"shape": SHAPE_KEY}, material=material, shape_import=shape_import
+    )
+    return layer, render
+
+
+def shape_document(
+    args: argparse.Namespace, layer: Layer, render: RenderSettings, image: np.ndarray
+) -> Document:
+    """``layer`` showing ``image`` on a canvas of the image's own size (its scene frame)."""
+    if image.ndim != 3 or image.shape[2] not in (3, 4):
+        raise CliError(f"{args.shape}: a shape map needs RGB or RGBA pixels, got {image.shape}")
+    rows, cols = image.shape[:2]
+    with _naming(args.shape):
+        canvas = Canvas(width=cols, height=rows)
+    return _validated(
+        lambda: Document(
+            id=SHAPE_KEY,
+            canvas=canvas,
+            render=render,
+            default_ray_angle_deg=args.default_ray_angle,
+            layers=[layer],
+        )
+    )
+
+
+def hard_visibility(
+    prepared: PreparedLayer, heights: Heights, light: Light, step_px: float
+) -> np.ndarray:
+    """Hard-shadow visibility of one layer by itself, shape (rows, cols), 1 = lit."""
+    geometry = prepared.geometry
+    cx, cy = geometry.centre
+    solid = Blocker(heights, prepared.base, geometry.tilt, (float(cx), float(cy)), geometry.z)
+    rows, cols = heights.alpha.shape
+    return visibility(
+        solid, [solid], light, receiver=0, width=cols, height=rows, step_px=step_px, rays=1
+    )
+
+
+def height_arrays(heights: Heights, lit: np.ndarray) -> dict[str, np.ndarray]:
+    """``F0``, ``F1``, ``lit`` (NaN where alpha == 0) and ``domain`` as float32."""
+    support = heights.support
+
+    def masked(values: np.ndarray) -> np.ndarray:
+        out = np.full(values.shape, np.nan, dtype=np.float32)
+        out[support] = values[support]
+        return out
+
+    return {
+        "F0": masked(heights.f0),
+        "F1": masked(heights.f1),
+        "lit": masked(lit),
+        "domain": heights.domain.astype(np.float32),
+    }
+
+
+def save_npz(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    """``np.savez`` to ``path`` atomically (temporary file, fsync, ``os.replace``)."""
+    with _naming(path, "write"), atomic_output(path) as handle:
+        # numpy's stub types **kwds beside allow_pickle: bool, so mypy cannot match a mapping.
+        np.savez(handle, **arrays)  # type: ignore[arg-type]
+
+
+def run_heights(args: argparse.Namespace) -> None:
+    """``mock3d heights``: F0, F1, hard-shadow visibility and domain of one shape map."""
+    if len(args.light) != 1:
+        raise CliError(f"heights takes exactly one --light, got {len(args.light)}")
+    light = parse_light(args.light[0])
+    layer, render = shape_layer(args)  # bad options are refused before any reading
+    with _naming(args.shape):
+        image = read_image_file(args.shape)
+    document = shape_document(args, layer, render, image)
+    canvas = document.canvas
+    start = time.perf_counter()
+    with _naming(args.shape):
+        prepared = prepare_layer(layer, {SHAPE_KEY: image}, canvas.width, canvas.height)
+    heights = layer_heights(
+        prepared.geometry,
+        layer.material,
+        light,
+        canvas.width,
+        canvas.height,
+        default_ray_angle_deg=document.default_ray_angle_deg,
+        step_px=document.render.step_px,
+    )
+    lit = hard_visibility(prepared, heights, light, document.render.shadow_step_px)
+    seconds = time.perf_counter() - start
+    save_npz(args.out, height_arrays(heights, lit))
+    print(
+        f"wrote {args.out} ({canvas.width}×{canvas.height}: F0, F1, lit, domain; {seconds:.2f} s)"
+    )
+
+
+def write_demo(path: Path, size: int) -> None:
+    """Build the demo document at ``size`` and write it as a bundle."""
+    try:
+        document, images = build_demo(size)
+    except ValueError as exc:
+        raise CliError(f"--size: {str(exc).removeprefix('size: ')}") from exc
+    with _naming(path, "write"):
+        write_bundle(path, document, images)
+
+
+def run_demo(args: argparse.Namespace) -> None:
+    """``mock3d demo``: write the demo bundle."""
+    write_demo(args.out, args.size)
+    print(f"wrote {args.out}")
+
+
+def run_start(args: argparse.Namespace) -> None:
+    """``mock3d start``: make sure the data folder holds the demo, and render it."""
+    folder: Path = args.data_dir
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f"cannot create {folder}: {_reason(exc)}") from exc
+    bundle, picture = folder / DEMO_BUNDLE, folder / DEMO_RENDER
+    # An existing bundle is user data: it is rendered, never replaced (lexists: a
+    # dangling link counts as existing too).
+    created = not os.path.lexists(bundle)
+    if created:
+        write_demo(bundle, args.size)
+    document, images = load_bundle(bundle)
+    seconds = render_png(document, images, picture, None, bundle)
+    print(f"document {bundle} ({'created' if created else 'existing, kept'})")
+    print(_render_line(picture, document, "numpy", seconds))
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows defaults, except the ``None`` of options that have no default."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None:
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _command(
+    commands: argparse._SubParsersAction[argparse.ArgumentParser], name: str, summary: str
+) -> argparse.ArgumentParser:
+    return commands.add_parser(
+        name,
+        help=summary,
+        description=summary[0].upper() + summary[1:] + ".",
+        formatter_class=_HelpFormatter,
+    )
+
+
+def _add_render(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = _command(commands, "render", "render a .mock3d document to a PNG")
+    parser.add_argument("document", type=Path, metavar="DOC.mock3d")
+    parser.add_argument(
+        "--light",
+        action="append",
+        metavar="SPEC",
+        help=f"{LIGHT_HELP}; repeatable; replaces the document's lights (none: its own)",
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, metavar="OUT.png", help="8-bit RGBA PNG to write"
+    )
+    parser.add_argument("--backend", choices=("numpy",), default="numpy", help="renderer")
+    parser.set_defaults(handler=run_render)
+
+
+def _add_heights(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = _command(
+        commands, "heights", "F0, F1, hard shadow and domain of one shape map, as .npz"
+    )
+    parser.add_argument("shape", type=Path, metavar="SHAPE.png", help="shape map (PNG/JPEG/WebP)")
+    parser.add_argument(
+        "--light", action="append", required=True, metavar="SPEC", help=f"{LIGHT_HELP}; once"
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, metavar="OUT.npz", help="float32 F0, F1, lit, domain"
+    )
+    for name, role in (("s0", "field"), ("s1", "depth"), ("s2", "thickness")):
+        default = getattr(Material(), name)
+        parser.add_argument(f"--{name}", type=float, default=default, help=f"{role} scale")
+    parser.add_argument("--n", type=int, default=0, help="quantisation of dZ/ds (0 = none)")
+    parser.add_argument(
+        "--convention",
+        choices=("normal_gl", "normal_dx", "painted_lit_left"),
+        default="normal_gl",
+        help="how red and green encode the field",
+    )
+    parser.add_argument(
+        "--blue",
+        choices=("thickness", "nz_signed", "nz_unsigned"),
+        default="thickness",
+        help="what blue holds",
+    )
+    parser.add_argument("--step", type=float, default=0.25, help="ray march step in pixels")
+    parser.add_argument(
+        "--default-ray-angle",
+        type=float,
+        default=90.0,
+        metavar="DEG",
+        help="ray direction where the light gives none (90 = down)",
+    )
+    parser.set_defaults(handler=run_heights)
+
+
+def _add_demo_and_start(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    demo = _command(commands, "demo", "write the demo document")
+    demo.add_argument("--out", type=Path, required=True, metavar="DEMO.mock3d", help="bundle")
+    demo.add_argument("--size", type=int, default=128, help="canvas side in pixels")
+    demo.set_defaults(handler=run_demo)
+    start = _command(
+        commands, "start", "put the demo in the data folder (never replacing it) and render it"
+    )
+    start.add_argument(
+        "--data-dir", type=Path, default=Path("data"), help="folder for demo.mock3d and demo.png"
+    )
+    start.add_argument("--size", type=int, default=256, help="canvas side of a new demo")
+    start.set_defaults(handler=run_start)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with its four subcommands."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Mock-3D documents: render, heights, demo, start."
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_render(commands)
+    _add_heights(commands)
+    _add_demo_and_start(commands)
+    return parser
+
+
+def _one_line(text: str) -> str:
+    return "; ".join(line.strip() for line in text.splitlines() if line.strip())
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit status (0, or 2 for any user error)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exit_:  # argparse has printed usage or help already
+        return exit_.code if isinstance(exit_.code, int) else EXIT_USAGE
+    try:
+        args.handler(args)
+    except CliError as exc:
+        message = str(exc)
+    except ValidationError as exc:
+        message = validation_message(exc)
+    except (ValueError, OSError) as exc:
+        message = str(exc)
+    else:
+        return 0
+    print(f"{PROG}: error: {_one_line(message)}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -40,7 +40,8 @@ from server.scene.model import (
     RenderSettings,
     ShapeImport,
 )
-from server.scene.render import PreparedLayer, prepare_layer, render_document
+from server.scene.prepare import PreparedLayer, prepare_layer
+from server.scene.render import render_document
 from server.scene.shadows import Blocker, visibility
 from server.storage.bundle import read_bundle, write_bundle
 from server.storage.codecs import atomic_output, read_image_file, write_png_file

@@ -89,6 +89,31 @@ class LayerGeometry:
             object.__setattr__(self, "_alpha_padded", cached)
         return cached
 
+    def alpha_and_field(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Alpha and canvas-frame field in one bilinear lookup.
+
+        Bilinear of the premultiplied ``(α·N, α)`` divided by its alpha is exactly
+        :meth:`field`'s alpha-weighted sample (the zero ring outside the image cancels
+        out of the ratio), so the ray march pays for one texture fetch, not two.
+        """
+        u, v = self.local(x, y)
+        sample = bilinear(self.premultiplied_padded, u + 1.0, v + 1.0)
+        alpha = sample[..., 2]
+        safe = np.where(alpha > 0.0, alpha, 1.0)[..., None]
+        local = np.where((alpha > 0.0)[..., None], sample[..., :2] / safe, 0.0)
+        return alpha, local @ self.vectors.T
+
+    @property
+    def premultiplied_padded(self) -> np.ndarray:
+        """``(α·N0, α·N1, α)`` inside a ring of zeros (computed once)."""
+        cached: np.ndarray | None = self.__dict__.get("_premultiplied_padded")
+        if cached is None:
+            alpha = self.shape.alpha[..., None]
+            stacked = np.concatenate([alpha * self.shape.field, alpha], axis=-1)
+            cached = np.pad(stacked, ((1, 1), (1, 1), (0, 0)))
+            object.__setattr__(self, "_premultiplied_padded", cached)
+        return cached
+
     def field(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Canvas-frame field at canvas points, shape ``x.shape + (2,)``."""
         u, v = self.local(x, y)

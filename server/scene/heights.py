@@ -24,7 +24,8 @@ from server.scene.lights import ray_directions
 from server.scene.model import Light, Material
 
 INSIDE = 0.5
-_BISECTIONS = 30
+#: Halvings of a step to locate the exit (0.25 px / 2**18 ≈ 1e-6 px).
+_BISECTIONS = 18
 
 
 @dataclass(frozen=True)
@@ -81,9 +82,10 @@ def _exit_fraction(
 
 def _along(
     geometry: LayerGeometry, x: np.ndarray, y: np.ndarray, dx: np.ndarray, dy: np.ndarray
-) -> np.ndarray:
-    field = geometry.field(x, y)
-    return field[..., 0] * dx + field[..., 1] * dy
+) -> tuple[np.ndarray, np.ndarray]:
+    """Alpha and ``N·d`` at points."""
+    alpha, field = geometry.alpha_and_field(x, y)
+    return alpha, field[..., 0] * dx + field[..., 1] * dy
 
 
 def integrate_rays(
@@ -121,7 +123,7 @@ def integrate_rays(
     has_depth = geometry.depth is not None
     idx = np.arange(m)
     px, py, cx, cy = (np.asarray(a, dtype=np.float64).copy() for a in (x, y, dx, dy))
-    f_prev = _along(geometry, px, py, cx, cy)
+    _, f_prev = _along(geometry, px, py, cx, cy)
     z_prev = geometry.depth_px(px, py) if has_depth else None
     rows, cols = geometry.shape.shape
     diagonal = math.hypot(rows, cols) * float(
@@ -131,24 +133,25 @@ def integrate_rays(
         if idx.size == 0:
             break
         qx, qy = px - step_px * cx, py - step_px * cy
-        inside = geometry.alpha(qx, qy) >= INSIDE
+        alpha, f_next = _along(geometry, qx, qy, cx, cy)
+        inside = alpha >= INSIDE
         out = ~inside
         if np.any(out):
             frac = _exit_fraction(geometry, px[out], py[out], cx[out], cy[out], step_px)
             h = frac * step_px
             bx, by = px[out] - h * cx[out], py[out] - h * cy[out]
-            g0[idx[out]] += h * 0.5 * (f_prev[out] + _along(geometry, bx, by, cx[out], cy[out]))
+            g0[idx[out]] += h * 0.5 * (f_prev[out] + _along(geometry, bx, by, cx[out], cy[out])[1])
             length[idx[out]] += h
-            if z_prev is not None:
-                z_b = geometry.depth_px(bx, by)
+            z_b = geometry.depth_px(bx, by)
+            if z_prev is not None and z_b is not None:
                 g1[idx[out]] += _depth_step(z_prev[out], z_b, h, n)
         idx, px, py, cx, cy = idx[inside], qx[inside], qy[inside], cx[inside], cy[inside]
-        f_next = _along(geometry, px, py, cx, cy)
+        f_next = f_next[inside]
         g0[idx] += step_px * 0.5 * (f_prev[inside] + f_next)
         length[idx] += step_px
         f_prev = f_next
-        if z_prev is not None:
-            z_next = geometry.depth_px(px, py)
+        z_next = geometry.depth_px(px, py) if has_depth else None
+        if z_prev is not None and z_next is not None:
             g1[idx] += _depth_step(z_prev[inside], z_next, np.full(idx.shape, step_px), n)
             z_prev = z_next
     if idx.size:

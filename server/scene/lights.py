@@ -18,6 +18,11 @@ DEGENERATE_PX = 1e-6
 OVERHEAD_XY = 1e-6
 
 
+#: Rays for AO and ordering when a document has no light: straight overhead, so the
+#: document's ``default_ray_angle_deg`` gives their direction.
+OVERHEAD = DirectionalLight(direction=(0.0, 0.0, 1.0))
+
+
 def default_direction(angle_deg: float) -> tuple[float, float]:
     """Unit ray direction for ``default_ray_angle_deg`` (scene frame: 90° points down)."""
     theta = math.radians(angle_deg)

@@ -218,7 +218,7 @@ class Environment(_Model):
 class Document(_Model):
     """A mock-3D document: canvas, lights, layers (back to front) and settings."""
 
-    schema_version: Literal[1] = SCHEMA_VERSION
+    schema_version: Literal[1] = 1
     id: Identifier
     title: Annotated[str, Field(max_length=500)] = ""
     canvas: Canvas

@@ -42,6 +42,18 @@ class Blocker:
     centre: tuple[float, float]
     z: float
 
+    def highest(self) -> float:
+        """The highest point of the solid's front surface (−inf for an empty domain)."""
+        domain = self.heights.domain
+        if not np.any(domain):
+            return -np.inf
+        rows, cols = np.nonzero(domain)
+        x, y = cols + 0.5, rows + 0.5
+        base = self.z + self.tilt[0] * (x - self.centre[0]) + self.tilt[1] * (y - self.centre[1])
+        # bilinear samples between pixel centres never exceed the corner values; the
+        # tilt is linear, so its largest value over a cell is at a corner as well
+        return float(np.max(base + self.heights.f0[domain])) + abs(self.tilt[0]) + abs(self.tilt[1])
+
     def solid_at(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(inside, bottom, top)`` of the solid at canvas points."""
         inside = bilinear(self.heights.alpha, x, y) >= INSIDE
@@ -143,12 +155,16 @@ def visibility(
     slope = np.tan(elevation)
     blocked = _vertical_hits(receiver, blockers, x, y, z, z_top, reach, slope.shape)
     steps = int(math.ceil(float(reach.max(initial=0.0)) / step_px))
+    ceiling = max((b.highest() for b in blockers if b is not None), default=-np.inf)
+    lowest = slope.min(axis=1)
     idx = np.arange(x.size)
     previous = [None if b is None else b.solid_at(x, y) for b in blockers]
     for k in range(steps):
         t_a = k * step_px
         t_b = np.minimum(reach[idx], t_a + step_px)
+        # a segment whose lowest ray has risen above every solid cannot be blocked any more
         live = (t_b > t_a) & ~np.all(blocked[idx], axis=1)
+        live &= z[idx] + t_a * lowest[idx] <= ceiling
         idx, t_b = idx[live], t_b[live]
         previous = [None if p is None else tuple(a[live] for a in p) for p in previous]
         if idx.size == 0:

@@ -77,7 +77,12 @@ class DirectionalLight(_Model):
         norm = math.sqrt(sum(c * c for c in value))
         if norm < 1e-12:
             raise ValueError("direction must not be the zero vector")
-        unit = (value[0] / norm, value[1] / norm, value[2] / norm)
+        # an already-unit vector is kept bit for bit, so that JSON round trips are lossless
+        unit = (
+            value
+            if abs(norm - 1.0) < 1e-12
+            else (value[0] / norm, value[1] / norm, value[2] / norm)
+        )
         if unit[2] <= 0.0:
             raise ValueError("direction must point toward the viewer side (z > 0)")
         return unit

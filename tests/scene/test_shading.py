@@ -180,3 +180,40 @@ def test_glass_layer_refracts_the_layers_behind_it() -> None:
     # thick = s2·T·D = 0.5·0.4·64 = 12.8 px; offset = −0.5·12.8·(0.5, 0) = (−3.2, 0)
     shifted = np.interp(np.arange(64) + 0.5 - 3.2, np.arange(64) + 0.5, x)
     assert_allclose(rgba[16, 8:56, 0], shifted[8:56], atol=1e-9)
+
+
+def test_translucency_blurs_what_the_glass_shows() -> None:
+    """A frosted layer (translucency LOD 2) shows the stripes behind it with less contrast."""
+    stripes = np.zeros((32, 64, 3))
+    stripes[:, ::4] = 1.0
+    stripes[:, 1::4] = 1.0
+    images = {
+        "flat": constant_shape(32, 64, (0.0, 0.0), thickness=0.0),
+        "stripes": stripes,
+        "frost": constant_shape(32, 64, (0.0, 0.0), thickness=0.2),
+    }
+
+    def shown(translucency: float) -> np.ndarray:
+        document = Document(
+            id="frost",
+            canvas=Canvas(width=64, height=32),
+            ambient=1.0,
+            render=RenderSettings(shadows=False, ao="off", reflection=False),
+            layers=[
+                Layer(
+                    id="back",
+                    channels={"shape": "flat", "albedo": "stripes"},
+                    material=Material(shadow_tint=(1.0, 1.0, 1.0)),
+                ),
+                Layer(
+                    id="frost",
+                    channels={"shape": "frost"},
+                    material=Material(opacity=0.0, translucency=translucency),
+                ),
+            ],
+        )
+        return render_document(document, images).rgba[16, 8:56, 0]
+
+    clear, frosted = shown(0.0), shown(2.0)
+    assert clear.max() - clear.min() > 0.99
+    assert frosted.max() - frosted.min() < 0.2

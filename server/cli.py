@@ -42,7 +42,7 @@ from server.scene.model import (
 )
 from server.scene.prepare import PreparedLayer, prepare_layer
 from server.scene.render import render_document
-from server.scene.shadows import Blocker, visibility
+from server.scene.shadows import visibility
 from server.storage.bundle import read_bundle, write_bundle
 from server.storage.codecs import atomic_output, read_image_file, write_png_file
 
@@ -210,9 +210,7 @@ def hard_visibility(
     prepared: PreparedLayer, heights: Heights, light: Light, step_px: float
 ) -> np.ndarray:
     """Hard-shadow visibility of one layer by itself, shape (rows, cols), 1 = lit."""
-    geometry = prepared.geometry
-    cx, cy = geometry.centre
-    solid = Blocker(heights, prepared.base, geometry.tilt, (float(cx), float(cy)), geometry.z)
+    solid = prepared.solid(heights)
     rows, cols = heights.alpha.shape
     return visibility(
         solid, [solid], light, receiver=0, width=cols, height=rows, step_px=step_px, rays=1

@@ -9,9 +9,10 @@ import numpy as np
 
 from server.scene.compose import rgb_plane
 from server.scene.geometry import LayerGeometry, layer_geometry
-from server.scene.heights import canvas_grid
+from server.scene.heights import Heights, canvas_grid
 from server.scene.model import Layer
 from server.scene.sampling import bilinear
+from server.scene.shadows import Blocker
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,13 @@ class PreparedLayer:
     @property
     def support(self) -> np.ndarray:
         return self.alpha > 0.0
+
+    def solid(self, heights: Heights) -> Blocker:
+        """This layer's solid for one light's ``heights`` (for shadows and AO)."""
+        cx, cy = self.geometry.centre
+        return Blocker(
+            heights, self.base, self.geometry.tilt, (float(cx), float(cy)), self.geometry.z
+        )
 
 
 def prepare_layer(

@@ -25,7 +25,7 @@ from server.scene.lights import OVERHEAD
 from server.scene.model import Document, Light, PointLight
 from server.scene.paint import paint_layer
 from server.scene.prepare import PreparedLayer, prepare_layer
-from server.scene.shadows import Blocker, visibility
+from server.scene.shadows import visibility
 
 
 @dataclass(frozen=True)
@@ -58,12 +58,6 @@ class RenderResult:
     timings_s: dict[str, float]
 
 
-def _blocker(prepared: PreparedLayer, heights: Heights) -> Blocker:
-    geometry = prepared.geometry
-    cx, cy = geometry.centre
-    return Blocker(heights, prepared.base, geometry.tilt, (float(cx), float(cy)), geometry.z)
-
-
 def light_visibility(
     document: Document, layers: Sequence[PreparedLayer], heights: Sequence[Heights], light: Light
 ) -> list[np.ndarray]:
@@ -72,7 +66,7 @@ def light_visibility(
     width, height = document.canvas.width, document.canvas.height
     if not settings.shadows:
         return [np.ones((height, width)) for _ in layers]
-    solids = [_blocker(p, h) for p, h in zip(layers, heights, strict=True)]
+    solids = [p.solid(h) for p, h in zip(layers, heights, strict=True)]
     casting = [
         s if p.layer.material.casts_shadows else None for p, s in zip(layers, solids, strict=True)
     ]
@@ -105,7 +99,7 @@ def ambient_occlusion(
     settings = document.render
     shape = (document.canvas.height, document.canvas.width)
     radius = settings.ao_radius * document.canvas.width
-    solids = [_blocker(p, h) for p, h in zip(layers, primary, strict=True)]
+    solids = [p.solid(h) for p, h in zip(layers, primary, strict=True)]
     out = []
     for index, (prepared, heights) in enumerate(zip(layers, primary, strict=True)):
         if settings.ao == "off" or not prepared.layer.material.receives_ao:

@@ -68,6 +68,18 @@ def test_heights_dome_centre_is_half_the_radius(dome_png: Path, tmp_path: Path) 
     assert abs(arrays["F0"][centre, centre] - RADIUS / 2) < 0.5
 
 
+def test_heights_reads_16_bit_shape_maps(tmp_path: Path) -> None:
+    """A 16-bit PNG shape map gives the dome as well (and a tighter one than 8 bits)."""
+    path = tmp_path / "dome16.png"
+    write_png_file(path, np.rint(dome_shape(SIZE, SIZE, RADIUS) * 65535.0).astype(np.uint16))
+    arrays = _heights(path, tmp_path / "h.npz", "--light", "point:40,10,30")
+    x, y = np.meshgrid(np.arange(SIZE) + 0.5, np.arange(SIZE) + 0.5)
+    rho2 = (x - SIZE / 2) ** 2 + (y - SIZE / 2) ** 2
+    inner = rho2 < (RADIUS - 2.0) ** 2
+    error = np.abs(arrays["F0"] - (RADIUS**2 - rho2) / (2 * RADIUS))[inner]
+    assert error.max() < 0.25
+
+
 def test_heights_arrays_are_float32_of_image_shape(dome_png: Path, tmp_path: Path) -> None:
     """F0, F1, lit and domain are float32 arrays of the image's (rows, cols)."""
     arrays = _heights(dome_png, tmp_path / "h.npz", "--light", "dir:1,0,1")

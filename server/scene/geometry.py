@@ -24,10 +24,7 @@ def placement_matrices(placement: Placement, rows: int, cols: int) -> tuple[np.n
 
     ``P = (x, y) + c + R·scale·F·(u − c)`` with ``c = (cols/2, rows/2)``.
     """
-    theta = math.radians(placement.rotation_deg)
-    rot = np.array([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]])
-    flip = np.diag([-1.0 if placement.flip_x else 1.0, -1.0 if placement.flip_y else 1.0])
-    linear = placement.scale * rot @ flip
+    linear = placement.scale * vector_matrix(placement)
     centre = np.array([cols / 2.0, rows / 2.0])
     offset = np.array([placement.x, placement.y]) + centre - linear @ centre
     inverse = np.linalg.inv(linear)

@@ -301,8 +301,12 @@ def run_start(args: argparse.Namespace) -> None:
     if created:
         write_demo(bundle, args.size)
     document, images = load_bundle(bundle)
-    seconds = render_png(document, images, picture, None, bundle)
+    canvas = document.canvas
     print(f"document {bundle} ({'created' if created else 'existing, kept'})")
+    print(
+        f"rendering {canvas.width}×{canvas.height} with the numpy reference renderer…", flush=True
+    )
+    seconds = render_png(document, images, picture, None, bundle)
     print(_render_line(picture, document, "numpy", seconds))
 
 

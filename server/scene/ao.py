@@ -18,8 +18,8 @@ from server.scene.shadows import Blocker
 
 
 def horizon_ao(
-    receiver: int,
-    solids: Sequence[Blocker],
+    own: Blocker,
+    solids: Sequence[Blocker | None],
     *,
     radius_px: float,
     directions: int = 8,
@@ -39,10 +39,13 @@ def horizon_ao(
 
     Parameters
     ----------
-    receiver : int
-        Index of the receiving layer in ``solids``; AO is computed over its support.
-    solids : sequence of Blocker
-        Every layer's solid for the primary light.
+    own : Blocker
+        The receiving layer's solid: AO is computed over its support, its heights give
+        the receiving points and tangents.
+    solids : sequence of Blocker or None
+        The occluders: every layer's solid for the primary light, None for layers that
+        cast no shadow (they occlude no ambient light either). Include ``own`` for
+        self-occlusion.
     radius_px : float
         Search radius ``R_ao``.
     directions : int
@@ -56,7 +59,6 @@ def horizon_ao(
     """
     if radius_px <= 0.0:
         raise ValueError(f"radius_px: expected a positive radius, got {radius_px!r}")
-    own = solids[receiver]
     support = own.heights.support
     out = np.ones(support.shape)
     rows, cols = np.nonzero(support)
@@ -74,7 +76,7 @@ def horizon_ao(
         bands_lo, bands_hi = [], []
         for j in range(1, samples + 1):
             r = radius_px * j / samples
-            for solid in solids:
+            for solid in (s for s in solids if s is not None):
                 inside, bottom, top = solid.solid_at(x + r * ex, y + r * ey)
                 lo, hi = (rise / np.sqrt(r * r + rise * rise) for rise in (bottom - z, top - z))
                 bands_lo.append(np.where(inside, lo, 2.0))

@@ -100,6 +100,9 @@ def ambient_occlusion(
     shape = (document.canvas.height, document.canvas.width)
     radius = settings.ao_radius * document.canvas.width
     solids = [p.solid(h) for p, h in zip(layers, primary, strict=True)]
+    occluders = [
+        s if p.layer.material.casts_shadows else None for p, s in zip(layers, solids, strict=True)
+    ]
     out = []
     for index, (prepared, heights) in enumerate(zip(layers, primary, strict=True)):
         if settings.ao == "off" or not prepared.layer.material.receives_ao:
@@ -107,8 +110,8 @@ def ambient_occlusion(
         elif settings.ao == "horizon":
             out.append(
                 horizon_ao(
-                    index,
-                    solids,
+                    solids[index],
+                    occluders,
                     radius_px=radius,
                     directions=settings.ao_directions,
                     strength=settings.ao_strength,

@@ -52,7 +52,7 @@ def billboard_document(
         id="billboard",
         canvas=Canvas(width=size, height=size),
         lights=lights,
-        render=RenderSettings(ao="off", **settings),  # type: ignore[arg-type]
+        render=RenderSettings(**{"ao": "off", **settings}),  # type: ignore[arg-type]
         layers=[ground_layer(), board],
     )
     return document, images

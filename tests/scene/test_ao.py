@@ -29,21 +29,21 @@ def _solid(
 def test_horizon_ao_leaves_a_lone_dome_and_open_ground_unoccluded() -> None:
     """A convex dome does not occlude itself; flat ground far from everything sees the whole sky."""
     dome = _solid(dome_shape(64, 64, 24.0), 64)
-    ao = horizon_ao(0, [dome], radius_px=6.0)
+    ao = horizon_ao(dome, [dome], radius_px=6.0)
     x, y = np.meshgrid(np.arange(64) + 0.5, np.arange(64) + 0.5)
     inner = np.hypot(x - 32.0, y - 32.0) < 22.0
     # what is left is the ~0.05 px ray-to-ray noise of F0 from the anti-aliased rim
     assert ao[inner].min() > 0.95 and np.median(ao[inner]) == 1.0
     assert ao[dome.heights.domain].min() > 0.85
     ground = _solid(constant_shape(64, 64, (0.0, 0.0), thickness=0.0), 64)
-    assert horizon_ao(0, [ground], radius_px=6.0).min() == 1.0
+    assert horizon_ao(ground, [ground], radius_px=6.0).min() == 1.0
 
 
 def test_horizon_ao_darkens_the_ground_around_a_dome() -> None:
     """Ground right next to a dome is occluded; farther than R_ao it is not."""
     ground = _solid(constant_shape(64, 64, (0.0, 0.0), thickness=0.0), 64)
     dome = _solid(dome_shape(40, 40, 16.0), 64, placement=Placement(x=12.0, y=12.0))
-    ao = horizon_ao(0, [ground, dome], radius_px=6.0)
+    ao = horizon_ao(ground, [ground, dome], radius_px=6.0)
     assert ao[32, 49] < 0.9  # 1.5 px outside the rim (x = 48)
     assert ao[32, 51] < 0.95
     assert ao[32, 60] == 1.0  # 12 px outside: beyond R_ao
@@ -58,8 +58,8 @@ def test_horizon_ao_of_a_raised_layer_is_weaker_than_of_a_pillar() -> None:
     standing = _solid(pillar_image, 64, z=20.0, placement=Placement(x=12.0, y=12.0))
     assert standing.heights.f1.min() == pytest.approx(-20.0)  # 0.5·1·40: down to the ground
     near = (32, 54)  # 2 px right of the boards' edge (x = 52)
-    a_floating = horizon_ao(0, [ground, floating], radius_px=6.0)[near]
-    a_pillar = horizon_ao(0, [ground, standing], radius_px=6.0)[near]
+    a_floating = horizon_ao(ground, [ground, floating], radius_px=6.0)[near]
+    a_pillar = horizon_ao(ground, [ground, standing], radius_px=6.0)[near]
     assert a_pillar < a_floating < 1.0
 
 
@@ -80,4 +80,20 @@ def test_ao_rejects_a_non_positive_radius() -> None:
     """R_ao must be positive."""
     ground = _solid(constant_shape(8, 8, (0.0, 0.0)), 8)
     with pytest.raises(ValueError, match="radius_px"):
-        horizon_ao(0, [ground], radius_px=0.0)
+        horizon_ao(ground, [ground], radius_px=0.0)
+
+
+def test_layers_that_cast_no_shadow_occlude_no_ambient_light() -> None:
+    """Clear glass (casts_shadows = False) above the ground leaves the ground's AO at 1."""
+    from server.scene.render import render_document
+    from tests.scene.scenes import billboard_document
+
+    document, images = billboard_document(64, [OVERHEAD], z=3.0, thickness=0.3, ao="horizon")
+    casting = render_document(document, images).ao[0]
+    board = document.layers[1]
+    clear = board.model_copy(
+        update={"material": board.material.model_copy(update={"casts_shadows": False})}
+    )
+    document = document.model_copy(update={"layers": [document.layers[0], clear]})
+    assert casting.min() < 0.9
+    assert render_document(document, images).ao[0].min() == 1.0

@@ -217,3 +217,38 @@ def test_translucency_blurs_what_the_glass_shows() -> None:
     clear, frosted = shown(0.0), shown(2.0)
     assert clear.max() - clear.min() > 0.99
     assert frosted.max() - frosted.min() < 0.2
+
+
+def test_snell_refraction_follows_snells_law() -> None:
+    """Glass (ior 1.5) under a normal tilted by θi shifts the background by tan(θi − θt)·thick toward −N."""
+    x = (np.arange(64) + 0.5) / 64.0
+    stripes = np.broadcast_to(np.stack([x, 1 - x, 0.5 * np.ones(64)], axis=-1), (32, 64, 3)).copy()
+    images = {
+        "flat": constant_shape(32, 64, (0.0, 0.0), thickness=0.0),
+        "stripes": stripes,
+        "glass": constant_shape(32, 64, (0.5, 0.0), thickness=0.4),
+    }
+    document = Document(
+        id="snell",
+        canvas=Canvas(width=64, height=32),
+        ambient=1.0,
+        render=RenderSettings(shadows=False, ao="off", reflection=False),
+        layers=[
+            Layer(
+                id="back",
+                channels={"shape": "flat", "albedo": "stripes"},
+                material=Material(shadow_tint=(1.0, 1.0, 1.0)),
+            ),
+            Layer(
+                id="glass",
+                channels={"shape": "glass"},
+                material=Material(opacity=0.0, refraction="snell", ior=1.5),
+            ),
+        ],
+    )
+    rgba = render_document(document, images).rgba
+    theta_i = math.asin(0.5)
+    theta_t = math.asin(math.sin(theta_i) / 1.5)
+    shift = -math.tan(theta_i - theta_t) * 12.8  # thick = 0.5·0.4·64
+    expected = np.interp(np.arange(64) + 0.5 + shift, np.arange(64) + 0.5, x)
+    assert_allclose(rgba[16, 8:56, 0], expected[8:56], atol=1e-9)

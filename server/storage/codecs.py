@@ -18,33 +18,43 @@ import tempfile
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import BinaryIO, NamedTuple
+from typing import BinaryIO
 
 import numpy as np
-import png
 from PIL import Image
 
-MAX_PIXELS = 40_000_000
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-_PNG_COMPRESSION = 6
-# Colour type -> (samples per pixel, allowed bit depths), PNG spec §11.2.2.
-_PNG_COLOR_TYPES = {
-    0: (1, (1, 2, 4, 8, 16)),
-    2: (3, (8, 16)),
-    3: (1, (1, 2, 4, 8)),
-    4: (2, (8, 16)),
-    6: (4, (8, 16)),
-}
-# Adam7 passes as (first col, first row, col step, row step), PNG spec §8.2.
-_ADAM7 = (
-    (0, 0, 8, 8),
-    (4, 0, 8, 8),
-    (0, 4, 4, 8),
-    (2, 0, 4, 4),
-    (0, 2, 2, 4),
-    (1, 0, 2, 2),
-    (0, 1, 1, 2),
+from server.storage._png import (
+    PNG_COMPRESSION,
+    PNG_SIGNATURE,
+    check_png_body,
+    decode_png16,
+    encode_png16,
+    read_png_header,
 )
+from server.storage.errors import (
+    ImageDecodeError,
+    ImageEncodeError,
+    ImageTooLargeError,
+    UnsupportedFormatError,
+)
+
+__all__ = [
+    "MAX_PIXELS",
+    "PNG_SIGNATURE",
+    "ImageDecodeError",
+    "ImageEncodeError",
+    "ImageTooLargeError",
+    "UnsupportedFormatError",
+    "atomic_output",
+    "decode_image",
+    "decode_png",
+    "encode_png",
+    "read_image_file",
+    "sniff_format",
+    "write_png_file",
+]
+
+MAX_PIXELS = 40_000_000
 # Signatures recognised only to name them in the error message.
 _OTHER_SIGNATURES = (
     (b"GIF87a", "GIF"),
@@ -74,34 +84,6 @@ _PILLOW_MODES = {
     "RGBa": "RGBA",
 }
 _PILLOW_FAILURES = (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error)
-
-
-class ImageDecodeError(ValueError):
-    """Bytes that cannot be decoded into an image (not an image, truncated, corrupt)."""
-
-
-class ImageTooLargeError(ImageDecodeError):
-    """An image whose header declares more pixels than allowed."""
-
-
-class UnsupportedFormatError(ImageDecodeError):
-    """Bytes whose signature is not PNG, JPEG or WebP."""
-
-
-class ImageEncodeError(ValueError):
-    """An array that cannot be written as PNG; ``argument`` names the offending parameter."""
-
-    def __init__(self, argument: str, message: str) -> None:
-        super().__init__(f"{argument}: {message}")
-        self.argument = argument
-
-
-class _PngHeader(NamedTuple):
-    width: int
-    height: int
-    bit_depth: int
-    color_type: int
-    interlaced: bool
 
 
 def decode_image(data: bytes, *, max_pixels: int = MAX_PIXELS) -> np.ndarray:
@@ -191,11 +173,11 @@ def decode_png(data: bytes, *, max_pixels: int = MAX_PIXELS) -> np.ndarray:
         If ``max_pixels`` is not a positive integer.
     """
     _check_max_pixels(max_pixels)
-    header = _read_png_header(data)
+    header = read_png_header(data)
     _check_pixels(header.width, header.height, max_pixels)
-    _check_png_body(data, header)
+    check_png_body(data, header)
     if header.bit_depth == 16:
-        return _decode_png16(data, header)
+        return decode_png16(data, header)
     return _decode_with_pillow(data, "PNG", max_pixels)
 
 
@@ -221,9 +203,9 @@ def encode_png(array: np.ndarray) -> bytes:
     """
     pixels = _check_encodable(array)
     if pixels.dtype.itemsize == 2:
-        return _encode_png16(pixels)
+        return encode_png16(pixels)
     buffer = io.BytesIO()
-    Image.fromarray(pixels).save(buffer, format="PNG", compress_level=_PNG_COMPRESSION)
+    Image.fromarray(pixels).save(buffer, format="PNG", compress_level=PNG_COMPRESSION)
     return buffer.getvalue()
 
 
@@ -306,99 +288,6 @@ def _check_pixels(width: int, height: int, max_pixels: int) -> None:
         )
 
 
-def _png_chunks(data: bytes) -> Iterator[tuple[bytes, bytes]]:
-    """Yield ``(type, body)`` for each chunk up to IEND, refusing truncation and bad CRCs."""
-    view = memoryview(data)
-    position = len(PNG_SIGNATURE)
-    while True:
-        if position + 12 > len(data):
-            raise ImageDecodeError("PNG is truncated (it ends before its IEND chunk)")
-        length, kind = struct.unpack_from(">I4s", data, position)
-        body_end = position + 8 + length
-        if body_end + 4 > len(data):
-            raise ImageDecodeError(f"PNG is truncated inside its {kind!r} chunk")
-        (crc,) = struct.unpack_from(">I", data, body_end)
-        if zlib.crc32(view[position + 4 : body_end]) != crc:
-            raise ImageDecodeError(f"PNG chunk {kind!r} is corrupt (CRC mismatch)")
-        yield kind, data[position + 8 : body_end]
-        if kind == b"IEND":
-            return
-        position = body_end + 4
-
-
-def _read_png_header(data: bytes) -> _PngHeader:
-    if not bytes(data[:8]).startswith(PNG_SIGNATURE):
-        raise ImageDecodeError("data is not a PNG (missing PNG signature)")
-    kind, body = next(_png_chunks(data))
-    if kind != b"IHDR" or len(body) != 13:
-        raise ImageDecodeError("PNG does not start with a 13-byte IHDR chunk")
-    width, height, depth, color, compression, filtering, interlace = struct.unpack(">IIBBBBB", body)
-    if not (0 < width < 2**31 and 0 < height < 2**31):
-        raise ImageDecodeError(f"PNG declares an invalid size {width}x{height}")
-    if color not in _PNG_COLOR_TYPES or depth not in _PNG_COLOR_TYPES[color][1]:
-        raise ImageDecodeError(f"PNG declares bit depth {depth} with colour type {color}")
-    if compression != 0 or filtering != 0 or interlace not in (0, 1):
-        raise ImageDecodeError("PNG declares an unknown compression, filter or interlace method")
-    return _PngHeader(width, height, depth, color, interlace == 1)
-
-
-def _png_raw_size(header: _PngHeader) -> int:
-    """Bytes of filtered scanlines the header implies (one filter byte per row)."""
-    samples = _PNG_COLOR_TYPES[header.color_type][0]
-    passes = _ADAM7 if header.interlaced else ((0, 0, 1, 1),)
-    total = 0
-    for col0, row0, col_step, row_step in passes:
-        cols = max(0, -(-(header.width - col0) // col_step))
-        rows = max(0, -(-(header.height - row0) // row_step))
-        if cols and rows:
-            total += rows * (1 + -(-(cols * samples * header.bit_depth) // 8))
-    return total
-
-
-def _check_png_body(data: bytes, header: _PngHeader) -> None:
-    """Refuse a PNG whose chunks are truncated or corrupt, or whose IDAT inflates too far.
-
-    pypng would inflate a whole IDAT chunk at once, so a tiny image with a huge
-    IDAT stream would be a decompression bomb; the inflation here is bounded.
-    """
-    limit = _png_raw_size(header)
-    stream = b"".join(body for kind, body in _png_chunks(data) if kind == b"IDAT")
-    if not stream:
-        raise ImageDecodeError("PNG has no image data (no IDAT chunk)")
-    inflater = zlib.decompressobj()
-    total = 0
-    try:
-        while stream and total <= limit:
-            total += len(inflater.decompress(stream, 1 << 20))
-            stream = inflater.unconsumed_tail
-        total += len(inflater.flush())
-    except zlib.error as exc:
-        raise ImageDecodeError(f"PNG image data is corrupt: {exc}") from exc
-    if total > limit:
-        raise ImageDecodeError("PNG image data inflates to more than its header declares")
-
-
-def _decode_png16(data: bytes, header: _PngHeader) -> np.ndarray:
-    try:
-        width, height, rows, info = png.Reader(bytes=bytes(data)).read()
-        flat = [np.asarray(row, dtype=np.uint16) for row in rows]
-    except (png.Error, zlib.error, ValueError, EOFError, struct.error) as exc:
-        raise ImageDecodeError(f"cannot decode 16-bit PNG: {exc}") from exc
-    if len(flat) != height:
-        raise ImageDecodeError(f"PNG holds {len(flat)} rows, its header declares {height}")
-    pixels = np.stack(flat).reshape(height, width, info["planes"])
-    transparent = info.get("transparent")
-    if transparent is not None:
-        opaque = np.any(pixels != np.asarray(transparent, dtype=np.uint16), axis=-1)
-        alpha = np.where(opaque, np.uint16(65535), np.uint16(0))
-        pixels = np.concatenate([pixels, alpha[..., np.newaxis]], axis=-1)
-    if pixels.shape[-1] == 2:
-        pixels = pixels[..., [0, 0, 0, 1]]
-    if pixels.shape[-1] == 1:
-        return pixels[..., 0].copy()
-    return np.ascontiguousarray(pixels)
-
-
 def _decode_with_pillow(data: bytes, kind: str, max_pixels: int) -> np.ndarray:
     try:
         with Image.open(io.BytesIO(data), formats=[kind]) as image:
@@ -441,20 +330,3 @@ def _check_encodable(array: np.ndarray) -> np.ndarray:
     if array.shape[0] < 1 or array.shape[1] < 1 or max(array.shape[:2]) >= 2**31:
         raise ImageEncodeError("array", f"must have 1 to 2**31-1 rows and cols, got {array.shape}")
     return np.ascontiguousarray(array, dtype=array.dtype.newbyteorder("="))
-
-
-def _encode_png16(pixels: np.ndarray) -> bytes:
-    rows, cols = pixels.shape[:2]
-    channels = 1 if pixels.ndim == 2 else pixels.shape[2]
-    writer = png.Writer(
-        width=cols,
-        height=rows,
-        greyscale=channels == 1,
-        alpha=channels == 4,
-        bitdepth=16,
-        compression=_PNG_COMPRESSION,
-    )
-    big_endian = pixels.astype(">u2").reshape(rows, cols * channels)
-    buffer = io.BytesIO()
-    writer.write_packed(buffer, (row.tobytes() for row in big_endian))
-    return buffer.getvalue()

@@ -1,0 +1,1 @@
+"""mock3d: documents that look 3D and relight, built from 2D shape maps."""

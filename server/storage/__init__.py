@@ -1,0 +1,1 @@
+"""Persistence and codecs: the only place image bytes are decoded or encoded."""

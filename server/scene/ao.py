@@ -28,14 +28,16 @@ def horizon_ao(
     """Horizon AO of one layer, on the canvas grid, against every layer's solid.
 
     Along each of ``K`` directions, samples at distances ``r_j ≤ R_ao`` see each solid
-    ``[bottom, top]`` as a band of elevations; the occlusion of the direction is the
-    measure, in ``sin(elevation)``, of the union of those bands above the surface's own
-    tangent (its slope along the direction, by central differences of its heights over
-    1 px: for a non-conservative field the solid's slope across the rays is not the
-    field's, so the field cannot give the tangent). For solids that reach down past the
-    receiver (a height field) this is the classic ``sin(horizon) − sin(tangent)``; a
-    raised layer occludes only the band it spans, so light still comes from under it,
-    as in the two-sided shadow test.
+    ``[bottom, top]`` as a band of elevations. One layer's bands along a direction merge
+    into one band (from its lowest to its highest sample: at most one band per layer, so
+    a GPU can sort them). The occlusion of the direction is the measure, in
+    ``sin(elevation)``, of the union of the layers' bands above the surface's own
+    tangent. The tangent is the slope of the receiver's own heights along the direction
+    (central differences over 1 px): for a non-conservative field the solid's slope
+    across the rays is not the field's. For solids that reach down past the receiver (a
+    height field) this is the classic ``sin(horizon) − sin(tangent)``; a raised layer
+    occludes only the band it spans, so light still comes from under it, as in the
+    two-sided shadow test.
 
     Parameters
     ----------
@@ -74,14 +76,19 @@ def horizon_ao(
         tangent = _slope(own, x, y, z, ex, ey)
         floor = tangent / np.sqrt(1.0 + tangent**2)
         bands_lo, bands_hi = [], []
-        for j in range(1, samples + 1):
-            r = radius_px * j / samples
-            for solid in (s for s in solids if s is not None):
+        for solid in (s for s in solids if s is not None):
+            lo_k, hi_k = np.full(x.shape, 2.0), np.full(x.shape, -2.0)
+            for j in range(1, samples + 1):
+                r = radius_px * j / samples
                 inside, bottom, top = solid.solid_at(x + r * ex, y + r * ey)
                 lo, hi = (rise / np.sqrt(r * r + rise * rise) for rise in (bottom - z, top - z))
-                bands_lo.append(np.where(inside, lo, 2.0))
-                bands_hi.append(np.where(inside, hi, 2.0))
-        occlusion += _union_above(np.stack(bands_lo, 1), np.stack(bands_hi, 1), floor)
+                lo_k = np.where(inside, np.minimum(lo_k, lo), lo_k)
+                hi_k = np.where(inside, np.maximum(hi_k, hi), hi_k)
+            seen = hi_k > -2.0
+            bands_lo.append(np.where(seen, lo_k, 2.0))
+            bands_hi.append(np.where(seen, hi_k, 2.0))
+        if bands_lo:
+            occlusion += _union_above(np.stack(bands_lo, 1), np.stack(bands_hi, 1), floor)
     out[support] = np.clip(1.0 - strength * occlusion / directions, 0.0, 1.0)
     return out
 

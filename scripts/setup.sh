@@ -10,6 +10,8 @@ if ! "$python" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev
     exit 1
 fi
 
+scripts/system-deps.sh
+
 if [ ! -x .venv/bin/python ]; then
     if ! "$python" -m venv .venv 2>/dev/null; then
         # Debian splits venv out of the interpreter; install it when we can (root + apt).

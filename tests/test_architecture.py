@@ -10,6 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = sorted((ROOT / "server" / "scene").rglob("*.py"))
+PURE_RENDER = [ROOT / "server" / "render" / "glsl.py"]
 ALLOWED_THIRD_PARTY = {"numpy", "pydantic"}
 FORBIDDEN_STDLIB = {
     "os",
@@ -86,3 +87,28 @@ def test_architecture_check_catches_a_forbidden_import(tmp_path: Path) -> None:
     probe = tmp_path / "probe.py"
     probe.write_text("import PIL.Image\nfrom fastapi import FastAPI\nimport numpy\n")
     assert _imports(probe) == {"PIL", "fastapi", "numpy"}
+
+
+def test_shader_assembler_is_pure_string_work() -> None:
+    """render/glsl.py imports only the standard library (no moderngl, no file I/O)."""
+    for path in PURE_RENDER:
+        names = _imports(path) - {"server"}
+        assert names <= set(sys.stdlib_module_names) - FORBIDDEN_STDLIB, (
+            f"{path.name} imports {sorted(names)}"
+        )
+
+
+def test_only_api_would_import_fastapi() -> None:
+    """No package outside server/api imports FastAPI or Starlette."""
+    for path in sorted((ROOT / "server").rglob("*.py")):
+        if "api" in path.relative_to(ROOT / "server").parts:
+            continue
+        assert not _imports(path) & {"fastapi", "starlette"}, path
+
+
+def test_moderngl_context_is_created_in_one_place() -> None:
+    """create_standalone_context appears only in server/render/context.py."""
+    for path in sorted((ROOT / "server").rglob("*.py")):
+        if path.name == "context.py":
+            continue
+        assert "create_standalone_context" not in path.read_text(encoding="utf-8"), path

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# System packages for headless GL tests: Mesa EGL + llvmpipe, and glslangValidator.
+# As root with apt-get, install what is missing; otherwise say what is missing.
+# Idempotent: when everything is installed it only runs dpkg -s.
+set -euo pipefail
+
+packages=(libegl1 libgl1 libgl1-mesa-dri glslang-tools)
+
+if ! command -v dpkg >/dev/null; then
+    echo "system-deps: no dpkg here; GL tests need: ${packages[*]} (or your system's equivalents)" >&2
+    exit 0
+fi
+
+missing=()
+for package in "${packages[@]}"; do
+    dpkg -s "$package" >/dev/null 2>&1 || missing+=("$package")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "system-deps: installing ${missing[*]}" >&2
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+else
+    echo "system-deps: missing ${missing[*]}; GL and glslang tests will skip." >&2
+    echo "system-deps: install with: sudo apt-get install ${missing[*]}" >&2
+fi

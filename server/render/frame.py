@@ -1,0 +1,320 @@
+"""One frame of the GLSL pipeline on a moderngl context (DESIGN.md §8).
+
+The passes mirror the numpy reference pass by pass, each into a float32 atlas whose
+texel rows are scene rows (row 0 = top, no flips anywhere until the present pass):
+
+* ``prepare``  (L·W × H): field, coverage alpha, base depth of each layer;
+* ``heights``  (L·W × NL·H): ``(F0, F1, alpha, domain)`` of layer ``l`` for light ``i``;
+* ``visibility`` (L·W × H): visibility of lights 0–3 in the channels;
+* ``ao``       (L·W × H);
+* ``paint``    (3 × L·W × H): ``(FI, opacity)``, ``(EI(R), f)``, ``(T(p), LOD, coverage)``;
+* ``compose``  (W × H, ping-pong): L back-to-front steps over the background.
+
+This module runs on the renderer's worker thread only (it owns no thread itself).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import moderngl
+import numpy as np
+
+from server.render.context import compile_program
+from server.render.passes import (
+    ao_pass,
+    compose_pass,
+    heights_pass,
+    paint_pass,
+    prepare_pass,
+    read_texels,
+    split_atlas,
+    visibility_pass,
+)
+from server.render.readback import read_rgba
+from server.render.uniforms import LayerInputs, layer_inputs, set_uniforms
+from server.scene.compose import background_plane, environment_pyramid, unpremultiply
+from server.scene.lights import OVERHEAD
+from server.scene.model import Document, Light
+
+MAX_LAYERS = 8
+MAX_LIGHTS = 4
+MAX_RAYS = 32
+PROGRAMS = (
+    "present",
+    "place",
+    "downsample",
+    "prepare",
+    "heights",
+    "visibility",
+    "ao",
+    "paint",
+    "compose",
+)
+
+
+class GPULimitError(ValueError):
+    """A document needs more than the GPU path supports (layers, lights, rays, size)."""
+
+
+@dataclass(frozen=True)
+class FramePasses:
+    """Intermediate passes read back as numpy arrays (scene rows, row 0 = top)."""
+
+    prepared: np.ndarray  # (L, H, W, 4): field.x, field.y, alpha, base
+    heights: np.ndarray  # (NL, L, H, W, 4): F0, F1, alpha, domain
+    visibility: np.ndarray  # (L, H, W, 4): lights 0..3
+    ao: np.ndarray  # (L, H, W)
+    paint: np.ndarray  # (3, L, H, W, 4)
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    rgba: np.ndarray
+    passes: FramePasses | None
+    timings_s: dict[str, float]
+
+
+def check_limits(document: Document, lights: Sequence[Light], max_texture: int) -> None:
+    """Refuse what the GPU path cannot do, naming the limit."""
+    layers = [layer for layer in document.layers if layer.visible]
+    if len(layers) > MAX_LAYERS:
+        raise GPULimitError(
+            f"layers: the GPU path renders at most {MAX_LAYERS} visible layers, got {len(layers)}"
+        )
+    if len(lights) > MAX_LIGHTS:
+        raise GPULimitError(
+            f"lights: the GPU path renders at most {MAX_LIGHTS} lights, got {len(lights)}"
+        )
+    if document.render.soft_shadows and document.render.soft_shadow_rays > MAX_RAYS:
+        raise GPULimitError(
+            f"render.soft_shadow_rays: the GPU path traces at most {MAX_RAYS} rays, "
+            f"got {document.render.soft_shadow_rays}"
+        )
+    width, height = document.canvas.width, document.canvas.height
+    atlas = (max(1, len(layers)) * width, max(1, len(lights)) * height)
+    if max(atlas) > max_texture:
+        raise GPULimitError(
+            f"canvas: {width}×{height} with {len(layers)} layers and {len(lights)} lights needs "
+            f"{atlas[0]}×{atlas[1]} textures; this GPU allows {max_texture}"
+        )
+
+
+class Frame:
+    """Programs and an empty vertex array on one context; renders documents."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        self.programs = {name: compile_program(ctx, name) for name in PROGRAMS}
+        self.vaos = {name: ctx.vertex_array(program, []) for name, program in self.programs.items()}
+        self.max_texture = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+
+    def target(
+        self, width: int, height: int, attachments: int = 1
+    ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
+        """Float32 RGBA textures (nearest) and a framebuffer drawing into them."""
+        textures = [self.ctx.texture((width, height), 4, dtype="f4") for _ in range(attachments)]
+        for texture in textures:
+            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        return textures, self.ctx.framebuffer(color_attachments=textures)
+
+    def upload(self, array: np.ndarray) -> moderngl.Texture:
+        """A float32 RGBA texture of ``array`` (rows, cols, 4): texel row i = array row i."""
+        rows, cols = array.shape[:2]
+        data = np.ascontiguousarray(array, dtype=np.float32).tobytes()
+        texture = self.ctx.texture((cols, rows), 4, data=data, dtype="f4")
+        texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        return texture
+
+    def draw(
+        self,
+        name: str,
+        fbo: moderngl.Framebuffer,
+        rect: tuple[int, int, int, int],
+        uniforms: Mapping[str, Any],
+        textures: Mapping[str, moderngl.Texture],
+    ) -> None:
+        """One full-screen triangle of program ``name`` into ``rect`` of ``fbo``."""
+        program = self.programs[name]
+        for unit, (sampler, texture) in enumerate(textures.items()):
+            texture.use(location=unit)
+            set_uniforms(program, {sampler: unit})
+        set_uniforms(program, uniforms)
+        fbo.viewport = rect
+        fbo.use()
+        self.vaos[name].render(moderngl.TRIANGLES, vertices=3)
+
+    def mip_atlas(self, source: moderngl.Texture) -> tuple[moderngl.Texture, int]:
+        """A mip atlas of ``source`` (lib/mips.glsl layout) and its level count."""
+        width, height = source.size
+        levels = [source]
+        made = []
+        while max(levels[-1].size) > 1:
+            w, h = levels[-1].size
+            textures, fbo = self.target(max((w + 1) // 2, 1), max((h + 1) // 2, 1))
+            self.draw("downsample", fbo, (0, 0, *textures[0].size), {}, {"u_source": levels[-1]})
+            fbo.release()
+            levels.append(textures[0])
+            made.append(textures[0])
+        atlas_w = width + (levels[1].size[0] if len(levels) > 1 else 0)
+        textures, fbo = self.target(atlas_w, height)
+        y = 0
+        for index, level in enumerate(levels):
+            x, y0 = (0, 0) if index == 0 else (width, y)
+            self.draw(
+                "place", fbo, (x, y0, *level.size), {"u_offset": (x, y0)}, {"u_source": level}
+            )
+            if index > 0:
+                y += level.size[1]
+        fbo.release()
+        for texture in made:
+            texture.release()
+        return textures[0], len(levels)
+
+    def mip_atlas_of(self, pyramid: list[np.ndarray]) -> tuple[moderngl.Texture, int]:
+        """Pack a numpy mip chain (RGB, from scene.sampling.mip_pyramid) into a mip atlas."""
+        height, width = pyramid[0].shape[:2]
+        atlas_w = width + (pyramid[1].shape[1] if len(pyramid) > 1 else 0)
+        atlas = np.zeros((height, atlas_w, 4), dtype=np.float32)
+        y = 0
+        for index, level in enumerate(pyramid):
+            rows, cols = level.shape[:2]
+            x, y0 = (0, 0) if index == 0 else (width, y)
+            atlas[y0 : y0 + rows, x : x + cols, :3] = level
+            atlas[y0 : y0 + rows, x : x + cols, 3] = 1.0
+            if index > 0:
+                y += rows
+        return self.upload(atlas), len(pyramid)
+
+    def render(
+        self,
+        document: Document,
+        images: Mapping[str, np.ndarray],
+        lights: Sequence[Light] | None = None,
+        *,
+        passes: bool = False,
+    ) -> FrameResult:
+        """Render ``document``; with ``passes`` also read every intermediate pass back."""
+        lamps = list(document.lights if lights is None else lights)
+        check_limits(document, lamps, self.max_texture)
+        width, height = document.canvas.width, document.canvas.height
+        layers = [
+            layer_inputs(layer, images, width, height) for layer in document.layers if layer.visible
+        ]
+        ray_lights = lamps or [OVERHEAD]
+        count = max(1, len(layers))
+        owned: list[Any] = []
+
+        def atlas(
+            rows: int = 1, attachments: int = 1
+        ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
+            textures, fbo = self.target(count * width, rows * height, attachments)
+            fbo.clear(0.0, 0.0, 0.0, 0.0)
+            owned.extend([*textures, fbo])
+            return textures, fbo
+
+        try:
+            return self._passes(document, images, layers, lamps, ray_lights, atlas, owned, passes)
+        finally:
+            for obj in owned:
+                obj.release()
+
+    def _passes(
+        self,
+        document: Document,
+        images: Mapping[str, np.ndarray],
+        layers: list[LayerInputs],
+        lamps: list[Light],
+        ray_lights: list[Light],
+        atlas: Callable[..., tuple[list[moderngl.Texture], moderngl.Framebuffer]],
+        owned: list[Any],
+        passes: bool,
+    ) -> FrameResult:
+        width, height = document.canvas.width, document.canvas.height
+        clock = _Clock(self.ctx)
+        uploads = [{k: self.upload(v) for k, v in i.images.items()} for i in layers]
+        owned.extend(t for u in uploads for t in u.values())
+        prepared, prepared_fbo = atlas()
+        heights, heights_fbo = atlas(rows=len(ray_lights))
+        vis, vis_fbo = atlas()
+        ao, ao_fbo = atlas()
+        paint, paint_fbo = atlas(attachments=3)
+        prepare_pass(self, layers, uploads, prepared_fbo, width, height)
+        heights_pass(self, document, layers, uploads, ray_lights, heights_fbo, width, height)
+        clock.lap("heights")
+        visibility_pass(self, document, layers, lamps, heights[0], vis_fbo, width, height)
+        clock.lap("visibility")
+        ao_pass(self, document, layers, heights[0], prepared[0], ao_fbo, width, height)
+        clock.lap("ao")
+        pyramid = environment_pyramid(document, images)
+        env, env_levels = self.mip_atlas_of(pyramid)
+        owned.append(env)
+        atlases = {
+            "u_prepared": prepared[0],
+            "u_heights": heights[0],
+            "u_vis": vis[0],
+            "u_ao": ao[0],
+        }
+        paint_pass(
+            self,
+            document,
+            layers,
+            uploads,
+            lamps,
+            atlases,
+            (env, env_levels, (pyramid[0].shape[1], pyramid[0].shape[0])),
+            paint_fbo,
+            width,
+            height,
+        )
+        composed = {
+            "u_prepared": prepared[0],
+            "u_heights": heights[0],
+            "u_paint_color": paint[0],
+            "u_paint_reflect": paint[1],
+            "u_paint_refract": paint[2],
+        }
+        background = background_plane(document, images)
+        final, made = compose_pass(self, document, layers, background, composed, width, height)
+        owned.extend(made)
+        out, out_fbo = self.target(width, height)
+        owned.extend([*out, out_fbo])
+        self.draw("present", out_fbo, (0, 0, width, height), {}, {"u_source": final})
+        rgba = unpremultiply(read_rgba(out_fbo).astype(np.float64))
+        clock.lap("shading+composite")
+        frame_passes = None
+        if passes:
+            count = max(1, len(layers))
+            frame_passes = FramePasses(
+                prepared=split_atlas(read_texels(prepared_fbo), count, 1, width, height)[0],
+                heights=split_atlas(
+                    read_texels(heights_fbo), count, len(ray_lights), width, height
+                ),
+                visibility=split_atlas(read_texels(vis_fbo), count, 1, width, height)[0],
+                ao=split_atlas(read_texels(ao_fbo), count, 1, width, height)[0][..., 0],
+                paint=np.stack(
+                    [
+                        split_atlas(read_texels(paint_fbo, k), count, 1, width, height)[0]
+                        for k in range(3)
+                    ]
+                ),
+            )
+        return FrameResult(rgba=rgba, passes=frame_passes, timings_s=clock.laps)
+
+
+class _Clock:
+    """Wall time of each pass (the GL queue is drained first, so a lap is the pass's)."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        self.laps: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        self.ctx.finish()
+        now = time.perf_counter()
+        self.laps[name] = now - self._last
+        self._last = now

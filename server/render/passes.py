@@ -1,0 +1,315 @@
+"""The passes of a GL frame, one function each (see ``frame.py`` for the atlases)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import moderngl
+import numpy as np
+
+from server.render.uniforms import LayerInputs, padded
+from server.scene.lights import default_direction
+from server.scene.model import DirectionalLight, Document, Light, PointLight
+from server.scene.shading import fresnel_knots
+
+if TYPE_CHECKING:
+    from server.render.frame import Frame
+
+MAX_LAYERS = 8
+MAX_LIGHTS = 4
+
+
+def _light_vec(light: Light) -> tuple[int, tuple[float, float, float]]:
+    if isinstance(light, DirectionalLight):
+        return 1, light.direction
+    return 0, light.position
+
+
+def layer_arrays(layers: Sequence[LayerInputs], width: int, height: int) -> dict[str, Any]:
+    """The per-layer uniform arrays of lib/solids.glsl."""
+    return {
+        "u_canvas": (width, height),
+        "u_layer_count": len(layers),
+        "u_layer_z": padded([i.uniforms["u_z"] for i in layers], MAX_LAYERS, 0.0),
+        "u_layer_tilt": padded([i.uniforms["u_tilt"] for i in layers], MAX_LAYERS, (0.0, 0.0)),
+        "u_layer_centre": padded([i.uniforms["u_centre"] for i in layers], MAX_LAYERS, (0.0, 0.0)),
+        "u_layer_casts": padded(
+            [1.0 if i.layer.material.casts_shadows else 0.0 for i in layers], MAX_LAYERS, 0.0
+        ),
+    }
+
+
+def light_arrays(document: Document, lights: Sequence[Light]) -> dict[str, Any]:
+    """The per-light uniform arrays of visibility.frag and paint.frag."""
+    settings = document.render
+    kinds, vectors, radii, rays, colors, decays = [], [], [], [], [], []
+    for light in lights:
+        kind, vector = _light_vec(light)
+        kinds.append(kind)
+        vectors.append(tuple(float(v) for v in vector))
+        if isinstance(light, PointLight):
+            radius = light.radius_px
+            radii.append(radius)
+            decays.append(light.decay)
+        else:
+            radius = light.angular_radius_deg
+            radii.append(math.radians(radius))
+            decays.append(0.0)
+        rays.append(settings.soft_shadow_rays if settings.soft_shadows and radius > 0.0 else 1)
+        colors.append(tuple(light.intensity * c for c in light.color))
+    return {
+        "u_light_count": len(lights),
+        "u_light_kinds": padded(kinds, MAX_LIGHTS, 0),
+        "u_lights": padded(vectors, MAX_LIGHTS, (0.0, 0.0, 1.0)),
+        "u_light_radii": padded(radii, MAX_LIGHTS, 0.0),
+        "u_light_rays": padded(rays, MAX_LIGHTS, 1),
+        "u_light_colors": padded(colors, MAX_LIGHTS, (0.0, 0.0, 0.0)),
+        "u_light_decays": padded(decays, MAX_LIGHTS, 0.0),
+    }
+
+
+def prepare_pass(
+    frame: Frame,
+    layers: Sequence[LayerInputs],
+    uploads: Sequence[Mapping[str, moderngl.Texture]],
+    fbo: moderngl.Framebuffer,
+    width: int,
+    height: int,
+) -> None:
+    for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
+        origin = (index * width, 0)
+        uniforms = {**inputs.uniforms, "u_origin": origin}
+        frame.draw(
+            "prepare", fbo, (*origin, width, height), uniforms, {"u_shape": textures["shape"]}
+        )
+
+
+def heights_pass(
+    frame: Frame,
+    document: Document,
+    layers: Sequence[LayerInputs],
+    uploads: Sequence[Mapping[str, moderngl.Texture]],
+    lights: Sequence[Light],
+    fbo: moderngl.Framebuffer,
+    width: int,
+    height: int,
+) -> None:
+    step = document.render.step_px
+    fallback = default_direction(document.default_ray_angle_deg)
+    for row, light in enumerate(lights):
+        kind, vector = _light_vec(light)
+        for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
+            material = inputs.layer.material
+            rows, cols = inputs.geometry.shape.shape
+            scale = float(np.sqrt(abs(np.linalg.det(inputs.geometry.to_canvas[:, :2]))))
+            origin = (index * width, row * height)
+            uniforms = {
+                **inputs.uniforms,
+                "u_origin": origin,
+                "u_light_kind": kind,
+                "u_light": tuple(float(v) for v in vector),
+                "u_default_dir": fallback,
+                "u_step": step,
+                "u_max_steps": int(math.ceil((math.hypot(rows, cols) * scale + 4.0) / step)) + 2,
+                "u_s0": material.s0,
+                "u_s1": material.s1,
+                "u_s2": material.s2,
+                "u_n": float(material.n),
+            }
+            samplers = {
+                "u_shape": textures["shape"],
+                "u_depth": textures.get("depth", textures["shape"]),
+            }
+            frame.draw("heights", fbo, (*origin, width, height), uniforms, samplers)
+
+
+def visibility_pass(
+    frame: Frame,
+    document: Document,
+    layers: Sequence[LayerInputs],
+    lights: Sequence[Light],
+    heights: moderngl.Texture,
+    fbo: moderngl.Framebuffer,
+    width: int,
+    height: int,
+) -> None:
+    common = {
+        **layer_arrays(layers, width, height),
+        **light_arrays(document, lights),
+        "u_shadow_step": document.render.shadow_step_px,
+    }
+    for index, inputs in enumerate(layers):
+        rect = (index * width, 0, width, height)
+        if not lights or not document.render.shadows or not inputs.layer.material.receives_shadows:
+            fbo.clear(1.0, 1.0, 1.0, 1.0, viewport=rect)
+            continue
+        uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
+        frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights})
+
+
+def ao_pass(
+    frame: Frame,
+    document: Document,
+    layers: Sequence[LayerInputs],
+    heights: moderngl.Texture,
+    prepared: moderngl.Texture,
+    fbo: moderngl.Framebuffer,
+    width: int,
+    height: int,
+) -> None:
+    settings = document.render
+    radius = settings.ao_radius * width
+    common = {
+        **layer_arrays(layers, width, height),
+        "u_mode": 2 if settings.ao == "divergence" else 1,
+        "u_radius": radius,
+        "u_directions": settings.ao_directions,
+        "u_samples": max(2, min(16, int(math.ceil(radius)))),
+        "u_strength": settings.ao_strength,
+    }
+    for index, inputs in enumerate(layers):
+        rect = (index * width, 0, width, height)
+        if settings.ao == "off" or not inputs.layer.material.receives_ao:
+            fbo.clear(1.0, 1.0, 1.0, 1.0, viewport=rect)
+            continue
+        uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
+        frame.draw("ao", fbo, rect, uniforms, {"u_heights": heights, "u_prepared": prepared})
+
+
+def _material_uniforms(document: Document, inputs: LayerInputs) -> dict[str, Any]:
+    material, settings = inputs.layer.material, document.render
+    if material.fresnel == "schlick":
+        f0 = ((material.ior - 1.0) / (material.ior + 1.0)) ** 2
+        xs, ys, mode = (0.0, 0.0, 0.0, 1.0), (f0, 0.0, 0.0, 0.0), 1
+    else:
+        positions, values = fresnel_knots(material)
+        xs, ys, mode = tuple(positions[::-1]), tuple(values[::-1]), 0
+    refraction = {"linear": 0, "snell": 1}[material.refraction] if settings.refraction else -1
+    reflection = {"field": 0, "plane": 1}[material.reflection] if settings.reflection else -1
+    return {
+        "u_paint_mode": inputs.paint_mode,
+        "u_color": material.color,
+        "u_shadow_tint": material.shadow_tint,
+        "u_s": material.s,
+        "u_ramp": (material.ramp_lo, material.ramp_hi),
+        "u_specular": material.specular if settings.specular else 0.0,
+        "u_shininess": material.shininess,
+        "u_opacity": material.opacity,
+        "u_material_opacity": material.material_opacity,
+        "u_refraction_mode": refraction,
+        "u_refraction_a": material.refraction_a,
+        "u_ior": material.ior,
+        "u_gap": material.refraction_gap_px,
+        "u_reflection_mode": reflection,
+        "u_env_distance": material.env_distance_px,
+        "u_env_slide": material.env_slide,
+        "u_gloss": material.gloss,
+        "u_translucency": material.translucency,
+        "u_translucency_blur": material.translucency_blur,
+        "u_fresnel_mode": mode,
+        "u_fresnel_x": tuple(float(v) for v in xs),
+        "u_fresnel_y": tuple(float(v) for v in ys),
+        "u_fresnel_bias": material.fresnel_bias,
+        "u_has_specular_image": int("specular" in inputs.images),
+        "u_has_transparency_image": int("transparency" in inputs.images),
+    }
+
+
+def paint_pass(
+    frame: Frame,
+    document: Document,
+    layers: Sequence[LayerInputs],
+    uploads: Sequence[Mapping[str, moderngl.Texture]],
+    lights: Sequence[Light],
+    atlases: Mapping[str, moderngl.Texture],
+    env: tuple[moderngl.Texture, int, tuple[int, int]],
+    fbo: moderngl.Framebuffer,
+    width: int,
+    height: int,
+) -> None:
+    from server.scene.lights import OVERHEAD, light_vectors
+
+    toward, _ = light_vectors(
+        lights[0] if lights else OVERHEAD, np.array(width / 2), np.array(height / 2), np.array(0.0)
+    )
+    common = {
+        **light_arrays(document, lights),
+        "u_canvas": (width, height),
+        "u_ambient": document.ambient,
+        "u_toward": tuple(float(v) for v in toward),
+        "u_env_size": env[2],
+        "u_env_levels": env[1],
+    }
+    for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
+        rect = (index * width, 0, width, height)
+        uniforms = {
+            **common,
+            **inputs.uniforms,
+            **_material_uniforms(document, inputs),
+            "u_origin": rect[:2],
+            "u_layer": index,
+        }
+        shape = textures["shape"]
+        samplers = {
+            **atlases,
+            "u_env": env[0],
+            "u_shape": shape,
+            "u_dark_image": textures.get("dark", shape),
+            "u_light_image": textures.get("light", textures.get("albedo", shape)),
+            "u_specular_image": textures.get("specular", shape),
+            "u_transparency_image": textures.get("transparency", shape),
+        }
+        frame.draw("paint", fbo, rect, uniforms, samplers)
+
+
+def compose_pass(
+    frame: Frame,
+    document: Document,
+    layers: Sequence[LayerInputs],
+    background: np.ndarray,
+    atlases: Mapping[str, moderngl.Texture],
+    width: int,
+    height: int,
+) -> tuple[moderngl.Texture, list[moderngl.Texture]]:
+    """Composite all layers over ``background`` (premultiplied RGBA, rows = scene rows)."""
+    mode = document.render.layer_order
+    if mode == "auto":
+        mode = "depth" if any(i.layer.has_depth for i in layers) else "list"
+    transmitting = any(i.layer.material.opacity < 1.0 or "transparency" in i.images for i in layers)
+    current = frame.upload(background)
+    made = [current]
+    for step in range(len(layers)):
+        if transmitting:
+            behind, levels = frame.mip_atlas(current)
+            made.append(behind)
+        else:
+            behind, levels = current, 1
+        textures, fbo = frame.target(width, height)
+        made.extend(textures)
+        uniforms = {
+            "u_canvas": (width, height),
+            "u_step": step,
+            "u_layer_count": len(layers),
+            "u_depth_order": int(mode == "depth"),
+            "u_behind_levels": levels,
+        }
+        samplers = {**atlases, "u_previous": current, "u_behind": behind}
+        frame.draw("compose", fbo, (0, 0, width, height), uniforms, samplers)
+        fbo.release()
+        current = textures[0]
+    return current, made
+
+
+def read_texels(fbo: moderngl.Framebuffer, attachment: int = 0) -> np.ndarray:
+    """A render target as stored: texel row i = scene row i (no flip: these are not images
+    for a screen, and their rows are already scene rows)."""
+    width, height = fbo.size
+    data = fbo.read(viewport=(0, 0, width, height), components=4, attachment=attachment, dtype="f4")
+    return np.frombuffer(data, dtype=np.float32).reshape(height, width, 4).copy()
+
+
+def split_atlas(atlas: np.ndarray, columns: int, rows: int, width: int, height: int) -> np.ndarray:
+    """(rows·H, columns·W, 4) → (rows, columns, H, W, 4)."""
+    return atlas.reshape(rows, height, columns, width, 4).transpose(0, 2, 1, 3, 4)

@@ -1,0 +1,107 @@
+"""What the shaders read of a layer: float textures and uniform values, from the model.
+
+Shape maps are uploaded raw (unit floats, no flip) and decoded in GLSL
+(``lib/shape.glsl``), so the browser, which uploads PNGs as they are, runs the same code.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import moderngl
+import numpy as np
+
+from server.scene._validate import check_image, to_unit
+from server.scene.compose import rgb_plane
+from server.scene.geometry import LayerGeometry, layer_geometry
+from server.scene.model import Layer
+
+CONVENTIONS = {"normal_gl": 0, "normal_dx": 1, "painted_lit_left": 2}
+BLUE_MODES = {"thickness": 0, "nz_signed": 1, "nz_unsigned": 2}
+PAINT_MODES = {"dark_light": 0, "albedo": 1, "color": 2}
+
+
+@dataclass(frozen=True)
+class LayerInputs:
+    """A visible layer, ready to upload: RGBA float32 images and uniform values."""
+
+    layer: Layer
+    geometry: LayerGeometry
+    images: dict[str, np.ndarray]
+    uniforms: dict[str, Any]
+    paint_mode: int
+
+
+def _rgba(rgb: np.ndarray) -> np.ndarray:
+    return np.concatenate([rgb, np.ones(rgb.shape[:2] + (1,))], axis=2).astype(np.float32)
+
+
+def _code_max(image: np.ndarray) -> float:
+    if image.dtype == np.uint8:
+        return 255.0
+    if image.dtype == np.uint16:
+        return 65535.0
+    return 0.0
+
+
+def _channel(layer: Layer, images: Mapping[str, np.ndarray], kind: str) -> np.ndarray | None:
+    key = layer.channels.get(kind)  # type: ignore[call-overload]
+    if key is None:
+        return None
+    if key not in images:
+        raise ValueError(f"layer {layer.id!r}: {kind} image {key!r} is missing")
+    return _rgba(rgb_plane(images[key], f"layer {layer.id!r} channel {kind!r}"))
+
+
+def layer_inputs(
+    layer: Layer, images: Mapping[str, np.ndarray], width: int, height: int
+) -> LayerInputs:
+    """Decode-check a layer (through the scene's own validation) and gather its inputs."""
+    geometry = layer_geometry(layer, images)  # validates the shape and depth channels
+    raw = images[layer.channels["shape"]]
+    unit = to_unit(check_image(raw, name="rgba", channels=(3, 4)))
+    if unit.shape[2] == 3:
+        unit = np.concatenate([unit, np.ones(unit.shape[:2] + (1,))], axis=2)
+    uploads = {"shape": unit.astype(np.float32)}
+    if geometry.depth is not None:
+        depth = np.zeros(geometry.depth.shape + (4,), dtype=np.float32)
+        depth[..., 0] = geometry.depth
+        uploads["depth"] = depth
+    for kind in ("dark", "light", "albedo", "specular", "transparency"):
+        channel = _channel(layer, images, kind)
+        if channel is not None:
+            uploads[kind] = channel
+    mode = 0 if "dark" in uploads else (1 if "albedo" in uploads else 2)
+    m = geometry.to_local
+    cx, cy = geometry.centre
+    uniforms = {
+        "u_code_max": _code_max(raw),
+        "u_convention": CONVENTIONS[layer.shape_import.convention],
+        "u_blue": BLUE_MODES[layer.shape_import.blue],
+        "u_to_local_x": (float(m[0, 0]), float(m[0, 1]), float(m[0, 2])),
+        "u_to_local_y": (float(m[1, 0]), float(m[1, 1]), float(m[1, 2])),
+        "u_vectors_x": (float(geometry.vectors[0, 0]), float(geometry.vectors[0, 1])),
+        "u_vectors_y": (float(geometry.vectors[1, 0]), float(geometry.vectors[1, 1])),
+        "u_size_px": float(geometry.size_px),
+        "u_has_depth": int(geometry.depth is not None),
+        "u_z": float(layer.z),
+        "u_tilt": (float(layer.tilt[0]), float(layer.tilt[1])),
+        "u_centre": (float(cx), float(cy)),
+    }
+    return LayerInputs(layer, geometry, uploads, uniforms, mode)
+
+
+def set_uniforms(program: moderngl.Program, values: Mapping[str, Any]) -> None:
+    """Set every uniform the program kept (compilers drop unused ones: those are skipped)."""
+    for name, value in values.items():
+        if name in program:
+            member = program[name]
+            assert isinstance(member, moderngl.Uniform)
+            member.value = value
+
+
+def padded(values: list[Any], length: int, fill: Any) -> list[Any]:
+    """``values`` padded with ``fill`` to a uniform array's ``length``."""
+    return list(values) + [fill] * (length - len(values))

@@ -1,0 +1,155 @@
+// Ambient occlusion of one layer (DESIGN §3; server/scene/ao.py), heights of the primary
+// light (row 0 of the heights atlas). Horizon mode: along each direction every casting
+// layer is one band of elevations (its lowest to its highest sample); the occlusion is the
+// measure in sin(elevation) of the union of the bands above the receiver's tangent.
+// Divergence mode: the ShapeMap prototype's filter on the prepared field.
+#include "lib/solids.glsl"
+
+const int MAX_DIRECTIONS = 64;
+const float PI = 3.14159265358979;
+
+uniform vec2 u_origin;
+uniform int u_receiver;
+uniform int u_mode;          // 1 horizon, 2 divergence
+uniform float u_radius;      // R_ao (px)
+uniform int u_directions;
+uniform int u_samples;
+uniform float u_strength;
+uniform sampler2D u_prepared; // atlas: (field.xy, alpha, base) per layer at (l*W, 0)
+
+out vec4 o_color;
+
+float ownSlope(vec2 p, float z, vec2 e) {
+    bool inF;
+    bool inB;
+    float bottom;
+    float topF;
+    float topB;
+    solidAt(u_receiver, 0, p + e, inF, bottom, topF);
+    solidAt(u_receiver, 0, p - e, inB, bottom, topB);
+    if (inF && inB) {
+        return 0.5 * (topF - topB);
+    }
+    if (inF) {
+        return topF - z;
+    }
+    if (inB) {
+        return z - topB;
+    }
+    return 0.0;
+}
+
+// Length of the union of intervals [lo, hi] above floorValue (empty slots: lo = hi = 2).
+float unionAbove(float lo[MAX_LAYERS], float hi[MAX_LAYERS], float floorValue) {
+    // insertion sort by lo (at most 8 bands)
+    for (int i = 1; i < MAX_LAYERS; ++i) {
+        for (int j = MAX_LAYERS - 1; j > 0; --j) {
+            if (j <= i && lo[j] < lo[j - 1]) {
+                float tl = lo[j];
+                lo[j] = lo[j - 1];
+                lo[j - 1] = tl;
+                float th = hi[j];
+                hi[j] = hi[j - 1];
+                hi[j - 1] = th;
+            }
+        }
+    }
+    float reach = floorValue;
+    float total = 0.0;
+    for (int i = 0; i < MAX_LAYERS; ++i) {
+        float top = min(hi[i], 1.0);
+        total += max(top - max(lo[i], reach), 0.0);
+        reach = max(reach, max(top, floorValue));
+    }
+    return total;
+}
+
+float horizonAo(vec2 p, float z) {
+    float occlusion = 0.0;
+    for (int k = 0; k < MAX_DIRECTIONS; ++k) {
+        if (k >= u_directions) {
+            break;
+        }
+        float theta = 2.0 * PI * (float(k) + 0.5) / float(u_directions);
+        vec2 e = vec2(cos(theta), sin(theta));
+        float tangent = ownSlope(p, z, e);
+        float floorValue = tangent / sqrt(1.0 + tangent * tangent);
+        float lo[MAX_LAYERS];
+        float hi[MAX_LAYERS];
+        for (int l = 0; l < MAX_LAYERS; ++l) {
+            lo[l] = 2.0;
+            hi[l] = 2.0;
+            if (l >= u_layer_count || u_layer_casts[l] < 0.5) {
+                continue;
+            }
+            float bandLo = 2.0;
+            float bandHi = -2.0;
+            for (int j = 1; j <= 16; ++j) {
+                if (j > u_samples) {
+                    break;
+                }
+                float r = u_radius * float(j) / float(u_samples);
+                bool inside;
+                float bottom;
+                float top;
+                solidAt(l, 0, p + r * e, inside, bottom, top);
+                if (inside) {
+                    float riseLo = bottom - z;
+                    float riseHi = top - z;
+                    bandLo = min(bandLo, riseLo / sqrt(r * r + riseLo * riseLo));
+                    bandHi = max(bandHi, riseHi / sqrt(r * r + riseHi * riseHi));
+                }
+            }
+            if (bandHi > -2.0) {
+                lo[l] = bandLo;
+                hi[l] = bandHi;
+            }
+        }
+        occlusion += unionAbove(lo, hi, floorValue);
+    }
+    return clamp(1.0 - u_strength * occlusion / float(u_directions), 0.0, 1.0);
+}
+
+// Bilinear of the 0/1 domain grid (prepared alpha >= 0.5 at pixel centres).
+float domainBilinear(Grid grid, vec2 q) {
+    ivec2 c;
+    vec2 f;
+    bilinearSetup(q, c, f);
+    float sum = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        ivec2 offset = ivec2(k & 1, k >> 1);
+        float w = (offset.x == 1 ? f.x : 1.0 - f.x) * (offset.y == 1 ? f.y : 1.0 - f.y);
+        sum += w * step(0.5, gridTexel(u_prepared, grid, c + offset).z);
+    }
+    return sum;
+}
+
+float divergenceAo(vec2 p) {
+    Grid grid = Grid(ivec2(u_receiver * u_canvas.x, 0), u_canvas);
+    vec2 centre = texelFetch(u_prepared, grid.origin + ivec2(p), 0).xy;
+    float numerator = 0.0;
+    float denominator = 0.0;
+    for (int i = 0; i < 4; ++i) {
+        for (int j = 0; j < 4; ++j) {
+            vec2 o = vec2(float(i < 2 ? i - 2 : i - 1), float(j < 2 ? j - 2 : j - 1));
+            o *= 0.5 * u_radius;   // offsets -R, -R/2, R/2, R
+            vec2 q = p + o;
+            float w = exp2(-dot(o, o) / (u_radius * u_radius)) * domainBilinear(grid, q);
+            vec2 delta = maskedField(u_prepared, grid, q, 1.0) - centre;
+            numerator += w * dot(delta, o);
+            denominator += w * dot(o, o);
+        }
+    }
+    float a = numerator / max(denominator, 1e-12);
+    return clamp(1.0 + u_strength * u_radius * min(a, 0.0), 0.0, 1.0);
+}
+
+void main() {
+    vec2 p = gl_FragCoord.xy - u_origin;
+    vec4 own = texelFetch(u_heights, heightsGrid(u_receiver, 0).origin + ivec2(p), 0);
+    float ao = 1.0;
+    if (own.z > 0.0) {
+        ao = u_mode == 2 ? divergenceAo(p) : horizonAo(p, layerBase(u_receiver, p) + own.x);
+    }
+    o_color = vec4(ao, 0.0, 0.0, 1.0);
+}

@@ -1,0 +1,34 @@
+// Every layer's solid for one light, read from the heights atlas (shadows.Blocker).
+#ifndef LIB_SOLIDS_GLSL
+#define LIB_SOLIDS_GLSL
+
+#include "lib/sampling.glsl"
+
+const int MAX_LAYERS = 8;
+
+uniform sampler2D u_heights;     // atlas: layer l, light i at (l*W, i*H), texel (F0, F1, alpha, domain)
+uniform ivec2 u_canvas;          // W, H
+uniform int u_layer_count;
+uniform float u_layer_z[MAX_LAYERS];
+uniform vec2 u_layer_tilt[MAX_LAYERS];
+uniform vec2 u_layer_centre[MAX_LAYERS];
+uniform float u_layer_casts[MAX_LAYERS];  // 1: casts shadows and occludes ambient light
+
+Grid heightsGrid(int layer, int light) {
+    return Grid(ivec2(layer * u_canvas.x, light * u_canvas.y), u_canvas);
+}
+
+float layerBase(int layer, vec2 p) {
+    return u_layer_z[layer] + dot(u_layer_tilt[layer], p - u_layer_centre[layer]);
+}
+
+// (inside, bottom, top) of a layer's solid at canvas point p, for light `light`.
+void solidAt(int layer, int light, vec2 p, out bool inside, out float bottom, out float top) {
+    vec3 s = maskedHeights(u_heights, heightsGrid(layer, light), p);
+    float base = layerBase(layer, p);
+    inside = s.z >= 0.5;
+    top = base + s.x;
+    bottom = base + s.y;
+}
+
+#endif

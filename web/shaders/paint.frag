@@ -1,0 +1,158 @@
+// Shade one layer's covered pixels (DESIGN §4; server/scene/paint.py): barycentric
+// diffuse between the dark and light paintings, Blinn-Phong specular, opacity, Fresnel,
+// the reflected environment and where refraction looks behind. Three outputs per pixel.
+#include "lib/shape.glsl"
+#include "lib/sampling.glsl"
+#include "lib/mips.glsl"
+#include "lib/shading.glsl"
+
+const int MAX_LIGHTS = 4;
+const int LIGHT_POINT = 0;
+
+uniform vec2 u_origin;
+uniform int u_layer;
+uniform ivec2 u_canvas;
+uniform sampler2D u_prepared;   // atlas (field.xy, alpha, base) at (l*W, 0)
+uniform sampler2D u_heights;    // atlas (F0, F1, alpha, domain) at (l*W, i*H)
+uniform sampler2D u_vis;        // atlas (vis of lights 0..3) at (l*W, 0)
+uniform sampler2D u_ao;         // atlas (ao) at (l*W, 0)
+
+uniform int u_light_count;
+uniform int u_light_kinds[MAX_LIGHTS];
+uniform vec3 u_lights[MAX_LIGHTS];
+uniform vec3 u_light_colors[MAX_LIGHTS];   // colour * intensity
+uniform float u_light_decays[MAX_LIGHTS];
+uniform float u_ambient;
+uniform vec3 u_toward;          // unit vector from the canvas centre toward the primary light
+
+uniform int u_paint_mode;       // 0 dark + light, 1 albedo, 2 material colour
+uniform sampler2D u_dark_image;
+uniform sampler2D u_light_image;
+uniform vec3 u_color;
+uniform vec3 u_shadow_tint;
+uniform int u_has_specular_image;
+uniform sampler2D u_specular_image;
+uniform int u_has_transparency_image;
+uniform sampler2D u_transparency_image;
+
+uniform float u_s;
+uniform vec2 u_ramp;
+uniform float u_specular;       // 0 when specular is off
+uniform float u_shininess;
+uniform float u_opacity;
+uniform vec3 u_material_opacity;
+uniform int u_refraction_mode;  // -1 off, 0 linear, 1 snell
+uniform float u_refraction_a;
+uniform float u_ior;
+uniform float u_gap;
+uniform int u_reflection_mode;  // -1 off, 0 field, 1 plane
+uniform float u_env_distance;
+uniform float u_env_slide;
+uniform float u_gloss;
+uniform float u_translucency;
+uniform float u_translucency_blur;
+uniform int u_fresnel_mode;     // 0 knots, 1 schlick
+uniform vec4 u_fresnel_x;
+uniform vec4 u_fresnel_y;
+uniform float u_fresnel_bias;
+
+uniform sampler2D u_env;        // mip atlas of the environment
+uniform ivec2 u_env_size;
+uniform int u_env_levels;
+
+layout(location = 0) out vec4 o_color;     // (FI, opacity)
+layout(location = 1) out vec4 o_reflect;   // (EI(R), Fresnel f)
+layout(location = 2) out vec4 o_refract;   // (T(p), blur LOD, coverage)
+
+vec3 paintingAt(sampler2D image, vec2 uv) {
+    ivec2 size = textureSize(image, 0);
+    return bilinearGrid(image, Grid(ivec2(0), size), uv * vec2(size)).rgb;
+}
+
+void main() {
+    vec2 p = gl_FragCoord.xy - u_origin;
+    ivec2 texel = ivec2(p);
+    ivec2 column = ivec2(u_layer * u_canvas.x, 0);
+    vec4 prepared = texelFetch(u_prepared, column + texel, 0);
+    if (prepared.z <= 0.0) {
+        o_color = vec4(0.0);
+        o_reflect = vec4(0.0);
+        o_refract = vec4(0.0);
+        return;
+    }
+    vec2 field = prepared.xy;
+    float base = prepared.w;
+    vec3 n = shadingNormal(field, u_s);
+    vec2 uv = toLocal(p) / vec2(textureSize(u_shape, 0));
+    vec3 dark;
+    vec3 light;
+    if (u_paint_mode == 0) {
+        dark = paintingAt(u_dark_image, uv);
+        light = paintingAt(u_light_image, uv);
+    } else {
+        vec3 albedo = u_paint_mode == 1 ? paintingAt(u_light_image, uv) : u_color;
+        dark = albedo * u_shadow_tint;
+        light = albedo;
+    }
+    vec4 vis = texelFetch(u_vis, column + texel, 0);
+    float ao = texelFetch(u_ao, column + texel, 0).r;
+    vec3 ks = vec3(u_specular);
+    if (u_has_specular_image == 1) {
+        ks *= paintingAt(u_specular_image, uv);
+    }
+    float maxSide = float(max(u_canvas.x, u_canvas.y));
+    vec3 total = vec3(u_ambient);
+    vec3 spec = vec3(0.0);
+    for (int i = 0; i < MAX_LIGHTS; ++i) {
+        if (i >= u_light_count) {
+            break;
+        }
+        float f0 = texelFetch(u_heights, ivec2(u_layer * u_canvas.x, i * u_canvas.y) + texel, 0).x;
+        vec3 point = vec3(p, base + f0);
+        vec3 l;
+        float atten = 1.0;
+        if (u_light_kinds[i] == LIGHT_POINT) {
+            vec3 delta = u_lights[i] - point;
+            float distance = length(delta);
+            l = distance > 0.0 ? delta / distance : vec3(0.0, 0.0, 1.0);
+            atten = 1.0 / (1.0 + u_light_decays[i] * distance / maxSide);
+        } else {
+            l = u_lights[i];
+        }
+        vec3 gain = u_light_colors[i] * atten * vis[i];
+        float cosine = dot(n, l);
+        total += ramp(cosine, u_ramp) * gain;
+        if (u_specular > 0.0 && cosine > 0.0) {
+            vec3 h = l + vec3(0.0, 0.0, 1.0);
+            h /= max(length(h), 1e-12);
+            spec += ks * pow(clamp(dot(n, h), 0.0, 1.0), u_shininess) * gain;
+        }
+    }
+    vec3 w = clamp(total, 0.0, 1.0) * ao;
+    vec3 fi = dark + (light - dark) * w + spec;
+    float opacity = u_opacity;
+    if (u_has_transparency_image == 1) {
+        vec3 m = paintingAt(u_transparency_image, uv);
+        vec3 factors = 1.0 - m + u_material_opacity * m;
+        opacity *= factors.r * factors.g * factors.b;
+    }
+    vec4 primary = texelFetch(u_heights, column + texel, 0);
+    float thick = primary.x - primary.y;
+    vec2 offset = u_refraction_mode < 0 ? vec2(0.0)
+        : refractionOffset(u_refraction_mode, u_refraction_a, u_ior, u_gap, field, n, thick);
+    vec2 envUv;
+    if (u_reflection_mode == 1) {
+        float nz = max(n.z, 1e-3);
+        envUv = (p + u_env_distance * n.xy / nz) / vec2(u_canvas);
+    } else {
+        vec2 slide = u_env_slide * u_toward.xy / (SLIDE_Z_BIAS + abs(u_toward.z));
+        envUv = 0.5 + 0.5 * u_s * field - slide;
+    }
+    vec3 reflected = sampleLod(u_env, u_env_size, u_env_levels, wrapMirror(envUv), u_gloss).rgb;
+    float f = u_reflection_mode < 0 ? 0.0
+        : fresnelWeight(n.z, u_fresnel_mode, u_fresnel_x, u_fresnel_y, u_fresnel_bias);
+    float blur = u_translucency + u_translucency_blur * length(offset) / maxSide;
+    o_color = vec4(fi, opacity);
+    o_reflect = vec4(reflected, f);
+    o_refract = vec4(p + offset, blur, clamp(prepared.z, 0.0, 1.0));
+}

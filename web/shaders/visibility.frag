@@ -1,0 +1,163 @@
+// Visibility of up to 4 lights from one layer's front surface (DESIGN §3;
+// server/scene/shadows.py): the segment toward each light is marched over its projection;
+// between samples segment and solids are linear, and a piece is blocked where it is inside
+// some casting layer's [F1, F0]. Soft lights: the fraction of rays across the light's
+// angular diameter (in the vertical plane through the receiver and the light) that pass.
+#include "lib/solids.glsl"
+#include "lib/lights.glsl"
+
+const int MAX_LIGHTS = 4;
+const int MAX_RAYS = 32;
+const float SELF_EXCLUSION_PX = 1.0;
+const float MAX_ELEVATION = 1.5706218;  // 89.99 degrees
+const float BIG = 1e30;
+
+uniform vec2 u_origin;
+uniform int u_receiver;
+uniform int u_light_count;
+uniform int u_light_kinds[MAX_LIGHTS];
+uniform vec3 u_lights[MAX_LIGHTS];
+uniform float u_light_radii[MAX_LIGHTS];   // point: radius (px); directional: angular radius (rad)
+uniform int u_light_rays[MAX_LIGHTS];      // 1 = hard shadow
+uniform float u_shadow_step;
+
+out vec4 o_color;
+
+float exitDistance(vec2 p, vec2 e) {
+    float tx = e.x > 0.0 ? (float(u_canvas.x) - p.x) / e.x : (e.x < 0.0 ? -p.x / e.x : BIG);
+    float ty = e.y > 0.0 ? (float(u_canvas.y) - p.y) / e.y : (e.y < 0.0 ? -p.y / e.y : BIG);
+    return min(tx, ty);
+}
+
+bool pieceHits(bool inA, float bottomA, float topA, bool inB, float bottomB, float topB,
+               float za, float zb) {
+    float ua = za - bottomA;
+    float wa = topA - za;
+    float ub = zb - bottomB;
+    float wb = topB - zb;
+    bool hitA = inA && ua >= 0.0 && wa >= 0.0;
+    bool hitB = inB && ub >= 0.0 && wb >= 0.0;
+    float da = ua - wa;
+    float db = ub - wb;
+    bool crosses = inA && inB && da * db < 0.0;
+    float lambda = crosses ? da / (da - db) : 0.0;
+    bool hitMid = crosses && ua + lambda * (ub - ua) >= 0.0;
+    return hitA || hitB || hitMid;
+}
+
+float lightVisibility(int light, vec2 p, float z) {
+    int kind = u_light_kinds[light];
+    vec3 l = u_lights[light];
+    vec2 e;
+    float reach;
+    float beta;
+    float alpha;
+    float zTop;
+    if (kind == LIGHT_DIRECTIONAL) {
+        float horizontal = length(l.xy);
+        bool vertical = horizontal < 1e-6;
+        e = vertical ? vec2(0.0) : l.xy / horizontal;
+        reach = vertical ? 0.0 : exitDistance(p, e);
+        beta = atan(l.z, horizontal);
+        alpha = u_light_radii[light];
+        zTop = BIG;
+    } else {
+        vec2 o = l.xy - p;
+        float tLight = length(o);
+        e = tLight > 1e-9 ? o / tLight : vec2(0.0);
+        reach = min(tLight, exitDistance(p, e));
+        beta = atan(l.z - z, tLight);
+        float distance = sqrt(tLight * tLight + (l.z - z) * (l.z - z));
+        alpha = asin(clamp(u_light_radii[light] / max(distance, 1e-9), 0.0, 1.0));
+        zTop = l.z;
+    }
+    int rays = u_light_rays[light];
+    float slopes[MAX_RAYS];
+    for (int m = 0; m < MAX_RAYS; ++m) {
+        float offset = rays == 1 ? 0.0 : (float(m) + 0.5) / float(rays) * 2.0 - 1.0;
+        slopes[m] = tan(clamp(beta + alpha * offset, -MAX_ELEVATION, MAX_ELEVATION));
+    }
+    uint full = rays >= 32 ? 0xffffffffu : (1u << uint(rays)) - 1u;
+    uint blocked = 0u;
+    if (reach < 1e-9) {
+        for (int k = 0; k < MAX_LAYERS; ++k) {
+            if (k >= u_layer_count || u_layer_casts[k] < 0.5 || k == u_receiver) {
+                continue;
+            }
+            bool inside;
+            float bottom;
+            float top;
+            solidAt(k, light, p, inside, bottom, top);
+            if (inside && zTop >= bottom && z <= top) {
+                blocked = full;
+            }
+        }
+    }
+    bool prevIn[MAX_LAYERS];
+    float prevBottom[MAX_LAYERS];
+    float prevTop[MAX_LAYERS];
+    for (int k = 0; k < MAX_LAYERS; ++k) {
+        prevIn[k] = false;
+        prevBottom[k] = 0.0;
+        prevTop[k] = 0.0;
+        if (k < u_layer_count && u_layer_casts[k] > 0.5) {
+            solidAt(k, light, p, prevIn[k], prevBottom[k], prevTop[k]);
+        }
+    }
+    int steps = int(ceil(reach / u_shadow_step));
+    for (int s = 0; s < steps; ++s) {
+        float ta = float(s) * u_shadow_step;
+        float tb = min(reach, ta + u_shadow_step);
+        if (tb <= ta || blocked == full) {
+            break;
+        }
+        vec2 q = p + tb * e;
+        for (int k = 0; k < MAX_LAYERS; ++k) {
+            if (k >= u_layer_count || u_layer_casts[k] < 0.5) {
+                continue;
+            }
+            bool inside;
+            float bottom;
+            float top;
+            solidAt(k, light, q, inside, bottom, top);
+            if (k != u_receiver || ta >= SELF_EXCLUSION_PX) {
+                for (int m = 0; m < MAX_RAYS; ++m) {
+                    if (m >= rays) {
+                        break;
+                    }
+                    float za = z + ta * slopes[m];
+                    float zb = z + tb * slopes[m];
+                    if (pieceHits(prevIn[k], prevBottom[k], prevTop[k], inside, bottom, top, za, zb)) {
+                        blocked |= 1u << uint(m);
+                    }
+                }
+            }
+            prevIn[k] = inside;
+            prevBottom[k] = bottom;
+            prevTop[k] = top;
+        }
+    }
+    int count = 0;
+    for (int m = 0; m < MAX_RAYS; ++m) {
+        if (m < rays && (blocked & (1u << uint(m))) != 0u) {
+            count += 1;
+        }
+    }
+    return 1.0 - float(count) / float(rays);
+}
+
+void main() {
+    vec2 p = gl_FragCoord.xy - u_origin;
+    vec4 own = texelFetch(u_heights, heightsGrid(u_receiver, 0).origin + ivec2(p), 0);
+    vec4 result = vec4(1.0);
+    if (own.z > 0.0) {
+        for (int i = 0; i < MAX_LIGHTS; ++i) {
+            if (i >= u_light_count) {
+                break;
+            }
+            vec4 mine = texelFetch(u_heights, heightsGrid(u_receiver, i).origin + ivec2(p), 0);
+            result[i] = lightVisibility(i, p, layerBase(u_receiver, p) + mine.x);
+        }
+    }
+    o_color = result;
+}

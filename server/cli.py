@@ -2,7 +2,7 @@
 
 Commands (``mock3d COMMAND --help`` for each)::
 
-    mock3d render DOC.mock3d [--light SPEC]... --out OUT.png [--backend numpy]
+    mock3d render DOC.mock3d [--light SPEC]... --out OUT.png [--backend auto|gl|numpy]
     mock3d heights SHAPE.png --light SPEC --out OUT.npz [material and ray options]
     mock3d demo --out DEMO.mock3d [--size 128]
     mock3d start [--data-dir ./data] [--size 256]
@@ -27,6 +27,9 @@ from typing import TypeVar
 import numpy as np
 from pydantic import ValidationError
 
+from server.render.backend import BACKENDS, Backend, render_with
+from server.render.context import GLUnavailableError
+from server.render.frame import GPULimitError
 from server.scene.demo import build_demo
 from server.scene.heights import Heights, layer_heights
 from server.scene.model import (
@@ -41,7 +44,6 @@ from server.scene.model import (
     ShapeImport,
 )
 from server.scene.prepare import PreparedLayer, prepare_layer
-from server.scene.render import render_document
 from server.scene.shadows import visibility
 from server.storage.bundle import read_bundle, write_bundle
 from server.storage.codecs import atomic_output, read_image_file, write_png_file
@@ -142,16 +144,25 @@ def render_png(
     out: Path,
     lights: Sequence[Light] | None,
     source: Path,
-) -> float:
-    """Render with the numpy reference, write an 8-bit RGBA PNG; return seconds spent."""
+    backend: Backend,
+) -> tuple[float, str]:
+    """Render, write an 8-bit RGBA PNG; return the seconds spent and the back end used.
+
+    Under ``auto`` a GL failure falls back to numpy with one ``mock3d: warning:`` line.
+    """
     start = time.perf_counter()
     with _naming(source):
-        rgba = render_document(document, images, lights=lights).rgba
+        try:
+            rendered = render_with(document, images, lights=lights, backend=backend)
+        except (GLUnavailableError, GPULimitError) as exc:
+            raise CliError(f"--backend gl: {exc}") from exc
     elapsed = time.perf_counter() - start
-    pixels = np.rint(np.clip(rgba, 0.0, 1.0) * 255.0).astype(np.uint8)
+    if rendered.warning:
+        print(f"{PROG}: warning: {rendered.warning}", file=sys.stderr)
+    pixels = np.rint(np.clip(rendered.rgba, 0.0, 1.0) * 255.0).astype(np.uint8)
     with _naming(out, "write"):
         write_png_file(out, pixels)
-    return elapsed
+    return elapsed, rendered.backend
 
 
 def _render_line(out: Path, document: Document, backend: str, seconds: float) -> str:
@@ -163,8 +174,8 @@ def run_render(args: argparse.Namespace) -> None:
     """``mock3d render``: a bundle to a PNG, optionally under other lights."""
     lights = [parse_light(spec) for spec in args.light] if args.light else None
     document, images = load_bundle(args.document)
-    seconds = render_png(document, images, args.out, lights, args.document)
-    print(_render_line(args.out, document, args.backend, seconds))
+    seconds, used = render_png(document, images, args.out, lights, args.document, args.backend)
+    print(_render_line(args.out, document, used, seconds))
 
 
 def _validated(build: Callable[[], T]) -> T:
@@ -303,11 +314,9 @@ def run_start(args: argparse.Namespace) -> None:
     document, images = load_bundle(bundle)
     canvas = document.canvas
     print(f"document {bundle} ({'created' if created else 'existing, kept'})")
-    print(
-        f"rendering {canvas.width}×{canvas.height} with the numpy reference renderer…", flush=True
-    )
-    seconds = render_png(document, images, picture, None, bundle)
-    print(_render_line(picture, document, "numpy", seconds))
+    print(f"rendering {canvas.width}×{canvas.height}…", flush=True)
+    seconds, used = render_png(document, images, picture, None, bundle, "auto")
+    print(_render_line(picture, document, used, seconds))
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -342,7 +351,13 @@ def _add_render(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -
     parser.add_argument(
         "--out", type=Path, required=True, metavar="OUT.png", help="8-bit RGBA PNG to write"
     )
-    parser.add_argument("--backend", choices=("numpy",), default="numpy", help="renderer")
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="auto",
+        help="renderer: gl (GLSL on headless EGL), numpy (the reference), or auto: gl when "
+        "EGL works, else numpy with a warning",
+    )
     parser.set_defaults(handler=run_render)
 
 

@@ -111,6 +111,15 @@ class Frame:
         self.programs = {name: compile_program(ctx, name) for name in PROGRAMS}
         self.vaos = {name: ctx.vertex_array(program, []) for name, program in self.programs.items()}
         self.max_texture = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+        # bound while others are released: releasing the bound framebuffer makes moderngl
+        # rebind a dead one on its next call (GL_INVALID_OPERATION)
+        self._idle = ctx.simple_framebuffer((1, 1))
+
+    def release(self, *objects: Any) -> None:
+        """Release GL objects safely (the idle framebuffer is bound first)."""
+        self._idle.use()
+        for obj in objects:
+            obj.release()
 
     def target(
         self, width: int, height: int, attachments: int = 1
@@ -156,7 +165,7 @@ class Frame:
             w, h = levels[-1].size
             textures, fbo = self.target(max((w + 1) // 2, 1), max((h + 1) // 2, 1))
             self.draw("downsample", fbo, (0, 0, *textures[0].size), {}, {"u_source": levels[-1]})
-            fbo.release()
+            self.release(fbo)
             levels.append(textures[0])
             made.append(textures[0])
         atlas_w = width + (levels[1].size[0] if len(levels) > 1 else 0)
@@ -169,9 +178,7 @@ class Frame:
             )
             if index > 0:
                 y += level.size[1]
-        fbo.release()
-        for texture in made:
-            texture.release()
+        self.release(fbo, *made)
         return textures[0], len(levels)
 
     def mip_atlas_of(self, pyramid: list[np.ndarray]) -> tuple[moderngl.Texture, int]:
@@ -219,8 +226,7 @@ class Frame:
         try:
             return self._passes(document, images, layers, lamps, ray_lights, atlas, owned, passes)
         finally:
-            for obj in owned:
-                obj.release()
+            self.release(*owned)
 
     def _passes(
         self,

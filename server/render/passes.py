@@ -297,7 +297,7 @@ def compose_pass(
         }
         samplers = {**atlases, "u_previous": current, "u_behind": behind}
         frame.draw("compose", fbo, (0, 0, width, height), uniforms, samplers)
-        fbo.release()
+        frame.release(fbo)
         current = textures[0]
     return current, made
 

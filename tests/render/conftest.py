@@ -8,6 +8,7 @@ import moderngl
 import pytest
 
 from server.render.context import GLUnavailableError, create_context
+from server.render.frame import Frame
 
 
 @pytest.fixture(scope="session")
@@ -35,3 +36,9 @@ def _gl_clean(request: pytest.FixtureRequest) -> Iterator[None]:
     error = ctx.error
     ctx.enable_only(moderngl.NOTHING)
     assert error == "GL_NO_ERROR", "this test left a GL error"
+
+
+@pytest.fixture(scope="session")
+def gl_frame(gl_ctx: moderngl.Context) -> Frame:
+    """The GLSL pipeline's programs, compiled once on the session context."""
+    return Frame(gl_ctx)

@@ -1,0 +1,220 @@
+"""The GLSL pipeline against the numpy reference, pass by pass (issue: GL renderer).
+
+Bounds: heights within 0.5 px RMS and 1.5 px max away from domain edges; hard-shadow masks
+differ on at most 1% of the pixels farther than 2 px from a shadow boundary; final 8-bit
+images within 2/255 in mean absolute difference.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from server.render.frame import Frame, FrameResult, GPULimitError
+from server.scene.demo import build_demo
+from server.scene.fields import constant_shape, dome_shape, ring_shape, rotational_shape
+from server.scene.model import (
+    Canvas,
+    DirectionalLight,
+    Document,
+    Layer,
+    Light,
+    Material,
+    Placement,
+    PointLight,
+    RenderSettings,
+)
+from server.scene.render import RenderResult, render_document
+from tests.scene.scenes import billboard_document, dome_document, flat_images, ground_layer
+
+pytestmark = pytest.mark.gl
+
+LIGHTS: list[Light] = [
+    PointLight(position=(-20.0, 10.0, 40.0)),
+    DirectionalLight(direction=(0.6, 0.5, 0.6)),
+]
+
+
+def _shrink(mask: np.ndarray, radius: int) -> np.ndarray:
+    """Pixels whose whole (2r+1)² neighbourhood is in ``mask`` (edges count as outside)."""
+    padded = np.pad(mask, radius, constant_values=False)
+    out = np.ones_like(mask)
+    rows, cols = mask.shape
+    for di in range(-radius, radius + 1):
+        for dj in range(-radius, radius + 1):
+            out &= padded[radius + di : radius + di + rows, radius + dj : radius + dj + cols]
+    return out
+
+
+def _compare(gl: FrameResult, ref: RenderResult, *, hard: bool = True) -> None:
+    assert gl.passes is not None
+    for light, per_layer in enumerate(ref.heights):
+        for layer, heights in enumerate(per_layer):
+            away = _shrink(heights.domain, 2)
+            if not away.any():
+                continue
+            error = np.abs(gl.passes.heights[light, layer][..., 0] - heights.f0)[away]
+            assert math.sqrt(float(np.mean(error**2))) <= 0.5, (light, layer)
+            assert error.max() <= 1.5, (light, layer)
+            back = np.abs(gl.passes.heights[light, layer][..., 1] - heights.f1)[away]
+            assert back.max() <= 1.5, (light, layer)
+    for light, per_layer in enumerate(ref.visibility):
+        for layer, vis in enumerate(per_layer):
+            support = ref.layers[layer].support
+            if hard:
+                lit = vis >= 0.5
+                far = _shrink(lit, 2) | _shrink(~lit, 2)
+                judged = support & far
+                gl_lit = gl.passes.visibility[layer][..., light] >= 0.5
+                assert np.mean(gl_lit[judged] != lit[judged]) <= 0.01, (light, layer)
+            else:
+                assert np.abs(gl.passes.visibility[layer][..., light] - vis)[support].mean() <= 0.02
+    ours = np.rint(np.clip(gl.rgba, 0.0, 1.0) * 255.0)
+    theirs = np.rint(np.clip(ref.rgba, 0.0, 1.0) * 255.0)
+    assert np.abs(ours - theirs).mean() <= 2.0
+
+
+def _both(
+    frame: Frame, document: Document, images: dict[str, np.ndarray]
+) -> tuple[FrameResult, RenderResult]:
+    return frame.render(document, images, passes=True), render_document(document, images)
+
+
+def test_frame_dome_on_ground(gl_frame: Frame) -> None:
+    """A dome on a ground under a point and a directional light."""
+    document, images = dome_document(64, LIGHTS, 20.0)
+    _compare(*_both(gl_frame, document, images))
+
+
+def test_frame_rotational_field(gl_frame: Frame) -> None:
+    """The curl field: heights depend on the light, and the GPU agrees with the oracle for both."""
+    images = flat_images(64)
+    images["swirl"] = rotational_shape(64, 64, 24.0, k=0.7)
+    document = Document(
+        id="swirl",
+        canvas=Canvas(width=64, height=64),
+        lights=LIGHTS,
+        layers=[ground_layer(), Layer(id="swirl", channels={"shape": "swirl"})],
+    )
+    _compare(*_both(gl_frame, document, images))
+
+
+def test_frame_non_convex_domain(gl_frame: Frame) -> None:
+    """A ring (rays re-enter the domain) with an impossible twist."""
+    images = flat_images(72)
+    images["ring"] = ring_shape(72, 72, 12.0, 30.0, twist=0.3)
+    document = Document(
+        id="ring",
+        canvas=Canvas(width=72, height=72),
+        lights=[PointLight(position=(10.0, 8.0, 50.0))],
+        layers=[ground_layer(), Layer(id="ring", channels={"shape": "ring"}, z=6.0)],
+    )
+    _compare(*_both(gl_frame, document, images))
+
+
+def test_frame_rotated_scaled_flipped_layer(gl_frame: Frame) -> None:
+    """A placed layer: rotated, scaled and flipped, its field turning with it."""
+    images = flat_images(80)
+    images["dome"] = dome_shape(40, 30, 12.0, centre=(16.0, 15.0))
+    layer = Layer(
+        id="dome",
+        channels={"shape": "dome"},
+        placement=Placement(x=22.0, y=25.0, rotation_deg=63.0, scale=1.3, flip_x=True),
+    )
+    document = Document(
+        id="placed",
+        canvas=Canvas(width=80, height=80),
+        lights=LIGHTS,
+        layers=[ground_layer(), layer],
+    )
+    _compare(*_both(gl_frame, document, images))
+
+
+def test_frame_cast_shadow_of_a_raised_layer(gl_frame: Frame) -> None:
+    """Two layers: a raised board shadows the ground, and a low light passes under it."""
+    for light in (
+        DirectionalLight(direction=(-1.0, 0.0, 1.0)),
+        PointLight(position=(-60.0, 40.0, 10.0)),
+    ):
+        document, images = billboard_document(80, [light], z=20.0, ao="horizon")
+        _compare(*_both(gl_frame, document, images))
+
+
+def test_frame_soft_shadows(gl_frame: Frame) -> None:
+    """Soft shadows agree in mean visibility."""
+    lights: list[Light] = [PointLight(position=(-20.0, 10.0, 30.0), radius_px=6.0)]
+    document, images = dome_document(64, lights, 20.0)
+    _compare(*_both(gl_frame, document, images), hard=False)
+
+
+@pytest.mark.parametrize("mode", ["linear", "snell"])
+def test_frame_glass_layer_refracts_what_is_behind(gl_frame: Frame, mode: str) -> None:
+    """A glass dome refracts, reflects and blurs the layers behind it."""
+    images = flat_images(64)
+    x = (np.arange(64) + 0.5) / 64.0
+    images["stripes"] = np.stack([0.5 + 0.5 * np.sin(20 * x)[None, :].repeat(64, 0)] * 3, axis=-1)
+    images["lens"] = dome_shape(40, 40, 18.0, thickness=0.6)
+    glass = Material(opacity=0.1, refraction=mode, refraction_a=0.5, translucency=0.5, specular=0.6)  # type: ignore[arg-type]
+    document = Document(
+        id="glass",
+        canvas=Canvas(width=64, height=64),
+        lights=[PointLight(position=(10.0, 10.0, 60.0))],
+        layers=[
+            Layer(id="back", channels={"shape": "flat", "albedo": "stripes"}),
+            Layer(
+                id="lens",
+                channels={"shape": "lens"},
+                placement=Placement(x=12.0, y=12.0),
+                z=5.0,
+                material=glass,
+            ),
+        ],
+    )
+    _compare(*_both(gl_frame, document, images))
+
+
+def test_frame_demo_document(gl_frame: Frame) -> None:
+    """The demo (impossible ring, glass, two lights, soft shadow) at 64²."""
+    document, images = build_demo(64)
+    _compare(*_both(gl_frame, document, images), hard=False)
+
+
+def test_frame_divergence_ao_and_depth_order(gl_frame: Frame) -> None:
+    """Divergence AO and per-pixel depth order (two crossing tilted layers)."""
+    images = {
+        "flat": constant_shape(32, 64, (0.0, 0.0), thickness=0.0),
+        "dome": dome_shape(32, 64, 14.0),
+        "red": np.array([[[255, 0, 0]]], dtype=np.uint8),
+    }
+    document = Document(
+        id="cross",
+        canvas=Canvas(width=64, height=32),
+        lights=[DirectionalLight(direction=(0.3, 0.2, 0.9))],
+        render=RenderSettings(ao="divergence"),
+        layers=[
+            Layer(id="a", channels={"shape": "flat", "albedo": "red"}, tilt=(0.5, 0.0)),
+            Layer(id="b", channels={"shape": "dome"}, tilt=(-0.5, 0.0)),
+        ],
+    )
+    _compare(*_both(gl_frame, document, images))
+
+
+def test_frame_refuses_more_than_the_gpu_supports(gl_frame: Frame) -> None:
+    """More than 8 layers, 4 lights or 32 soft rays: a clear error naming the limit."""
+    images = flat_images(8)
+    layers = [ground_layer().model_copy(update={"id": f"l{i}"}) for i in range(9)]
+    many_layers = Document(id="m", canvas=Canvas(width=8, height=8), layers=layers)
+    with pytest.raises(GPULimitError, match="at most 8 visible layers"):
+        gl_frame.render(many_layers, images)
+    lights: list[Light] = [PointLight(position=(1.0, 1.0, float(i + 1))) for i in range(5)]
+    with pytest.raises(GPULimitError, match="at most 4 lights"):
+        gl_frame.render(
+            many_layers.model_copy(update={"layers": layers[:1], "lights": lights}), images
+        )
+    rays = many_layers.model_copy(
+        update={"layers": layers[:1], "render": RenderSettings(soft_shadow_rays=64)}
+    )
+    with pytest.raises(GPULimitError, match="soft_shadow_rays"):
+        gl_frame.render(rays, images)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 
 import moderngl
@@ -17,6 +18,9 @@ def gl_ctx() -> Iterator[moderngl.Context]:
     try:
         ctx = create_context()
     except GLUnavailableError as error:
+        if os.environ.get("CI"):
+            # CI installs Mesa (scripts/system-deps.sh): a missing context there is a failure
+            pytest.fail(f"no headless OpenGL in CI: {error}")
         pytest.skip(f"no headless OpenGL here: {error}")
     # release each GL object as soon as Python drops it, so tests do not leak into each other
     ctx.gc_mode = "auto"

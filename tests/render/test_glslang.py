@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 
@@ -12,6 +13,9 @@ from server.render.shaders import program_source, registry
 from tests.render.broken import LOCATIONS, broken_sources
 
 GLSLANG = shutil.which("glslangValidator")
+if GLSLANG is None and os.environ.get("CI"):
+    # CI installs glslang-tools (scripts/system-deps.sh): missing there is a failure, not a skip
+    raise RuntimeError("glslangValidator is missing in CI")
 pytestmark = pytest.mark.skipif(
     GLSLANG is None,
     reason="glslangValidator is not on PATH (apt-get install glslang-tools; scripts/system-deps.sh)",

@@ -33,6 +33,7 @@ from server.render.frame import GPULimitError
 from server.scene.demo import build_demo
 from server.scene.heights import Heights, layer_heights
 from server.scene.model import (
+    MAX_CANVAS_PX,
     Canvas,
     DirectionalLight,
     Document,
@@ -145,6 +146,7 @@ def render_png(
     lights: Sequence[Light] | None,
     source: Path,
     backend: Backend,
+    width: int | None = None,
 ) -> tuple[float, str]:
     """Render, write an 8-bit RGBA PNG; return the seconds spent and the back end used.
 
@@ -153,7 +155,11 @@ def render_png(
     start = time.perf_counter()
     with _naming(source):
         try:
-            rendered = render_with(document, images, lights=lights, backend=backend)
+            size = None
+            if width is not None:
+                height = max(1, round(document.canvas.height * width / document.canvas.width))
+                size = (width, height)
+            rendered = render_with(document, images, lights=lights, backend=backend, size=size)
         except (GLUnavailableError, GPULimitError) as exc:
             raise CliError(f"--backend gl: {exc}") from exc
     elapsed = time.perf_counter() - start
@@ -165,17 +171,25 @@ def render_png(
     return elapsed, rendered.backend
 
 
-def _render_line(out: Path, document: Document, backend: str, seconds: float) -> str:
+def _render_line(
+    out: Path, document: Document, backend: str, seconds: float, width: int | None = None
+) -> str:
     canvas = document.canvas
-    return f"wrote {out} ({canvas.width}×{canvas.height}, {backend} render {seconds:.2f} s)"
+    w = width or canvas.width
+    h = max(1, round(canvas.height * w / canvas.width))
+    return f"wrote {out} ({w}×{h}, {backend} render {seconds:.2f} s)"
 
 
 def run_render(args: argparse.Namespace) -> None:
     """``mock3d render``: a bundle to a PNG, optionally under other lights."""
     lights = [parse_light(spec) for spec in args.light] if args.light else None
     document, images = load_bundle(args.document)
-    seconds, used = render_png(document, images, args.out, lights, args.document, args.backend)
-    print(_render_line(args.out, document, used, seconds))
+    if args.width is not None and not 1 <= args.width <= MAX_CANVAS_PX:
+        raise CliError(f"--width: expected 1 to {MAX_CANVAS_PX} pixels, got {args.width}")
+    seconds, used = render_png(
+        document, images, args.out, lights, args.document, args.backend, args.width
+    )
+    print(_render_line(args.out, document, used, seconds, args.width))
 
 
 def _validated(build: Callable[[], T]) -> T:
@@ -350,6 +364,12 @@ def _add_render(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -
     )
     parser.add_argument(
         "--out", type=Path, required=True, metavar="OUT.png", help="8-bit RGBA PNG to write"
+    )
+    parser.add_argument(
+        "--width",
+        type=int,
+        metavar="PX",
+        help="render the same scene this many pixels wide (height keeps the aspect ratio)",
     )
     parser.add_argument(
         "--backend",

@@ -18,6 +18,7 @@ from server.render.frame import GPULimitError
 from server.render.renderer import GLRenderer
 from server.scene.model import Document, Light
 from server.scene.render import render_document
+from server.scene.resize import resized
 
 Backend = Literal["auto", "gl", "numpy"]
 BACKENDS: tuple[str, ...] = ("auto", "gl", "numpy")
@@ -39,6 +40,7 @@ def render_with(
     lights: Sequence[Light] | None = None,
     backend: Backend = "auto",
     renderer: GLRenderer | None = None,
+    size: tuple[int, int] | None = None,
 ) -> Rendered:
     """Render ``document`` with the requested back end (straight RGBA, row 0 = top).
 
@@ -46,6 +48,9 @@ def render_with(
     ----------
     renderer : GLRenderer, optional
         A long-lived GL renderer to use; without one a renderer is made for this call.
+    size : (width, height), optional
+        Render the same scene on a canvas of this size (``scene.resize``): a sharp
+        thumbnail, not a resampled picture.
 
     Raises
     ------
@@ -56,6 +61,8 @@ def render_with(
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
+    if size is not None:
+        document, lights = resized(document, images, lights, size)
     if backend == "numpy":
         return Rendered(render_document(document, images, lights=lights).rgba, "numpy")
     try:

@@ -44,6 +44,7 @@ MAX_LAYERS = 8
 MAX_LIGHTS = 4
 MAX_RAYS = 32
 PROGRAMS = (
+    "copy",
     "present",
     "place",
     "downsample",

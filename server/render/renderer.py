@@ -20,6 +20,7 @@ import numpy as np
 from server.render.context import create_context, renderer_string
 from server.render.frame import Frame, FrameResult
 from server.scene.model import Document, Light
+from server.scene.resize import resized
 
 T = TypeVar("T")
 
@@ -73,9 +74,13 @@ class GLRenderer:
         images: Mapping[str, np.ndarray],
         *,
         lights: Sequence[Light] | None = None,
+        size: tuple[int, int] | None = None,
         passes: bool = False,
     ) -> FrameResult:
         """Render ``document`` (straight RGBA float64, row 0 = top) and, if asked, its passes.
+
+        ``size = (width, height)`` renders the same scene on a canvas of that size
+        (``scene.resize``), e.g. for thumbnails.
 
         Raises
         ------
@@ -86,6 +91,8 @@ class GLRenderer:
         GPULimitError
             When the document needs more layers, lights or rays than the GPU path has.
         """
+        if size is not None:
+            document, lights = resized(document, images, lights, size)
         return self._submit(lambda frame: frame.render(document, images, lights, passes=passes))
 
     def info(self) -> str:

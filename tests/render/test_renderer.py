@@ -118,3 +118,30 @@ def test_cli_render_with_gl(
     )
     assert main(["render", str(bundle), "--backend", "gl", "--out", str(tmp_path / "a.png")]) == 0
     assert "gl render" in capsys.readouterr().out
+
+
+def test_renderer_renders_a_sharp_thumbnail_of_another_size(gl_ctx: object) -> None:
+    """size = (w, h) renders the same scene on a canvas of that size (not a resampled picture)."""
+    with GLRenderer() as renderer:
+        big = renderer.render(*DOME, size=(64, 64)).rgba
+    small = render_document(*DOME).rgba
+    assert big.shape == (64, 64, 4)
+    assert np.abs(big.reshape(32, 2, 32, 2, 4).mean(axis=(1, 3)) - small).mean() < 0.02
+
+
+def test_cli_render_width(
+    gl_ctx: object, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """mock3d render --width 48 writes a 48×48 picture of a 32×32 document; --width 0 is refused."""
+    from server.storage.codecs import read_image_file
+
+    bundle = tmp_path / "dome.mock3d"
+    document, images = DOME
+    write_bundle(
+        bundle, document, {k: np.rint(v * 255).astype(np.uint8) for k, v in images.items()}
+    )
+    assert main(["render", str(bundle), "--width", "48", "--out", str(tmp_path / "a.png")]) == 0
+    assert read_image_file(tmp_path / "a.png").shape == (48, 48, 4)
+    assert "48×48" in capsys.readouterr().out
+    assert main(["render", str(bundle), "--width", "0", "--out", str(tmp_path / "b.png")]) == 2
+    assert "--width" in capsys.readouterr().err

@@ -198,3 +198,29 @@ def test_render_leaves_its_inputs_unchanged() -> None:
     render_document(document, images)
     for key, value in images.items():
         assert_array_equal(value, before[key])
+
+
+def test_scaled_document_is_the_same_scene_with_more_pixels() -> None:
+    """Scaling a document by 2 doubles its heights and renders the same picture, finer."""
+    from server.scene.resize import scale_document
+
+    document, images = _rotated_dome_on_ground(30.0)
+    sizes = {key: image.shape[:2] for key, image in images.items()}
+    big = scale_document(document, 192, sizes=sizes)
+    assert (big.canvas.width, big.canvas.height) == (192, 192)
+    small_result = render_document(document, images)
+    big_result = render_document(big, images)
+    f0_small = small_result.heights[0][1].f0
+    f0_big = big_result.heights[0][1].f0
+    assert abs(f0_big.max() - 2.0 * f0_small.max()) < 0.5
+    coarse = big_result.rgba.reshape(96, 2, 96, 2, 4).mean(axis=(1, 3))
+    assert np.abs(coarse - small_result.rgba).mean() < 0.02
+
+
+def test_scale_document_needs_every_shape_size() -> None:
+    """A missing shape size is named."""
+    from server.scene.resize import scale_document
+
+    document, _ = _rotated_dome_on_ground(0.0)
+    with pytest.raises(ValueError, match="shape size of layer 'ground'"):
+        scale_document(document, 50, sizes={})

@@ -72,6 +72,16 @@ def test_queue_size_must_be_positive() -> None:
         GLRenderer(queue_size=0)
 
 
+def _dome_bundle(folder: Path) -> Path:
+    """DOME as an 8-bit .mock3d file in ``folder``."""
+    bundle = folder / "dome.mock3d"
+    document, images = DOME
+    write_bundle(
+        bundle, document, {k: np.rint(v * 255).astype(np.uint8) for k, v in images.items()}
+    )
+    return bundle
+
+
 def _no_egl() -> None:
     raise GLUnavailableError("libEGL not found (simulated)")
 

@@ -148,14 +148,14 @@ def test_refraction_offsets_point_inward_for_positive_a_and_snell() -> None:
     assert snell[0, 0] < 0.0 and abs(snell[0, 1]) < 1e-12
 
 
-def test_glass_layer_refracts_the_layers_behind_it() -> None:
-    """A clear layer (opacity 0, no reflection) shows what lies behind, moved by −a·thick·N."""
-    x = (np.arange(64) + 0.5) / 64.0
-    stripes = np.broadcast_to(np.stack([x, 1 - x, 0.5 * np.ones(64)], axis=-1), (32, 64, 3)).copy()
+def _behind_glass(
+    stripes: np.ndarray, glass_field: tuple[float, float], glass_thickness: float, glass: Material
+) -> np.ndarray:
+    """Row 16 of a 64×32 render: ``stripes`` (lit flat, ambient 1) behind a clear layer."""
     images = {
         "flat": constant_shape(32, 64, (0.0, 0.0), thickness=0.0),
         "stripes": stripes,
-        "glass": constant_shape(32, 64, (0.5, 0.0), thickness=0.4),
+        "glass": constant_shape(32, 64, glass_field, thickness=glass_thickness),
     }
     document = Document(
         id="glass",
@@ -169,17 +169,24 @@ def test_glass_layer_refracts_the_layers_behind_it() -> None:
                 channels={"shape": "flat", "albedo": "stripes"},
                 material=Material(shadow_tint=(1.0, 1.0, 1.0)),
             ),
-            Layer(
-                id="glass",
-                channels={"shape": "glass"},
-                material=Material(opacity=0.0, refraction_a=0.5),
-            ),
+            Layer(id="glass", channels={"shape": "glass"}, material=glass),
         ],
     )
-    rgba = render_document(document, images).rgba
+    return render_document(document, images).rgba[16]
+
+
+def _ramp_stripes() -> tuple[np.ndarray, np.ndarray]:
+    x = (np.arange(64) + 0.5) / 64.0
+    return x, np.broadcast_to(np.stack([x, 1 - x, 0.5 * np.ones(64)], axis=-1), (32, 64, 3)).copy()
+
+
+def test_glass_layer_refracts_the_layers_behind_it() -> None:
+    """A clear layer (opacity 0, no reflection) shows what lies behind, moved by −a·thick·N."""
+    x, stripes = _ramp_stripes()
+    row = _behind_glass(stripes, (0.5, 0.0), 0.4, Material(opacity=0.0, refraction_a=0.5))
     # thick = s2·T·D = 0.5·0.4·64 = 12.8 px; offset = −0.5·12.8·(0.5, 0) = (−3.2, 0)
     shifted = np.interp(np.arange(64) + 0.5 - 3.2, np.arange(64) + 0.5, x)
-    assert_allclose(rgba[16, 8:56, 0], shifted[8:56], atol=1e-9)
+    assert_allclose(row[8:56, 0], shifted[8:56], atol=1e-9)
 
 
 def test_translucency_blurs_what_the_glass_shows() -> None:
@@ -187,68 +194,22 @@ def test_translucency_blurs_what_the_glass_shows() -> None:
     stripes = np.zeros((32, 64, 3))
     stripes[:, ::4] = 1.0
     stripes[:, 1::4] = 1.0
-    images = {
-        "flat": constant_shape(32, 64, (0.0, 0.0), thickness=0.0),
-        "stripes": stripes,
-        "frost": constant_shape(32, 64, (0.0, 0.0), thickness=0.2),
-    }
-
-    def shown(translucency: float) -> np.ndarray:
-        document = Document(
-            id="frost",
-            canvas=Canvas(width=64, height=32),
-            ambient=1.0,
-            render=RenderSettings(shadows=False, ao="off", reflection=False),
-            layers=[
-                Layer(
-                    id="back",
-                    channels={"shape": "flat", "albedo": "stripes"},
-                    material=Material(shadow_tint=(1.0, 1.0, 1.0)),
-                ),
-                Layer(
-                    id="frost",
-                    channels={"shape": "frost"},
-                    material=Material(opacity=0.0, translucency=translucency),
-                ),
-            ],
-        )
-        return render_document(document, images).rgba[16, 8:56, 0]
-
-    clear, frosted = shown(0.0), shown(2.0)
+    clear = _behind_glass(stripes, (0.0, 0.0), 0.2, Material(opacity=0.0))[8:56, 0]
+    frosted = _behind_glass(stripes, (0.0, 0.0), 0.2, Material(opacity=0.0, translucency=2.0))[
+        8:56, 0
+    ]
     assert clear.max() - clear.min() > 0.99
     assert frosted.max() - frosted.min() < 0.2
 
 
 def test_snell_refraction_follows_snells_law() -> None:
     """Glass (ior 1.5) under a normal tilted by θi shifts the background by tan(θi − θt)·thick toward −N."""
-    x = (np.arange(64) + 0.5) / 64.0
-    stripes = np.broadcast_to(np.stack([x, 1 - x, 0.5 * np.ones(64)], axis=-1), (32, 64, 3)).copy()
-    images = {
-        "flat": constant_shape(32, 64, (0.0, 0.0), thickness=0.0),
-        "stripes": stripes,
-        "glass": constant_shape(32, 64, (0.5, 0.0), thickness=0.4),
-    }
-    document = Document(
-        id="snell",
-        canvas=Canvas(width=64, height=32),
-        ambient=1.0,
-        render=RenderSettings(shadows=False, ao="off", reflection=False),
-        layers=[
-            Layer(
-                id="back",
-                channels={"shape": "flat", "albedo": "stripes"},
-                material=Material(shadow_tint=(1.0, 1.0, 1.0)),
-            ),
-            Layer(
-                id="glass",
-                channels={"shape": "glass"},
-                material=Material(opacity=0.0, refraction="snell", ior=1.5),
-            ),
-        ],
+    x, stripes = _ramp_stripes()
+    row = _behind_glass(
+        stripes, (0.5, 0.0), 0.4, Material(opacity=0.0, refraction="snell", ior=1.5)
     )
-    rgba = render_document(document, images).rgba
     theta_i = math.asin(0.5)
     theta_t = math.asin(math.sin(theta_i) / 1.5)
     shift = -math.tan(theta_i - theta_t) * 12.8  # thick = 0.5·0.4·64
     expected = np.interp(np.arange(64) + 0.5 + shift, np.arange(64) + 0.5, x)
-    assert_allclose(rgba[16, 8:56, 0], expected[8:56], atol=1e-9)
+    assert_allclose(row[8:56, 0], expected[8:56], atol=1e-9)

@@ -101,11 +101,7 @@ def test_cli_render_falls_back_with_one_warning_line(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """mock3d render (auto) without EGL: one warning line on stderr, a numpy render, exit 0."""
-    bundle = tmp_path / "dome.mock3d"
-    document, images = DOME
-    write_bundle(
-        bundle, document, {k: np.rint(v * 255).astype(np.uint8) for k, v in images.items()}
-    )
+    bundle = _dome_bundle(tmp_path)
     monkeypatch.setattr(renderer_module, "create_context", _no_egl)
     assert main(["render", str(bundle), "--out", str(tmp_path / "a.png")]) == 0
     captured = capsys.readouterr()
@@ -121,11 +117,7 @@ def test_cli_render_with_gl(
     gl_ctx: object, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """mock3d render --backend gl writes the GL render and says so."""
-    bundle = tmp_path / "dome.mock3d"
-    document, images = DOME
-    write_bundle(
-        bundle, document, {k: np.rint(v * 255).astype(np.uint8) for k, v in images.items()}
-    )
+    bundle = _dome_bundle(tmp_path)
     assert main(["render", str(bundle), "--backend", "gl", "--out", str(tmp_path / "a.png")]) == 0
     assert "gl render" in capsys.readouterr().out
 
@@ -145,11 +137,7 @@ def test_cli_render_width(
     """mock3d render --width 48 writes a 48×48 picture of a 32×32 document; --width 0 is refused."""
     from server.storage.codecs import read_image_file
 
-    bundle = tmp_path / "dome.mock3d"
-    document, images = DOME
-    write_bundle(
-        bundle, document, {k: np.rint(v * 255).astype(np.uint8) for k, v in images.items()}
-    )
+    bundle = _dome_bundle(tmp_path)
     assert main(["render", str(bundle), "--width", "48", "--out", str(tmp_path / "a.png")]) == 0
     assert read_image_file(tmp_path / "a.png").shape == (48, 48, 4)
     assert "48×48" in capsys.readouterr().out

@@ -1,0 +1,110 @@
+"""Heights by scans along rays agree with the exact walk (the fast CPU path)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from server.scene.fields import constant_shape, dome_shape, ring_shape, rotational_shape
+from server.scene.geometry import layer_geometry
+from server.scene.heights import canvas_grid, layer_heights
+from server.scene.model import DirectionalLight, Layer, Light, Material, Placement, PointLight
+from server.scene.scan import scan_heights
+
+N = 96
+SHAPES = {
+    "dome": dome_shape(N, N, 38.0),
+    "curl": rotational_shape(N, N, 38.0, k=0.7),
+    "ring": ring_shape(N, N, 15.0, 42.0, twist=0.3),
+}
+LIGHTS: dict[str, Light] = {
+    "centre": PointLight(position=(48.3, 45.2, 40.0)),
+    "inside": PointLight(position=(52.0, 75.0, 30.0)),
+    "outside": PointLight(position=(-30.0, 20.0, 50.0)),
+    "directional": DirectionalLight(direction=(0.6, -0.3, 0.5)),
+}
+
+
+def _compare(
+    layer: Layer, images: dict[str, np.ndarray], light: Light, **kwargs: float
+) -> tuple[float, float]:
+    geometry = layer_geometry(layer, images)
+    exact = layer_heights(geometry, layer.material, light, N, N, **kwargs)
+    fast = scan_heights(geometry, layer.material, light, N, N, **kwargs)
+    np.testing.assert_array_equal(fast.domain, exact.domain)
+    error = (fast.f0 - exact.f0)[exact.domain]
+    largest = float(np.abs(exact.f0[exact.domain]).max())
+    return float(np.sqrt(np.mean(error**2))) / largest, float(np.abs(error).max())
+
+
+@pytest.mark.parametrize("light", LIGHTS, ids=str)
+@pytest.mark.parametrize("shape", SHAPES, ids=str)
+def test_scan_matches_the_walk(shape: str, light: str) -> None:
+    """Relative RMS ≤ 1e-3 of the largest height, max ≤ 0.5 px (domes, curl fields, rings)."""
+    layer = Layer(id="a", channels={"shape": "s"})
+    rms, worst = _compare(layer, {"s": SHAPES[shape]}, LIGHTS[light])
+    assert rms <= 1e-3
+    assert worst <= 0.5
+
+
+def _depth_layer(n: int) -> tuple[Layer, dict[str, np.ndarray]]:
+    x, _ = canvas_grid(60, 50)
+    layer = Layer(
+        id="a",
+        channels={"shape": "s", "depth": "z"},
+        placement=Placement(x=20.0, y=18.0, rotation_deg=35.0, scale=0.9, flip_y=True),
+        material=Material(n=n),
+    )
+    depth = 0.2 * x / 60.0 + 0.1 * (x > 20) + 0.1 * (x > 40)
+    return layer, {"s": dome_shape(50, 60, 22.0), "z": depth}
+
+
+def test_scan_of_a_placed_layer_with_depth() -> None:
+    """Rotation, scale, flips and a depth channel (a ramp and two steps) go through the scan."""
+    layer, images = _depth_layer(0)
+    rms, worst = _compare(layer, images, LIGHTS["outside"])
+    assert rms <= 1e-3 and worst <= 0.5
+
+
+def test_scan_with_quantised_depth_is_as_close_as_the_walk_is_to_itself() -> None:
+    """With q_n the integral depends on the step (rounding flips): the scan stays within twice
+    the walk's own change between steps 0.25 and 0.125 px."""
+    layer, images = _depth_layer(2)
+    geometry = layer_geometry(layer, images)
+    light = LIGHTS["outside"]
+    walk = layer_heights(geometry, layer.material, light, N, N)
+    finer = layer_heights(geometry, layer.material, light, N, N, step_px=0.125)
+    fast = scan_heights(geometry, layer.material, light, N, N)
+    inside = walk.domain
+    self_change = np.sqrt(np.mean((finer.f0 - walk.f0)[inside] ** 2))
+    scan_error = np.sqrt(np.mean((fast.f0 - walk.f0)[inside] ** 2))
+    assert self_change > 0.0
+    assert scan_error <= 2.0 * self_change
+
+
+@pytest.mark.parametrize("angle", [90.0, 20.0])
+def test_scan_degenerate_rays_use_the_default_angle(angle: float) -> None:
+    """A light at a pixel centre, or straight overhead, integrates along default_ray_angle_deg."""
+    layer = Layer(id="a", channels={"shape": "s"})
+    for light in (
+        PointLight(position=(40.5, 50.5, 30.0)),
+        DirectionalLight(direction=(0.0, 0.0, 1.0)),
+    ):
+        rms, worst = _compare(layer, {"s": SHAPES["curl"]}, light, default_ray_angle_deg=angle)
+        assert rms <= 1e-3 and worst <= 0.5
+
+
+def test_scan_of_an_empty_layer_is_empty() -> None:
+    """No domain: zero heights, as the walk."""
+    geometry = layer_geometry(Layer(id="a", channels={"shape": "s"}), {"s": np.zeros((8, 8, 4))})
+    heights = scan_heights(geometry, Material(), LIGHTS["centre"], 8, 8)
+    assert not heights.domain.any() and not heights.f0.any()
+
+
+def test_scan_refuses_silly_oversampling() -> None:
+    """oversample is bounded and named."""
+    geometry = layer_geometry(
+        Layer(id="a", channels={"shape": "s"}), {"s": constant_shape(8, 8, (0.0, 0.0))}
+    )
+    with pytest.raises(ValueError, match="oversample"):
+        scan_heights(geometry, Material(), LIGHTS["centre"], 8, 8, oversample=0.0)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from server.scene.lights import OVERHEAD
 from server.scene.model import Document, Light, PointLight
 from server.scene.paint import paint_layer
 from server.scene.prepare import PreparedLayer, prepare_layer
+from server.scene.scan import scan_heights
 from server.scene.shadows import visibility
 
 
@@ -146,7 +148,11 @@ def layer_order(
 
 
 def render_document(
-    document: Document, images: Mapping[str, np.ndarray], *, lights: Sequence[Light] | None = None
+    document: Document,
+    images: Mapping[str, np.ndarray],
+    *,
+    lights: Sequence[Light] | None = None,
+    method: Literal["walk", "scan"] = "walk",
 ) -> RenderResult:
     """Render a document with the numpy reference renderer.
 
@@ -157,6 +163,10 @@ def render_document(
         The image table the document's keys refer to.
     lights : sequence of lights, optional
         Replace the document's lights.
+    method : {'walk', 'scan'}
+        How heights are computed. ``walk``: the exact per-pixel march (the oracle);
+        ``scan``: prefix sums along resampled rays (``scene.scan``), many times faster,
+        within 1e-3 of the walk (the walk's ``step_px`` does not apply to it).
 
     Returns
     -------
@@ -174,9 +184,12 @@ def render_document(
         prepare_layer(layer, images, width, height) for layer in document.layers if layer.visible
     ]
     clock.lap("prepare")
+    if method not in ("walk", "scan"):
+        raise ValueError(f"method: expected 'walk' or 'scan', got {method!r}")
+    solve = layer_heights if method == "walk" else scan_heights
     heights = [
         [
-            layer_heights(
+            solve(
                 p.geometry,
                 p.layer.material,
                 lamp,

@@ -282,10 +282,11 @@ def _walk(
     x: np.ndarray,
     y: np.ndarray,
     default_ray_angle_deg: float,
+    step_px: float,
 ) -> np.ndarray:
     """``−s0·G0 + s1·G1`` by the exact walk, for the few pixels the scan cannot serve."""
     dx, dy = ray_directions(light, x, y, default_ray_angle_deg)
-    g0, g1, _ = integrate_rays(geometry, x, y, dx, dy, n=material.n)
+    g0, g1, _ = integrate_rays(geometry, x, y, dx, dy, step_px=step_px, n=material.n)
     return -material.s0 * g0 + material.s1 * g1
 
 
@@ -370,11 +371,13 @@ def scan_heights(
     *,
     default_ray_angle_deg: float = 90.0,
     oversample: float = 2.0,
+    step_px: float = 0.25,
 ) -> Heights:
     """Front and back heights of one layer for one light by scans along rays.
 
     Same contract as :func:`server.scene.heights.layer_heights`; ``oversample`` is the ray
-    samples per pixel, along and across rays.
+    samples per pixel, along and across rays; ``step_px`` is the step of the exact walk
+    that serves the pixels where neighbouring rays disagree.
     """
     if not 0.25 <= oversample <= 16.0:
         raise ValueError(f"oversample: expected 0.25 to 16 samples per pixel, got {oversample!r}")
@@ -425,7 +428,7 @@ def scan_heights(
             exact |= ~(_corner_spread(g1, a, j, wrap) <= DEPTH_SPREAD_PX)
         if np.any(exact):
             value[exact] = _walk(
-                geometry, material, light, px[exact], py[exact], default_ray_angle_deg
+                geometry, material, light, px[exact], py[exact], default_ray_angle_deg, step_px
             )
         f0[domain] = value
     support = alpha > 0.0

@@ -23,10 +23,11 @@ from server.scene.compose import (
 )
 from server.scene.heights import Heights, layer_heights
 from server.scene.lights import OVERHEAD
-from server.scene.model import Document, Light, PointLight
+from server.scene.model import DirectionalLight, Document, Light, PointLight
 from server.scene.paint import paint_layer
 from server.scene.prepare import PreparedLayer, prepare_layer
 from server.scene.scan import scan_heights
+from server.scene.shadow_scan import scan_visibilities
 from server.scene.shadows import visibility
 
 
@@ -61,9 +62,17 @@ class RenderResult:
 
 
 def light_visibility(
-    document: Document, layers: Sequence[PreparedLayer], heights: Sequence[Heights], light: Light
+    document: Document,
+    layers: Sequence[PreparedLayer],
+    heights: Sequence[Heights],
+    light: Light,
+    method: Literal["walk", "scan"] = "walk",
 ) -> list[np.ndarray]:
-    """Per-layer visibility of one light (all ones where shadows are off)."""
+    """Per-layer visibility of one light (all ones where shadows are off).
+
+    ``scan`` serves hard shadows with band scans along rays (``scene.shadow_scan``); soft
+    lights and a light straight overhead are marched either way.
+    """
     settings = document.render
     width, height = document.canvas.width, document.canvas.height
     if not settings.shadows:
@@ -74,6 +83,10 @@ def light_visibility(
     ]
     radius = light.radius_px if isinstance(light, PointLight) else light.angular_radius_deg
     rays = settings.soft_shadow_rays if settings.soft_shadows and radius > 0.0 else 1
+    overhead = isinstance(light, DirectionalLight) and max(map(abs, light.direction[:2])) < 1e-6
+    if method == "scan" and rays == 1 and not overhead:
+        receives = [p.layer.material.receives_shadows for p in layers]
+        return scan_visibilities(solids, casting, receives, light, width=width, height=height)
     out = []
     for index, prepared in enumerate(layers):
         if not prepared.layer.material.receives_shadows:
@@ -203,7 +216,9 @@ def render_document(
         for lamp in (lamps or [OVERHEAD])
     ]
     clock.lap("heights")
-    vis = [light_visibility(document, layers, heights[i], lamp) for i, lamp in enumerate(lamps)]
+    vis = [
+        light_visibility(document, layers, heights[i], lamp, method) for i, lamp in enumerate(lamps)
+    ]
     clock.lap("visibility")
     ao = ambient_occlusion(document, layers, heights[0])
     clock.lap("ao")

@@ -1,0 +1,276 @@
+"""Hard shadows across layers as scans along rays from the light (the fast CPU path).
+
+Seen from the light, a blocker sample at distance ``t`` with solid ``[z1, z0]`` blocks
+every receiver whose segment to the light has, at ``t``, a height inside ``[z1, z0]``.
+Writing the segment of a receiver at distance ``r`` as a single number ``Q`` makes that a
+band test: for a point light ``Q = (zP − zL)/r`` against ``[(z1 − zL)/t, (z0 − zL)/t]``;
+for a directional light of elevation β, along lines ``v``, ``Q = zP + v_P·tanβ`` against
+``[z1 + v·tanβ, z0 + v·tanβ]``. A receiver is shadowed iff ``Q`` lies in the union of the
+bands of the blocker samples between it and the light (``t < r``, and ``t < r − 1 px`` on
+its own layer) — the two-sided test of DESIGN §3. For a height field (``z1 = −∞``) this is
+the prefix maximum of the performance notes.
+
+Along one ray, the bands of one stretch of one layer (consecutive inside samples) form one
+interval, its prefix minimum of low ends to its prefix maximum of high ends, because the
+solid varies continuously. Each layer keeps its first ``STRETCHES`` stretches apart on
+every ray (later ones merge into the last), so a ray that crosses a layer, leaves it and
+crosses it again does not shadow what lies between.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from server.scene.model import DirectionalLight, Light
+from server.scene.shadows import SELF_EXCLUSION_PX, Blocker, _vertical_hits
+
+STRETCHES = 4
+_BIG = 1e30
+
+
+@dataclass(frozen=True)
+class _Family:
+    """Rays ``origin + s·e``, ``s = j·h``: polar about a point light's foot, or parallel."""
+
+    kind: str
+    origins: np.ndarray
+    dirs: np.ndarray
+    h: float
+    samples: int
+    u0: float = 0.0
+    v0: float = 0.0
+    normal: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    d: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    tan: float = 0.0
+    foot: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    z: float = math.inf
+    dtheta: float = 1.0
+
+
+def _rays(light: Light, width: int, height: int, oversample: float) -> _Family:
+    """The ray family covering the canvas: origins, directions, first sample, step, count."""
+    h = 1.0 / oversample
+    corners = np.array([[0.0, 0.0], [width, 0.0], [0.0, height], [width, height]])
+    if isinstance(light, DirectionalLight):
+        wx, wy, wz = light.direction
+        norm = math.hypot(wx, wy)
+        d = np.array([-wx / norm, -wy / norm])
+        normal = np.array([-d[1], d[0]])
+        u, v = corners @ normal, corners @ d
+        lines = math.ceil((u.max() - u.min()) / h) + 2
+        origins = (u.min() + h * np.arange(lines))[:, None] * normal + (v.min() - h) * d
+        samples = math.ceil((v.max() - v.min()) / h) + 3
+        return _Family(
+            "parallel",
+            origins,
+            np.broadcast_to(d, (lines, 2)),
+            h,
+            samples,
+            u0=float(u.min()),
+            v0=float(v.min()) - h,
+            normal=normal,
+            d=d,
+            tan=wz / norm,
+        )
+    foot = np.array(light.position[:2], dtype=np.float64)
+    r_max = float(np.max(np.linalg.norm(corners - foot, axis=1))) + 1.0
+    count = 2 * math.ceil(math.pi * r_max * oversample)
+    theta = 2.0 * math.pi * np.arange(count) / count
+    dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    samples = math.ceil(r_max / h) + 2
+    return _Family(
+        "polar",
+        np.broadcast_to(foot, (count, 2)),
+        dirs,
+        h,
+        samples,
+        foot=foot,
+        z=float(light.position[2]),
+        dtheta=2.0 * math.pi / count,
+    )
+
+
+def _bands(
+    blocker: Blocker,
+    family: _Family,
+    x: np.ndarray,
+    y: np.ndarray,
+    s: np.ndarray,
+    width: int,
+    height: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Inside flags and band ends of one layer's solid at the ray samples."""
+    inside, bottom, top = blocker.solid_at(x, y)
+    inside &= (x >= 0.0) & (x <= width) & (y >= 0.0) & (y <= height)
+    if family.kind == "parallel":
+        shift = (family.v0 + s) * family.tan
+        return inside, bottom + shift, top + shift
+    z_light = family.z
+    t = np.maximum(s, 1e-9)
+    inside &= s > 1e-9
+    return inside, (bottom - z_light) / t, (top - z_light) / t
+
+
+def _stretch_prefixes(
+    inside: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Prefix min of ``lo`` and max of ``hi`` per stretch (1 .. STRETCHES) along axis 1."""
+    start = inside.copy()
+    start[:, 1:] &= ~inside[:, :-1]
+    stretch = np.minimum(np.cumsum(start, axis=1), STRETCHES)
+    out = []
+    for q in range(1, STRETCHES + 1):
+        mine = inside & (stretch == q)
+        if not np.any(mine):
+            break
+        low = np.minimum.accumulate(np.where(mine, lo, _BIG), axis=1)
+        high = np.maximum.accumulate(np.where(mine, hi, -_BIG), axis=1)
+        out.append((low, high))
+    return out
+
+
+def _queries(solid: Blocker, family: _Family) -> dict[str, np.ndarray]:
+    """Per receiving pixel of one layer: its ray, the last sample before it (and before
+    it less 1 px), and its band value ``Q``."""
+    support = solid.heights.support
+    rows, cols = np.nonzero(support)
+    x, y = cols + 0.5, rows + 0.5
+    z = solid.base[support] + solid.heights.f0[support]
+    h = family.h
+    rays = family.origins.shape[0]
+    if family.kind == "parallel":
+        normal, d = family.normal, family.d
+        a = np.rint((x * normal[0] + y * normal[1] - family.u0) / h).astype(np.int64)
+        v = x * d[0] + y * d[1]
+        dist = v - family.v0
+        q = z + v * family.tan
+        vertical = np.zeros(x.shape, dtype=bool)
+    else:
+        foot = family.foot
+        dx, dy = x - foot[0], y - foot[1]
+        dist = np.hypot(dx, dy)
+        theta = np.mod(np.arctan2(dy, dx), 2.0 * math.pi)
+        a = np.rint(theta / family.dtheta).astype(np.int64) % rays
+        vertical = dist < 1e-9
+        q = (z - family.z) / np.maximum(dist, 1e-9)
+    return {
+        "rows": rows,
+        "cols": cols,
+        "x": x,
+        "y": y,
+        "z": z,
+        "ray": np.clip(a, 0, rays - 1),
+        "q": q,
+        "before": np.ceil(dist / h).astype(np.int64) - 1,
+        "before_own": np.ceil((dist - SELF_EXCLUSION_PX) / h).astype(np.int64) - 1,
+        "vertical": vertical,
+    }
+
+
+def scan_visibilities(
+    solids: Sequence[Blocker],
+    casting: Sequence[Blocker | None],
+    receives: Sequence[bool],
+    light: Light,
+    *,
+    width: int,
+    height: int,
+    oversample: float = 2.0,
+) -> list[np.ndarray]:
+    """Hard-shadow visibility of one light on every layer, by band scans along rays.
+
+    Parameters
+    ----------
+    solids : sequence of Blocker
+        Every layer's solid for this light (their front surfaces hold the receivers).
+    casting : sequence of Blocker or None
+        The solids that cast shadows (None: the layer casts none).
+    receives : sequence of bool
+        Which layers receive shadows (others get all ones).
+    light : PointLight or DirectionalLight
+    width, height : int
+        Canvas size; only what lies on the canvas casts shadows.
+    oversample : float
+        Ray samples per pixel, along and across rays.
+
+    Returns
+    -------
+    list of ndarray of shape (height, width), 1 = lit
+    """
+    if isinstance(light, DirectionalLight) and math.hypot(*light.direction[:2]) < 1e-6:
+        raise ValueError("light: straight overhead; every segment is vertical (use the march)")
+    family = _rays(light, width, height, oversample)
+    queries = [
+        _queries(solid, family) if ok else None for solid, ok in zip(solids, receives, strict=True)
+    ]
+    blocked = [np.zeros(q["q"].shape, dtype=bool) if q is not None else None for q in queries]
+    rays = family.origins.shape[0]
+    samples = family.samples
+    step = max(1, 1_500_000 // samples)
+    s = family.h * np.arange(samples)
+    for begin in range(0, rays, step):
+        end = min(rays, begin + step)
+        o = family.origins[begin:end]
+        e = family.dirs[begin:end]
+        x = o[:, 0:1] + s[None, :] * e[:, 0:1]
+        y = o[:, 1:2] + s[None, :] * e[:, 1:2]
+        for k, blocker in enumerate(casting):
+            if blocker is None:
+                continue
+            prefixes = _stretch_prefixes(*_bands(blocker, family, x, y, s, width, height))
+            for r, query in enumerate(queries):
+                hits = blocked[r]
+                if query is None or hits is None:
+                    continue
+                _answer(query, hits, prefixes, begin, end, own=(k == r), samples=samples)
+    out = []
+    for index, query in enumerate(queries):
+        vis = np.ones((height, width))
+        if query is not None:
+            hit = blocked[index]
+            assert hit is not None
+            if np.any(query["vertical"]):
+                v = query["vertical"]
+                top = np.full(int(v.sum()), family.z)
+                hit[v] = _vertical_hits(
+                    index,
+                    casting,
+                    query["x"][v],
+                    query["y"][v],
+                    query["z"][v],
+                    top,
+                    np.zeros(int(v.sum())),
+                    (int(v.sum()), 1),
+                )[:, 0]
+            vis[query["rows"], query["cols"]] = np.where(hit, 0.0, 1.0)
+        out.append(vis)
+    return out
+
+
+def _answer(
+    query: dict[str, np.ndarray],
+    blocked: np.ndarray,
+    prefixes: list[tuple[np.ndarray, np.ndarray]],
+    begin: int,
+    end: int,
+    *,
+    own: bool,
+    samples: int,
+) -> None:
+    """Mark the receivers on rays ``begin .. end`` whose value lies in a band before them."""
+    mine = (query["ray"] >= begin) & (query["ray"] < end) & ~query["vertical"]
+    if not np.any(mine) or not prefixes:
+        return
+    before = query["before_own" if own else "before"][mine]
+    valid = before >= 0
+    ray = query["ray"][mine] - begin
+    j = np.clip(before, 0, samples - 1)
+    q = query["q"][mine]
+    hit = np.zeros(q.shape, dtype=bool)
+    for low, high in prefixes:
+        hit |= valid & (low[ray, j] <= q) & (q <= high[ray, j])
+    blocked[mine] |= hit

@@ -1,12 +1,16 @@
-"""Benchmarks of the renderers on the demo document, with baselines from the same run.
+"""Benchmarks of the renderers, with baselines measured in the same run (DESIGN.md §9).
 
-    python bench/run.py [--sizes 128 512] [--backends gl numpy] [--json OUT.json]
+    python bench/run.py [--sizes 256 512] [--backends gl numpy-scan numpy]
+                        [--lights inside outside directional] [--scene relight|demo]
+                        [--json OUT.json]
 
-Per back end and canvas size it prints the baseline pass B (a dependent full-canvas texel
-copy: a ping-pong chain of copy passes ending in a finish on GL, a bilinear copy in
-numpy), the full frame time T, ρ = T/B (DESIGN §9), the passes' times, and the error of the
-frame against the numpy reference at the same size (mean absolute difference, 8-bit units).
-Never a test: numbers depend on the machine.
+Scenes: ``relight`` is a full relight frame of one non-conservative layer under one light,
+shadows and AO on (the figure of the "real time" issue); ``demo`` is the demo document.
+Per back end, size and light it prints the baseline pass B (one dependent full-canvas
+texel copy of that back end: a ping-pong chain of copy passes ending in a finish on GL, a
+bilinear copy in numpy), the frame time T, ρ = T/B, the passes' times, and ``err``, the
+mean absolute difference in 8-bit units against the numpy reference (``numpy``: the exact
+per-pixel walk) of the same frame. Never a test: the numbers belong to the machine.
 """
 
 from __future__ import annotations
@@ -23,10 +27,38 @@ import numpy as np
 from server.render.context import create_context, renderer_string
 from server.render.frame import Frame
 from server.scene.demo import build_demo
+from server.scene.fields import constant_shape, ring_shape
+from server.scene.model import (
+    Canvas,
+    DirectionalLight,
+    Document,
+    Layer,
+    Light,
+    PointLight,
+)
 from server.scene.render import render_document
 from server.scene.sampling import bilinear
 
 CHAIN = 16
+
+
+def relight_scene(size: int, light: str) -> tuple[Document, dict[str, np.ndarray]]:
+    """One layer (a twisted ring over a flat ground inside the same shape map) and one light."""
+    ring = ring_shape(size, size, 0.18 * size, 0.45 * size, twist=0.25)
+    ground = constant_shape(size, size, (0.0, 0.0), thickness=0.0)
+    shape = np.where(ring[..., 3:4] >= 0.5, ring, ground)
+    lights: dict[str, Light] = {
+        "inside": PointLight(position=(0.42 * size, 0.38 * size, 0.5 * size)),
+        "outside": PointLight(position=(-0.4 * size, 0.3 * size, 0.6 * size)),
+        "directional": DirectionalLight(direction=(0.7, 0.35, 0.6)),
+    }
+    document = Document(
+        id="relight",
+        canvas=Canvas(width=size, height=size),
+        lights=[lights[light]],
+        layers=[Layer(id="shape", channels={"shape": "shape"})],
+    )
+    return document, {"shape": shape}
 
 
 def _best_of(runs: int, work: Callable[[], object]) -> float:
@@ -52,7 +84,7 @@ def numpy_baseline_s(size: int) -> float:
 
 
 def gl_baseline_s(frame: Frame, size: int) -> float:
-    """One full-canvas texel-copy pass: a ping-pong chain of copies ending in a finish."""
+    """One full-screen texel-copy pass: a ping-pong chain of copies ending in a finish."""
     textures_a, fbo_a = frame.target(size, size)
     textures_b, fbo_b = frame.target(size, size)
 
@@ -76,12 +108,18 @@ def _error(rgba: np.ndarray, reference: np.ndarray) -> float:
 
 
 def _row(
-    backend: str, size: int, b: float, t: float, passes: dict[str, float], err: float
+    backend: str,
+    size: int,
+    light: str,
+    b: float,
+    t: float,
+    passes: dict[str, float],
+    err: float | None,
 ) -> dict[str, Any]:
     return {
         "backend": backend,
         "size": size,
-        "light": "demo (point inside + directional)",
+        "light": light,
         "B_ms": 1000 * b,
         "T_ms": 1000 * t,
         "rho": t / b,
@@ -90,43 +128,83 @@ def _row(
     }
 
 
-def bench_size(size: int, backends: list[str], frame: Frame | None) -> list[dict[str, Any]]:
-    """The rows for one canvas size; the numpy reference is always rendered (for ``err``)."""
-    document, images = build_demo(size)
-    rows: list[dict[str, Any]] = []
+def bench_case(
+    scene: str, size: int, light: str, backends: list[str], frame: Frame | None
+) -> list[dict[str, Any]]:
+    """The rows of one scene, size and light; the exact reference is rendered once for err."""
+    document, images = build_demo(size) if scene == "demo" else relight_scene(size, light)
     start = time.perf_counter()
     reference = render_document(document, images)
-    numpy_s = time.perf_counter() - start
+    reference_s = time.perf_counter() - start
+    rows: list[dict[str, Any]] = []
+    b_numpy = numpy_baseline_s(size) if any(b.startswith("numpy") for b in backends) else 1.0
     if "numpy" in backends:
-        b = numpy_baseline_s(size)
-        rows.append(_row("numpy-reference", size, b, numpy_s, reference.timings_s, 0.0))
+        rows.append(_row("numpy-walk", size, light, b_numpy, reference_s, reference.timings_s, 0.0))
+    if "numpy-scan" in backends:
+        start = time.perf_counter()
+        scanned = render_document(document, images, method="scan")
+        t = time.perf_counter() - start
+        rows.append(
+            _row(
+                "numpy-scan",
+                size,
+                light,
+                b_numpy,
+                t,
+                scanned.timings_s,
+                _error(scanned.rgba, reference.rgba),
+            )
+        )
     if "gl" in backends and frame is not None:
         frame.render(document, images)  # warm up (first use of each program)
         b = gl_baseline_s(frame, size)
         start = time.perf_counter()
         result = frame.render(document, images)
         t = time.perf_counter() - start
-        name = "gl-" + frame.ctx.info["GL_RENDERER"].split(" ")[0]
-        rows.append(_row(name, size, b, t, result.timings_s, _error(result.rgba, reference.rgba)))
+        name = "gl-walk-" + frame.ctx.info["GL_RENDERER"].split(" ")[0]
+        rows.append(
+            _row(name, size, light, b, t, result.timings_s, _error(result.rgba, reference.rgba))
+        )
     return rows
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[128, 512])
-    parser.add_argument("--backends", nargs="+", default=["gl", "numpy"], choices=["gl", "numpy"])
+    parser.add_argument("--scene", choices=["relight", "demo"], default="relight")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512])
+    parser.add_argument(
+        "--lights",
+        nargs="+",
+        default=["inside", "outside", "directional"],
+        choices=["inside", "outside", "directional"],
+    )
+    parser.add_argument(
+        "--backends",
+        nargs="+",
+        default=["gl", "numpy-scan", "numpy"],
+        choices=["gl", "numpy-scan", "numpy"],
+    )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     frame = Frame(create_context()) if "gl" in args.backends else None
     if frame is not None:
         print(f"GL: {renderer_string(frame.ctx)}")
-    rows = [row for size in args.sizes for row in bench_size(size, args.backends, frame)]
-    print(f"{'backend':18} {'size':>5} {'B ms':>8} {'T ms':>10} {'rho':>8} {'err':>6}  passes (ms)")
+    lights = ["demo"] if args.scene == "demo" else args.lights
+    rows = [
+        row
+        for size in args.sizes
+        for light in lights
+        for row in bench_case(args.scene, size, light, args.backends, frame)
+    ]
+    print(
+        f"{'backend':20} {'size':>5} {'light':12} {'B ms':>8} {'T ms':>10} {'rho':>8} "
+        f"{'err':>6}  passes (ms)"
+    )
     for row in rows:
         passes = " ".join(f"{k}={v:.0f}" for k, v in row["passes"].items())
         print(
-            f"{row['backend']:18} {row['size']:>5} {row['B_ms']:8.2f} {row['T_ms']:10.0f} "
-            f"{row['rho']:8.0f} {row['err']:6.3f}  {passes}"
+            f"{row['backend']:20} {row['size']:>5} {row['light']:12} {row['B_ms']:8.2f} "
+            f"{row['T_ms']:10.0f} {row['rho']:8.0f} {row['err']:6.3f}  {passes}"
         )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")

@@ -54,6 +54,10 @@ PROGRAMS = (
     "ao",
     "paint",
     "compose",
+    "scan_warp",
+    "scan_step",
+    "scan_carry",
+    "heights_lookup",
 )
 
 
@@ -204,8 +208,15 @@ class Frame:
         lights: Sequence[Light] | None = None,
         *,
         passes: bool = False,
+        heights: str = "walk",
     ) -> FrameResult:
-        """Render ``document``; with ``passes`` also read every intermediate pass back."""
+        """Render ``document``; with ``passes`` also read every intermediate pass back.
+
+        ``heights``: ``walk`` (the per-pixel march of the reference; the default) or
+        ``scan`` (scans along rays: several times faster, within 1e-3 of the walk).
+        """
+        if heights not in ("walk", "scan"):
+            raise ValueError(f"heights: expected 'walk' or 'scan', got {heights!r}")
         lamps = list(document.lights if lights is None else lights)
         check_limits(document, lamps, self.max_texture)
         width, height = document.canvas.width, document.canvas.height
@@ -225,7 +236,9 @@ class Frame:
             return textures, fbo
 
         try:
-            return self._passes(document, images, layers, lamps, ray_lights, atlas, owned, passes)
+            return self._passes(
+                document, images, layers, lamps, ray_lights, atlas, owned, passes, heights
+            )
         finally:
             self.release(*owned)
 
@@ -239,6 +252,7 @@ class Frame:
         atlas: Callable[..., tuple[list[moderngl.Texture], moderngl.Framebuffer]],
         owned: list[Any],
         passes: bool,
+        heights_method: str = "walk",
     ) -> FrameResult:
         width, height = document.canvas.width, document.canvas.height
         clock = _Clock(self.ctx)
@@ -250,7 +264,17 @@ class Frame:
         ao, ao_fbo = atlas()
         paint, paint_fbo = atlas(attachments=3)
         prepare_pass(self, layers, uploads, prepared_fbo, width, height)
-        heights_pass(self, document, layers, uploads, ray_lights, heights_fbo, width, height)
+        heights_pass(
+            self,
+            document,
+            layers,
+            uploads,
+            ray_lights,
+            heights_fbo,
+            width,
+            height,
+            method=heights_method,
+        )
         clock.lap("heights")
         visibility_pass(self, document, layers, lamps, heights[0], vis_fbo, width, height)
         clock.lap("visibility")

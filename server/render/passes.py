@@ -86,6 +86,27 @@ def prepare_pass(
         )
 
 
+def walk_uniforms(document: Document, inputs: LayerInputs, light: Light) -> dict[str, Any]:
+    """The uniforms of lib/walk.glsl for one layer and light (besides the shape's own)."""
+    step = document.render.step_px
+    kind, vector = _light_vec(light)
+    material = inputs.layer.material
+    rows, cols = inputs.geometry.shape.shape
+    scale = float(np.sqrt(abs(np.linalg.det(inputs.geometry.to_canvas[:, :2]))))
+    return {
+        **inputs.uniforms,
+        "u_light_kind": kind,
+        "u_light": tuple(float(v) for v in vector),
+        "u_default_dir": default_direction(document.default_ray_angle_deg),
+        "u_step": step,
+        "u_max_steps": int(math.ceil((math.hypot(rows, cols) * scale + 4.0) / step)) + 2,
+        "u_s0": material.s0,
+        "u_s1": material.s1,
+        "u_s2": material.s2,
+        "u_n": float(material.n),
+    }
+
+
 def heights_pass(
     frame: Frame,
     document: Document,
@@ -95,34 +116,26 @@ def heights_pass(
     fbo: moderngl.Framebuffer,
     width: int,
     height: int,
+    *,
+    method: str = "walk",
 ) -> None:
-    step = document.render.step_px
-    fallback = default_direction(document.default_ray_angle_deg)
+    """Heights of every layer for every light: by the walk, or by scans along rays."""
+    from server.render.scan_passes import scan_heights_into
+
     for row, light in enumerate(lights):
-        kind, vector = _light_vec(light)
         for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
-            material = inputs.layer.material
-            rows, cols = inputs.geometry.shape.shape
-            scale = float(np.sqrt(abs(np.linalg.det(inputs.geometry.to_canvas[:, :2]))))
             origin = (index * width, row * height)
-            uniforms = {
-                **inputs.uniforms,
-                "u_origin": origin,
-                "u_light_kind": kind,
-                "u_light": tuple(float(v) for v in vector),
-                "u_default_dir": fallback,
-                "u_step": step,
-                "u_max_steps": int(math.ceil((math.hypot(rows, cols) * scale + 4.0) / step)) + 2,
-                "u_s0": material.s0,
-                "u_s1": material.s1,
-                "u_s2": material.s2,
-                "u_n": float(material.n),
-            }
+            uniforms = {**walk_uniforms(document, inputs, light), "u_origin": origin}
             samplers = {
                 "u_shape": textures["shape"],
                 "u_depth": textures.get("depth", textures["shape"]),
             }
-            frame.draw("heights", fbo, (*origin, width, height), uniforms, samplers)
+            rect = (*origin, width, height)
+            if method == "scan" and scan_heights_into(
+                frame, document, inputs, light, uniforms, samplers, fbo, rect
+            ):
+                continue
+            frame.draw("heights", fbo, rect, uniforms, samplers)
 
 
 def visibility_pass(

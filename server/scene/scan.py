@@ -20,6 +20,7 @@ bound it against the walk.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -296,10 +297,35 @@ def _segment_distance(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(c - (a + t * ab)))
 
 
-def _point_light_tables(
-    geometry: LayerGeometry, n: int, foot: np.ndarray, oversample: float
-) -> tuple[tuple[np.ndarray, np.ndarray | None, np.ndarray], dict[str, float]]:
-    """G0 and G1 tables on polar rays about ``foot``, and how to index them."""
+@dataclass(frozen=True)
+class PolarLayout:
+    """Polar rays about a point light's foot: angle ``theta0 + a·dtheta``, radius
+    ``s0 + j·h``; ``full`` when the foot lies on the layer (all angles, from the foot)."""
+
+    full: bool
+    count: int
+    theta0: float
+    dtheta: float
+    s0: float
+    h: float
+    samples: int
+
+
+@dataclass(frozen=True)
+class ParallelLayout:
+    """Parallel lines along ``d``: line ``a`` at ``u0 + a·h`` across, sample ``j`` at
+    ``v0 + j·h`` along."""
+
+    count: int
+    u0: float
+    v0: float
+    h: float
+    samples: int
+    normal: tuple[float, float]
+
+
+def polar_layout(geometry: LayerGeometry, foot: np.ndarray, oversample: float) -> PolarLayout:
+    """The polar rays that cover a layer, for a point light whose foot is ``foot``."""
     corners = _bbox(geometry)
     h = 1.0 / oversample
     r_max = float(np.max(np.linalg.norm(corners - foot, axis=1))) + 1.0
@@ -319,9 +345,38 @@ def _point_light_tables(
         edges = [(0, 1), (1, 3), (3, 2), (2, 0)]
         r_min = min(_segment_distance(foot, corners[i], corners[j]) for i, j in edges)
         s0 = max(0.0, r_min - h)
+    samples = math.ceil((r_max - s0) / h) + 2
+    return PolarLayout(full, count, theta0, dtheta, s0, h, samples)
+
+
+def parallel_layout(geometry: LayerGeometry, d: np.ndarray, oversample: float) -> ParallelLayout:
+    """The parallel lines along ``d`` that cover a layer."""
+    corners = _bbox(geometry)
+    h = 1.0 / oversample
+    normal = np.array([-d[1], d[0]])
+    u, v = corners @ normal, corners @ d
+    u0, v0 = float(u.min()), float(v.min()) - h
+    lines = math.ceil((float(u.max()) - u0) / h) + 2
+    samples = math.ceil((float(v.max()) - v0) / h) + 2
+    return ParallelLayout(lines, u0, v0, h, samples, (float(normal[0]), float(normal[1])))
+
+
+def _point_light_tables(
+    geometry: LayerGeometry, n: int, foot: np.ndarray, oversample: float
+) -> tuple[tuple[np.ndarray, np.ndarray | None, np.ndarray], dict[str, float]]:
+    """G0 and G1 tables on polar rays about ``foot``, and how to index them."""
+    lay = polar_layout(geometry, foot, oversample)
+    full, count, theta0, dtheta, s0, h, samples = (
+        lay.full,
+        lay.count,
+        lay.theta0,
+        lay.dtheta,
+        lay.s0,
+        lay.h,
+        lay.samples,
+    )
     theta = theta0 + dtheta * np.arange(count)
     dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-    samples = math.ceil((r_max - s0) / h) + 2
     rays = _Rays(np.broadcast_to(foot, (count, 2)), dirs, s0, h, samples)
     scanned = rays.scan(geometry, n)
     g0, g1 = scanned["g0"], scanned.get("k1")
@@ -349,14 +404,10 @@ def _directional_tables(
     geometry: LayerGeometry, n: int, d: np.ndarray, oversample: float
 ) -> tuple[tuple[np.ndarray, np.ndarray | None, np.ndarray], dict[str, float]]:
     """G0 and G1 tables on parallel lines along ``d``, and how to index them."""
-    corners = _bbox(geometry)
-    h = 1.0 / oversample
-    normal = np.array([-d[1], d[0]])
-    u, v = corners @ normal, corners @ d
-    u0, v0 = float(u.min()), float(v.min()) - h
-    lines = math.ceil((float(u.max()) - u0) / h) + 2
+    lay = parallel_layout(geometry, d, oversample)
+    h, u0, v0, lines, samples = lay.h, lay.u0, lay.v0, lay.count, lay.samples
+    normal = np.array(lay.normal)
     origins = (u0 + h * np.arange(lines))[:, None] * normal + v0 * d
-    samples = math.ceil((float(v.max()) - v0) / h) + 2
     scanned = _Rays(origins, np.broadcast_to(d, (lines, 2)), 0.0, h, samples).scan(geometry, n)
     index = {"u0": u0, "v0": v0, "h": h, "nx": float(normal[0]), "ny": float(normal[1])}
     return _tables(scanned, scanned["g0"], scanned.get("k1"), h), index

@@ -1,60 +1,10 @@
-// Heights of one layer for one light (DESIGN §2; server/scene/heights.py): walk from p
-// toward the light until the walk leaves the domain, integrating N·d (trapezoidal rule)
-// and q_n(dZ/ds); the exit is located by bisection on the bilinear alpha.
+// Heights of one layer for one light by the exact walk (DESIGN §2; lib/walk.glsl).
 // Output (F0, F1, alpha, domain) for the canvas pixel, into the heights atlas.
-#include "lib/shape.glsl"
-#include "lib/depth.glsl"
-#include "lib/lights.glsl"
+#include "lib/walk.glsl"
 
 uniform vec2 u_origin;        // this target rectangle's corner in the atlas (pixels)
-uniform int u_light_kind;
-uniform vec3 u_light;         // point: position; directional: unit direction toward it
-uniform vec2 u_default_dir;   // ray direction where the light gives none
-uniform float u_step;         // march step (px)
-uniform int u_max_steps;
-uniform float u_s0;
-uniform float u_s1;
-uniform float u_s2;
-uniform float u_n;            // quantisation of dZ/ds (0 = none)
 
 out vec4 o_color;
-
-const float INSIDE = 0.5;
-const int BISECTIONS = 18;
-
-float quantise(float slope) {
-    return u_n > 0.0 ? floor(u_n * slope + 0.5) / u_n : slope;
-}
-
-float depthStep(float zNear, float zFar, float len) {
-    return len > 1e-12 ? quantise((zNear - zFar) / len) * len : 0.0;
-}
-
-float depthAt(vec2 p) {
-    return u_has_depth == 1 ? depthAtLocal(toLocal(p)) : 0.0;
-}
-
-float along(vec2 p, vec2 d, out float alpha) {
-    ShapeSample s = sampleShape(p);
-    alpha = s.alpha;
-    return dot(s.field, d);
-}
-
-float exitFraction(vec2 pos, vec2 d) {
-    float lo = 0.0;
-    float hi = 1.0;
-    for (int i = 0; i < BISECTIONS; ++i) {
-        float mid = 0.5 * (lo + hi);
-        float a;
-        along(pos - mid * u_step * d, d, a);
-        if (a >= INSIDE) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    return 0.5 * (lo + hi);
-}
 
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
@@ -63,39 +13,7 @@ void main() {
         o_color = vec4(0.0);
         return;
     }
-    float f0 = 0.0;
-    if (here.alpha >= INSIDE) {
-        vec2 d = rayDirection(u_light_kind, u_light, p, u_default_dir);
-        float g0 = 0.0;
-        float g1 = 0.0;
-        vec2 pos = p;
-        float fPrev = dot(here.field, d);
-        float zPrev = depthAt(p);
-        for (int i = 0; i < u_max_steps; ++i) {
-            vec2 q = pos - u_step * d;
-            float a;
-            float f = along(q, d, a);
-            if (a < INSIDE) {
-                float h = exitFraction(pos, d) * u_step;
-                vec2 b = pos - h * d;
-                float ab;
-                g0 += h * 0.5 * (fPrev + along(b, d, ab));
-                if (u_has_depth == 1) {
-                    g1 += depthStep(zPrev, depthAt(b), h);
-                }
-                break;
-            }
-            g0 += u_step * 0.5 * (fPrev + f);
-            if (u_has_depth == 1) {
-                float z = depthAt(q);
-                g1 += depthStep(zPrev, z, u_step);
-                zPrev = z;
-            }
-            pos = q;
-            fPrev = f;
-        }
-        f0 = -u_s0 * g0 + u_s1 * g1;
-    }
+    float f0 = here.alpha >= INSIDE ? walkHeight(p, here.field) : 0.0;
     float f1 = f0 - u_s2 * here.thickness * u_size_px;
     o_color = vec4(f0, f1, here.alpha, here.alpha >= INSIDE ? 1.0 : 0.0);
 }

@@ -1,0 +1,128 @@
+"""Heights on the GPU by scans along rays (web/shaders/scan_*.frag, heights_lookup.frag).
+
+The same method as ``server/scene/scan.py``: the layer is resampled on polar rays about a
+point light's foot (or on parallel lines for a directional light), each row is scanned
+with a segmented Hillis–Steele scan (whole-texel offsets: exact), and each pixel reads its
+height back between the nearest rays, with the exact walk where the rays disagree.
+Layers with a depth channel keep the walk (G1 is not scanned on the GPU yet).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import moderngl
+import numpy as np
+
+from server.render.uniforms import LayerInputs
+from server.scene.lights import OVERHEAD_XY, default_direction
+from server.scene.model import DirectionalLight, Document, Light
+from server.scene.scan import ParallelLayout, PolarLayout, parallel_layout, polar_layout
+
+if TYPE_CHECKING:
+    from server.render.frame import Frame
+
+OVERSAMPLE = 2.0
+
+
+def _layout(
+    document: Document, inputs: LayerInputs, light: Light
+) -> tuple[PolarLayout | ParallelLayout, dict[str, Any]]:
+    geometry = inputs.geometry
+    if isinstance(light, DirectionalLight):
+        wx, wy, _ = light.direction
+        norm = math.hypot(wx, wy)
+        d = np.array(
+            default_direction(document.default_ray_angle_deg)
+            if norm < OVERHEAD_XY
+            else (-wx / norm, -wy / norm)
+        )
+        lay = parallel_layout(geometry, d, OVERSAMPLE)
+        return lay, {
+            "u_parallel": 1,
+            "u_ray_dir": (float(d[0]), float(d[1])),
+            "u_ray_normal": lay.normal,
+            "u_u0": lay.u0,
+            "u_v0": lay.v0,
+            "u_h": lay.h,
+            "u_full": 0,
+        }
+    foot = np.array(light.position[:2], dtype=np.float64)
+    polar = polar_layout(geometry, foot, OVERSAMPLE)
+    return polar, {
+        "u_parallel": 0,
+        "u_foot": (float(foot[0]), float(foot[1])),
+        "u_theta0": polar.theta0,
+        "u_dtheta": polar.dtheta,
+        "u_r0": polar.s0,
+        "u_h": polar.h,
+        "u_full": int(polar.full),
+    }
+
+
+def scan_heights_into(
+    frame: Frame,
+    document: Document,
+    inputs: LayerInputs,
+    light: Light,
+    uniforms: Mapping[str, Any],
+    samplers: Mapping[str, moderngl.Texture],
+    fbo: moderngl.Framebuffer,
+    rect: tuple[int, int, int, int],
+) -> bool:
+    """Draw one layer's heights for one light into ``rect`` by scans; False (nothing drawn)
+    where the scan does not apply (a depth channel, or rays beyond the texture size)."""
+    if "depth" in inputs.images:
+        return False
+    lay, family = _layout(document, inputs, light)
+    if max(lay.count, lay.samples) > frame.max_texture:
+        return False
+    common = {
+        **uniforms,
+        **family,
+        "u_oversample": OVERSAMPLE,
+        "u_rays": lay.count,
+        "u_samples": lay.samples,
+    }
+    shape = {"u_shape": samplers["u_shape"]}
+    owned: list[Any] = []
+    try:
+        warp, warp_fbo = frame.target(lay.samples, lay.count, attachments=2)
+        owned += [*warp, warp_fbo]
+        frame.draw("scan_warp", warp_fbo, (0, 0, lay.samples, lay.count), common, shape)
+        pair = [frame.target(lay.samples, lay.count) for _ in range(2)]
+        owned += [t for textures, f in pair for t in (*textures, f)]
+        source, turn, offset = warp[0], 0, 1
+        while offset < lay.samples:
+            textures, target = pair[turn]
+            frame.draw(
+                "scan_step",
+                target,
+                (0, 0, lay.samples, lay.count),
+                {"u_offset": offset},
+                {"u_source": source},
+            )
+            source, turn, offset = textures[0], 1 - turn, offset * 2
+        carry, carry_fbo = frame.target(1, lay.count)
+        owned += [*carry, carry_fbo]
+        if common["u_full"]:
+            frame.draw(
+                "scan_carry",
+                carry_fbo,
+                (0, 0, 1, lay.count),
+                common,
+                {**shape, "u_scanned": source, "u_field": warp[1]},
+            )
+        lookup = {
+            **samplers,
+            "u_scanned": source,
+            "u_warp": warp[0],
+            "u_field": warp[1],
+            "u_carry": carry[0],
+        }
+        frame.draw("heights_lookup", fbo, rect, common, lookup)
+        return True
+    finally:
+        frame.release(*owned)

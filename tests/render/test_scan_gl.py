@@ -1,0 +1,70 @@
+"""GPU heights by scans along rays agree with the numpy walk (the fast GL path)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from server.render.frame import Frame
+from server.scene.demo import build_demo
+from server.scene.fields import dome_shape, ring_shape, rotational_shape
+from server.scene.model import (
+    Canvas,
+    DirectionalLight,
+    Document,
+    Layer,
+    Light,
+    PointLight,
+    RenderSettings,
+)
+from server.scene.render import render_document
+
+pytestmark = pytest.mark.gl
+
+N = 96
+SHAPES = {
+    "dome": dome_shape(N, N, 38.0),
+    "curl": rotational_shape(N, N, 38.0, k=0.7),
+    "ring": ring_shape(N, N, 15.0, 42.0, twist=0.3),
+}
+LIGHTS: dict[str, Light] = {
+    "centre": PointLight(position=(48.3, 45.2, 40.0)),
+    "outside": PointLight(position=(-30.0, 20.0, 50.0)),
+    "directional": DirectionalLight(direction=(0.6, -0.3, 0.5)),
+}
+
+
+@pytest.mark.parametrize("light", LIGHTS, ids=str)
+@pytest.mark.parametrize("shape", SHAPES, ids=str)
+def test_gl_scan_heights_match_the_walk(gl_frame: Frame, shape: str, light: str) -> None:
+    """Relative RMS ≤ 1e-3 of the largest height and max ≤ 0.5 px against the numpy walk."""
+    document = Document(
+        id="scan",
+        canvas=Canvas(width=N, height=N),
+        lights=[LIGHTS[light]],
+        render=RenderSettings(shadows=False, ao="off"),
+        layers=[Layer(id="a", channels={"shape": "s"})],
+    )
+    images = {"s": SHAPES[shape]}
+    result = gl_frame.render(document, images, passes=True, heights="scan")
+    exact = render_document(document, images).heights[0][0]
+    assert result.passes is not None
+    error = (result.passes.heights[0, 0][..., 0] - exact.f0)[exact.domain]
+    largest = float(np.abs(exact.f0[exact.domain]).max())
+    assert np.sqrt(np.mean(error**2)) / largest <= 1e-3
+    assert np.abs(error).max() <= 0.5
+
+
+def test_gl_scan_frame_of_the_demo(gl_frame: Frame) -> None:
+    """The whole demo with scanned heights stays within 2/255 of the reference."""
+    document, images = build_demo(64)
+    rgba = gl_frame.render(document, images, heights="scan").rgba
+    reference = render_document(document, images).rgba
+    assert np.abs(np.rint(rgba * 255) - np.rint(reference * 255)).mean() <= 2.0
+
+
+def test_gl_heights_method_is_checked(gl_frame: Frame) -> None:
+    """An unknown heights method is refused, naming it."""
+    document, images = build_demo(32)
+    with pytest.raises(ValueError, match="heights"):
+        gl_frame.render(document, images, heights="guess")

@@ -1,0 +1,93 @@
+// The exact walk of DESIGN §2 for one pixel (server/scene/heights.py): from p toward the
+// light until the walk leaves the domain, trapezoidal N·d and q_n(dZ/ds), the exit found by
+// bisection on the bilinear alpha. Used by heights.frag, and by heights_lookup.frag for the
+// pixels the scan cannot serve.
+#ifndef LIB_WALK_GLSL
+#define LIB_WALK_GLSL
+
+#include "lib/shape.glsl"
+#include "lib/depth.glsl"
+#include "lib/lights.glsl"
+
+uniform int u_light_kind;
+uniform vec3 u_light;         // point: position; directional: unit direction toward it
+uniform vec2 u_default_dir;   // ray direction where the light gives none
+uniform float u_step;         // march step (px)
+uniform int u_max_steps;
+uniform float u_s0;
+uniform float u_s1;
+uniform float u_s2;
+uniform float u_n;            // quantisation of dZ/ds (0 = none)
+
+const float INSIDE = 0.5;
+const int BISECTIONS = 18;
+
+float quantise(float slope) {
+    return u_n > 0.0 ? floor(u_n * slope + 0.5) / u_n : slope;
+}
+
+float depthStep(float zNear, float zFar, float len) {
+    return len > 1e-12 ? quantise((zNear - zFar) / len) * len : 0.0;
+}
+
+float depthAt(vec2 p) {
+    return u_has_depth == 1 ? depthAtLocal(toLocal(p)) : 0.0;
+}
+
+float along(vec2 p, vec2 d, out float alpha) {
+    ShapeSample s = sampleShape(p);
+    alpha = s.alpha;
+    return dot(s.field, d);
+}
+
+float exitFraction(vec2 pos, vec2 d) {
+    float lo = 0.0;
+    float hi = 1.0;
+    for (int i = 0; i < BISECTIONS; ++i) {
+        float mid = 0.5 * (lo + hi);
+        float a;
+        along(pos - mid * u_step * d, d, a);
+        if (a >= INSIDE) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return 0.5 * (lo + hi);
+}
+
+// -s0*G0 + s1*G1 at a pixel inside the domain whose field there is `field`.
+float walkHeight(vec2 p, vec2 field) {
+    vec2 d = rayDirection(u_light_kind, u_light, p, u_default_dir);
+    float g0 = 0.0;
+    float g1 = 0.0;
+    vec2 pos = p;
+    float fPrev = dot(field, d);
+    float zPrev = depthAt(p);
+    for (int i = 0; i < u_max_steps; ++i) {
+        vec2 q = pos - u_step * d;
+        float a;
+        float f = along(q, d, a);
+        if (a < INSIDE) {
+            float h = exitFraction(pos, d) * u_step;
+            vec2 b = pos - h * d;
+            float ab;
+            g0 += h * 0.5 * (fPrev + along(b, d, ab));
+            if (u_has_depth == 1) {
+                g1 += depthStep(zPrev, depthAt(b), h);
+            }
+            break;
+        }
+        g0 += u_step * 0.5 * (fPrev + f);
+        if (u_has_depth == 1) {
+            float z = depthAt(q);
+            g1 += depthStep(zPrev, z, u_step);
+            zPrev = z;
+        }
+        pos = q;
+        fPrev = f;
+    }
+    return -u_s0 * g0 + u_s1 * g1;
+}
+
+#endif

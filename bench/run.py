@@ -1,6 +1,6 @@
 """Benchmarks of the renderers, with baselines measured in the same run (DESIGN.md §9).
 
-    python bench/run.py [--sizes 256 512] [--backends gl numpy-scan numpy]
+    python bench/run.py [--sizes 256 512] [--backends gl gl-scan numpy-scan numpy]
                         [--lights inside outside directional] [--scene relight|demo]
                         [--json OUT.json]
 
@@ -155,16 +155,18 @@ def bench_case(
                 _error(scanned.rgba, reference.rgba),
             )
         )
-    if "gl" in backends and frame is not None:
-        frame.render(document, images)  # warm up (first use of each program)
+    gl_kinds = [b for b in backends if b.startswith("gl")]
+    if gl_kinds and frame is not None:
         b = gl_baseline_s(frame, size)
-        start = time.perf_counter()
-        result = frame.render(document, images)
-        t = time.perf_counter() - start
-        name = "gl-walk-" + frame.ctx.info["GL_RENDERER"].split(" ")[0]
-        rows.append(
-            _row(name, size, light, b, t, result.timings_s, _error(result.rgba, reference.rgba))
-        )
+        for kind in gl_kinds:
+            method = "scan" if kind == "gl-scan" else "walk"
+            frame.render(document, images, heights=method)  # warm up (first use of programs)
+            start = time.perf_counter()
+            result = frame.render(document, images, heights=method)
+            t = time.perf_counter() - start
+            name = f"gl-{method}-" + frame.ctx.info["GL_RENDERER"].split(" ")[0]
+            err = _error(result.rgba, reference.rgba)
+            rows.append(_row(name, size, light, b, t, result.timings_s, err))
     return rows
 
 
@@ -181,12 +183,12 @@ def main() -> None:
     parser.add_argument(
         "--backends",
         nargs="+",
-        default=["gl", "numpy-scan", "numpy"],
-        choices=["gl", "numpy-scan", "numpy"],
+        default=["gl", "gl-scan", "numpy-scan", "numpy"],
+        choices=["gl", "gl-scan", "numpy-scan", "numpy"],
     )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    frame = Frame(create_context()) if "gl" in args.backends else None
+    frame = Frame(create_context()) if any(b.startswith("gl") for b in args.backends) else None
     if frame is not None:
         print(f"GL: {renderer_string(frame.ctx)}")
     lights = ["demo"] if args.scene == "demo" else args.lights

@@ -138,6 +138,39 @@ def heights_pass(
             frame.draw("heights", fbo, rect, uniforms, samplers)
 
 
+def ceilings(
+    frame: Frame,
+    layers: Sequence[LayerInputs],
+    lights: Sequence[Light],
+    heights: moderngl.Texture,
+    width: int,
+    height: int,
+) -> list[float]:
+    """Per light, the highest point of any casting layer's solid (as shadows.Blocker.highest):
+    the visibility march stops once a segment is above it. One small readback."""
+    data = np.frombuffer(heights.read(), dtype=np.float32).reshape(
+        heights.size[1], heights.size[0], 4
+    )
+    x, y = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    out = []
+    for row in range(len(lights)):
+        top = -1e30
+        for index, inputs in enumerate(layers):
+            if not inputs.layer.material.casts_shadows:
+                continue
+            texels = data[row * height : (row + 1) * height, index * width : (index + 1) * width]
+            domain = texels[..., 3] > 0.5
+            if not np.any(domain):
+                continue
+            tx, ty = inputs.uniforms["u_tilt"]
+            cx, cy = inputs.uniforms["u_centre"]
+            base = inputs.uniforms["u_z"] + tx * (x - cx) + ty * (y - cy)
+            # bilinear samples never exceed their corners; the tilt adds at most |t| per px
+            top = max(top, float(np.max((base + texels[..., 0])[domain])) + abs(tx) + abs(ty))
+        out.append(top + 1e-3)
+    return out
+
+
 def visibility_pass(
     frame: Frame,
     document: Document,
@@ -151,6 +184,9 @@ def visibility_pass(
     common = {
         **layer_arrays(layers, width, height),
         **light_arrays(document, lights),
+        "u_ceilings": padded(
+            ceilings(frame, layers, lights, heights, width, height), MAX_LIGHTS, 1e30
+        ),
         "u_shadow_step": document.render.shadow_step_px,
     }
     for index, inputs in enumerate(layers):

@@ -20,6 +20,7 @@ uniform vec3 u_lights[MAX_LIGHTS];
 uniform float u_light_radii[MAX_LIGHTS];   // point: radius (px); directional: angular radius (rad)
 uniform int u_light_rays[MAX_LIGHTS];      // 1 = hard shadow
 uniform float u_shadow_step;
+uniform float u_ceilings[MAX_LIGHTS];      // highest point of any casting solid, per light
 
 out vec4 o_color;
 
@@ -104,11 +105,18 @@ float lightVisibility(int light, vec2 p, float z) {
             solidAt(k, light, p, prevIn[k], prevBottom[k], prevTop[k]);
         }
     }
+    float lowest = slopes[0];
+    for (int m = 1; m < MAX_RAYS; ++m) {
+        if (m < rays) {
+            lowest = min(lowest, slopes[m]);
+        }
+    }
     int steps = int(ceil(reach / u_shadow_step));
     for (int s = 0; s < steps; ++s) {
         float ta = float(s) * u_shadow_step;
         float tb = min(reach, ta + u_shadow_step);
-        if (tb <= ta || blocked == full) {
+        // once the lowest ray has risen above every solid nothing can block it any more
+        if (tb <= ta || blocked == full || z + ta * lowest > u_ceilings[light]) {
             break;
         }
         vec2 q = p + tb * e;

@@ -55,7 +55,7 @@ def quantise(slope: np.ndarray, n: int) -> np.ndarray:
     return np.floor(n * slope + 0.5) / n
 
 
-def _depth_step(z_near: np.ndarray, z_far: np.ndarray, length: np.ndarray, n: int) -> np.ndarray:
+def depth_step(z_near: np.ndarray, z_far: np.ndarray, length: np.ndarray, n: int) -> np.ndarray:
     """``∫ q_n(dZ/ds) ds`` over one step of ``length`` from ``z_far`` to ``z_near``."""
     safe = np.where(length > 1e-12, length, 1.0)
     return np.where(length > 1e-12, quantise((z_near - z_far) / safe, n) * length, 0.0)
@@ -144,7 +144,7 @@ def integrate_rays(
             length[idx[out]] += h
             z_b = geometry.depth_px(bx, by)
             if z_prev is not None and z_b is not None:
-                g1[idx[out]] += _depth_step(z_prev[out], z_b, h, n)
+                g1[idx[out]] += depth_step(z_prev[out], z_b, h, n)
         idx, px, py, cx, cy = idx[inside], qx[inside], qy[inside], cx[inside], cy[inside]
         f_next = f_next[inside]
         g0[idx] += step_px * 0.5 * (f_prev[inside] + f_next)
@@ -152,7 +152,7 @@ def integrate_rays(
         f_prev = f_next
         z_next = geometry.depth_px(px, py) if has_depth else None
         if z_prev is not None and z_next is not None:
-            g1[idx] += _depth_step(z_prev[inside], z_next, np.full(idx.shape, step_px), n)
+            g1[idx] += depth_step(z_prev[inside], z_next, np.full(idx.shape, step_px), n)
             z_prev = z_next
     if idx.size:
         raise RuntimeError("ray walk did not leave the layer; this is a bug")

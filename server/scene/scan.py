@@ -25,276 +25,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from server.scene.geometry import LayerGeometry
-from server.scene.heights import INSIDE, Heights, canvas_grid, integrate_rays, quantise
-from server.scene.lights import OVERHEAD_XY, default_direction, ray_directions
+from server.scene.heights import INSIDE, Heights, canvas_grid
+from server.scene.lights import OVERHEAD_XY, default_direction
 from server.scene.model import DirectionalLight, Light, Material
+from server.scene.rayscan import (
+    Rays,
+    corner_spread,
+    finish_tables,
+    first_exit_integral,
+    interpolate,
+    layer_corners,
+    segment_distance,
+    walk_heights,
+)
 
-#: Samples of one chunk of rays (memory bound of the vectorised scan).
-_CHUNK_SAMPLES = 2_000_000
-_BISECTIONS = 16
 #: Largest difference of K1 = G1 − Z between the rays a lookup blends (px).
 DEPTH_SPREAD_PX = 0.25
-
-
-def _bbox(geometry: LayerGeometry) -> np.ndarray:
-    """The layer rectangle's corners on the canvas, shape (4, 2), grown by 1 px."""
-    rows, cols = geometry.shape.shape
-    corners = np.array(
-        [[-1.0, -1.0], [cols + 1.0, -1.0], [-1.0, rows + 1.0], [cols + 1.0, rows + 1.0]]
-    )
-    m = geometry.to_canvas
-    return corners @ m[:, :2].T + m[:, 2]
-
-
-def _segment_sums(
-    inc: np.ndarray,
-    inside: np.ndarray,
-    crossing: np.ndarray,
-    partial: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Restarting prefix sums along axis 1: the integral from each segment's start boundary,
-    and where (in samples) each inside sample's segment starts (NaN outside).
-
-    ``inc[:, j]`` is the trapezoid of the step (j−1, j); a segment starts at an inside sample
-    whose predecessor is outside, at ``crossing`` (the fraction of the step where alpha
-    crosses 0.5), with the integral ``partial`` of the piece from there to the sample.
-    """
-    before = np.zeros_like(inside)
-    before[:, 1:] = inside[:, :-1]
-    start = inside & ~before
-    t = np.where(start, crossing, 0.0)
-    contribution = np.where(inside & before, inc, 0.0) + np.where(start, partial, 0.0)
-    total = np.cumsum(contribution, axis=1)
-    index = np.arange(inside.shape[1])[None, :]
-    last_start = np.maximum.accumulate(np.where(start, index, 0), axis=1)
-    rows = np.arange(inside.shape[0])[:, None]
-    base = total[rows, last_start] - contribution[rows, last_start]
-    start_at = (last_start - 1 + t[rows, last_start]).astype(np.float64)
-    return np.where(inside, total - base, 0.0), np.where(inside, start_at, np.nan)
-
-
-def _extend(values: np.ndarray, inside: np.ndarray, slope: np.ndarray, h: float) -> np.ndarray:
-    """Outside samples next to inside ones get the linear extrapolation of the segment
-    (so bilinear interpolation near a boundary stays on the segment's line)."""
-    out = values.copy()
-    prev_in = np.zeros_like(inside)
-    prev_in[:, 1:] = inside[:, :-1]
-    next_in = np.zeros_like(inside)
-    next_in[:, :-1] = inside[:, 1:]
-    prev_val = np.zeros_like(values)
-    prev_val[:, 1:] = values[:, :-1] + h * slope[:, :-1]
-    next_val = np.zeros_like(values)
-    next_val[:, :-1] = values[:, 1:] - h * slope[:, 1:]
-    out = np.where(~inside & prev_in, prev_val, out)
-    return np.where(~inside & ~prev_in & next_in, next_val, out)
-
-
-class _Rays:
-    """A family of rays ``origin + s·e`` with ``s = s0 + j·h``, j < samples."""
-
-    def __init__(self, origins: np.ndarray, dirs: np.ndarray, s0: float, h: float, samples: int):
-        self.origins, self.dirs, self.s0, self.h, self.samples = origins, dirs, s0, h, samples
-
-    def scan(self, geometry: LayerGeometry, n: int) -> dict[str, np.ndarray]:
-        """Per ray and sample: alpha, inside, restarting G0 and G1 prefixes, first-exit data."""
-        chunks = []
-        step = max(1, _CHUNK_SAMPLES // self.samples)
-        for begin in range(0, self.origins.shape[0], step):
-            chunks.append(self._scan_chunk(geometry, n, slice(begin, begin + step)))
-        return {key: np.concatenate([c[key] for c in chunks]) for key in chunks[0]}
-
-    def _starts(
-        self,
-        geometry: LayerGeometry,
-        o: np.ndarray,
-        e: np.ndarray,
-        s: np.ndarray,
-        inside: np.ndarray,
-        g: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Where each segment starts (fraction of the step before its first sample, found by
-        bisection on the bilinear alpha, as the walk does) and the trapezoid of that piece.
-        Sample 0 is a ray's origin: a segment starting there starts exactly there. Also the
-        position ``s`` of each start (the sample's own ``s`` elsewhere)."""
-        crossing = np.ones_like(g)
-        partial = np.zeros_like(g)
-        boundary = np.broadcast_to(s, g.shape).copy()
-        start = inside.copy()
-        start[:, 1:] &= ~inside[:, :-1]
-        start[:, 0] = False
-        rays, js = np.nonzero(start)
-        if rays.size:
-            t, g_b = _bisect(geometry, o[rays], e[rays], s[js - 1], self.h)
-            crossing[rays, js] = t
-            partial[rays, js] = (1.0 - t) * self.h * 0.5 * (g_b + g[rays, js])
-            boundary[rays, js] = s[js - 1] + t * self.h
-        return crossing, partial, boundary
-
-    def _depth_scan(
-        self,
-        geometry: LayerGeometry,
-        n: int,
-        o: np.ndarray,
-        e: np.ndarray,
-        z: np.ndarray,
-        inside: np.ndarray,
-        crossing: np.ndarray,
-        boundary: np.ndarray,
-    ) -> dict[str, np.ndarray]:
-        """``K1 = G1 − Z`` along the rays (constant along a segment when n = 0), so that a
-        lookup adds the pixel's own Z and depth steps stay sharp between rays; and the
-        inward prefix of q_n(dZ/ds) for the carry past a point light's foot."""
-        h = self.h
-        dz = np.zeros_like(z)
-        dz[:, 1:] = quantise((z[:, 1:] - z[:, :-1]) / h, n) * h
-        z_b = geometry.depth_px(o[:, 0:1] + boundary * e[:, 0:1], o[:, 1:2] + boundary * e[:, 1:2])
-        assert z_b is not None
-        piece = (1.0 - crossing) * h
-        partial = np.where(crossing < 1.0, _depth_piece(z, z_b, piece, n), 0.0)
-        g1 = _segment_sums(dz, inside, crossing, partial)[0]
-        inward = np.zeros_like(z)
-        inward[:, :-1] = quantise((z[:, :-1] - z[:, 1:]) / h, n) * h
-        return {"k1": np.where(inside, g1 - z, 0.0), "g1_inward": np.cumsum(inward, axis=1)}
-
-    def _scan_chunk(self, geometry: LayerGeometry, n: int, rays: slice) -> dict[str, np.ndarray]:
-        s = self.s0 + self.h * np.arange(self.samples)
-        o, e = self.origins[rays], self.dirs[rays]
-        x = o[:, 0:1] + s[None, :] * e[:, 0:1]
-        y = o[:, 1:2] + s[None, :] * e[:, 1:2]
-        alpha, field = geometry.alpha_and_field(x, y)
-        g = field[..., 0] * e[:, 0:1] + field[..., 1] * e[:, 1:2]
-        inside = alpha >= INSIDE
-        h = self.h
-        inc = np.zeros_like(g)
-        inc[:, 1:] = 0.5 * h * (g[:, :-1] + g[:, 1:])
-        crossing, partial, boundary = self._starts(geometry, o, e, s, inside, g)
-        g0, start = _segment_sums(inc, inside, crossing, partial)
-        out = {"alpha": alpha, "inside": inside, "g": g, "g0": g0, "start": start}
-        z = geometry.depth_px(x, y)
-        if z is not None:
-            out.update(self._depth_scan(geometry, n, o, e, z, inside, crossing, boundary))
-        return out
-
-
-def _depth_piece(z_near: np.ndarray, z_far: np.ndarray, length: np.ndarray, n: int) -> np.ndarray:
-    safe = np.where(length > 1e-12, length, 1.0)
-    return np.where(length > 1e-12, quantise((z_near - z_far) / safe, n) * length, 0.0)
-
-
-def _bisect(
-    geometry: LayerGeometry,
-    o: np.ndarray,
-    e: np.ndarray,
-    s_from: np.ndarray,
-    h: float,
-    entering: bool = True,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Fraction of the step from ``s_from`` to ``s_from + h`` where the bilinear alpha
-    crosses 0.5 (outside to inside when ``entering``, else inside to outside), and ``N·e``
-    there."""
-    lo, hi = np.zeros(s_from.shape), np.ones(s_from.shape)
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        at = s_from + mid * h
-        inside = geometry.alpha(o[:, 0] + at * e[:, 0], o[:, 1] + at * e[:, 1]) >= INSIDE
-        beyond = inside if entering else ~inside
-        hi = np.where(beyond, mid, hi)
-        lo = np.where(beyond, lo, mid)
-    t = 0.5 * (lo + hi)
-    at = s_from + t * h
-    _, field = geometry.alpha_and_field(o[:, 0] + at * e[:, 0], o[:, 1] + at * e[:, 1])
-    return t, field[:, 0] * e[:, 0] + field[:, 1] * e[:, 1]
-
-
-def _first_exit_integral(
-    scanned: dict[str, np.ndarray], geometry: LayerGeometry, rays: _Rays
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per ray: the integral of g from sample 0 to the first exit (0 where sample 0 is out),
-    and where that exit is (in samples); the exit is found by bisection, as in the walk."""
-    inside, g, g0 = scanned["inside"], scanned["g"], scanned["g0"]
-    alive = np.logical_and.accumulate(inside, axis=1)
-    last = np.maximum(alive.sum(axis=1) - 1, 0)
-    index = np.arange(inside.shape[0])
-    s_last = rays.s0 + rays.h * last
-    t, g_b = _bisect(geometry, rays.origins, rays.dirs, s_last, rays.h, entering=False)
-    total = g0[index, last] + t * rays.h * 0.5 * (g[index, last] + g_b)
-    return np.where(inside[:, 0], total, 0.0), last + t
-
-
-def _interpolate(table: np.ndarray, a: np.ndarray, j: np.ndarray, wrap: bool) -> np.ndarray:
-    """Bilinear lookup of ``table[ray, sample]`` at fractional indices (rays wrap if asked)."""
-    rays, samples = table.shape
-    a0 = np.floor(a)
-    fa = a - a0
-    j = np.clip(j, 0.0, samples - 1.0)
-    j0 = (
-        np.minimum(np.floor(j), samples - 2).astype(np.int64)
-        if samples > 1
-        else np.zeros(j.shape, np.int64)
-    )
-    fj = j - j0
-    a0 = a0.astype(np.int64)
-    if wrap:
-        a0, a1 = a0 % rays, (a0 + 1) % rays
-    else:
-        a0, a1 = np.clip(a0, 0, rays - 1), np.clip(a0 + 1, 0, rays - 1)
-    j1 = np.minimum(j0 + 1, samples - 1)
-    return (1 - fa) * ((1 - fj) * table[a0, j0] + fj * table[a0, j1]) + fa * (
-        (1 - fj) * table[a1, j0] + fj * table[a1, j1]
-    )
-
-
-def _tables(
-    scanned: dict[str, np.ndarray], g0: np.ndarray, g1: np.ndarray | None, h: float
-) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-    """Extend the finished prefix tables one sample past each segment end (bilinear lookups
-    near a boundary then stay on the segment's line); the segment starts likewise (NaN
-    elsewhere outside)."""
-    inside = scanned["inside"]
-    g0 = _extend(g0, inside, scanned["g"], h)
-    if g1 is not None:
-        g1 = _extend(g1, inside, np.zeros_like(g1), h)
-    start = _extend(np.nan_to_num(scanned["start"]), inside, np.zeros_like(g0), 0.0)
-    edge = inside.copy()
-    edge[:, 1:] |= inside[:, :-1]
-    edge[:, :-1] |= inside[:, 1:]
-    return g0, g1, np.where(edge, start, np.nan)
-
-
-def _corner_spread(start: np.ndarray, a: np.ndarray, j: np.ndarray, wrap: bool) -> np.ndarray:
-    """Max − min of the segment starts at the four table corners of each lookup (NaN if any
-    corner lies on no segment)."""
-    rays, samples = start.shape
-    a0 = np.floor(a).astype(np.int64)
-    jj = np.clip(np.floor(np.clip(j, 0.0, samples - 1.0)).astype(np.int64), 0, samples - 2)
-    a1 = a0 + 1
-    if wrap:
-        a0, a1 = a0 % rays, a1 % rays
-    else:
-        a0, a1 = np.clip(a0, 0, rays - 1), np.clip(a1, 0, rays - 1)
-    corners = np.stack([start[a0, jj], start[a0, jj + 1], start[a1, jj], start[a1, jj + 1]])
-    return corners.max(axis=0) - corners.min(axis=0)
-
-
-def _walk(
-    geometry: LayerGeometry,
-    material: Material,
-    light: Light,
-    x: np.ndarray,
-    y: np.ndarray,
-    default_ray_angle_deg: float,
-    step_px: float,
-) -> np.ndarray:
-    """``−s0·G0 + s1·G1`` by the exact walk, for the few pixels the scan cannot serve."""
-    dx, dy = ray_directions(light, x, y, default_ray_angle_deg)
-    g0, g1, _ = integrate_rays(geometry, x, y, dx, dy, step_px=step_px, n=material.n)
-    return -material.s0 * g0 + material.s1 * g1
-
-
-def _segment_distance(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    t = float(np.clip(np.dot(c - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
-    return float(np.linalg.norm(c - (a + t * ab)))
 
 
 @dataclass(frozen=True)
@@ -326,7 +72,7 @@ class ParallelLayout:
 
 def polar_layout(geometry: LayerGeometry, foot: np.ndarray, oversample: float) -> PolarLayout:
     """The polar rays that cover a layer, for a point light whose foot is ``foot``."""
-    corners = _bbox(geometry)
+    corners = layer_corners(geometry)
     h = 1.0 / oversample
     r_max = float(np.max(np.linalg.norm(corners - foot, axis=1))) + 1.0
     u, v = geometry.local(np.array(foot[0]), np.array(foot[1]))
@@ -343,7 +89,7 @@ def polar_layout(geometry: LayerGeometry, foot: np.ndarray, oversample: float) -
         count = math.ceil((hi - lo) * r_max * oversample) + 2
         theta0, dtheta = phi + lo, (hi - lo) / (count - 1)
         edges = [(0, 1), (1, 3), (3, 2), (2, 0)]
-        r_min = min(_segment_distance(foot, corners[i], corners[j]) for i, j in edges)
+        r_min = min(segment_distance(foot, corners[i], corners[j]) for i, j in edges)
         s0 = max(0.0, r_min - h)
     samples = math.ceil((r_max - s0) / h) + 2
     return PolarLayout(full, count, theta0, dtheta, s0, h, samples)
@@ -351,7 +97,7 @@ def polar_layout(geometry: LayerGeometry, foot: np.ndarray, oversample: float) -
 
 def parallel_layout(geometry: LayerGeometry, d: np.ndarray, oversample: float) -> ParallelLayout:
     """The parallel lines along ``d`` that cover a layer."""
-    corners = _bbox(geometry)
+    corners = layer_corners(geometry)
     h = 1.0 / oversample
     normal = np.array([-d[1], d[0]])
     u, v = corners @ normal, corners @ d
@@ -377,14 +123,14 @@ def _point_light_tables(
     )
     theta = theta0 + dtheta * np.arange(count)
     dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-    rays = _Rays(np.broadcast_to(foot, (count, 2)), dirs, s0, h, samples)
+    rays = Rays(np.broadcast_to(foot, (count, 2)), dirs, s0, h, samples)
     scanned = rays.scan(geometry, n)
     g0, g1 = scanned["g0"], scanned.get("k1")
     if full:
         # the walk goes on past the foot: the opposite ray's integral up to its first exit
         opposite = (np.arange(count) + count // 2) % count
         alive = np.logical_and.accumulate(scanned["inside"], axis=1)
-        exit_integral, exit_at = _first_exit_integral(scanned, geometry, rays)
+        exit_integral, exit_at = first_exit_integral(scanned, geometry, rays)
         g0 = g0 - alive * exit_integral[opposite][:, None]
         # the segment of an alive sample starts at the opposite ray's exit, "behind" the foot
         scanned = {
@@ -397,7 +143,7 @@ def _point_light_tables(
             inward = np.where(last > 0, inward, 0.0)
             g1 = g1 + alive * np.where(scanned["inside"][:, 0], inward, 0.0)[opposite][:, None]
     index = {"theta0": theta0, "dtheta": dtheta, "s0": s0, "h": h, "full": float(full)}
-    return _tables(scanned, g0, g1, h), index
+    return finish_tables(scanned, g0, g1, h), index
 
 
 def _directional_tables(
@@ -408,9 +154,9 @@ def _directional_tables(
     h, u0, v0, lines, samples = lay.h, lay.u0, lay.v0, lay.count, lay.samples
     normal = np.array(lay.normal)
     origins = (u0 + h * np.arange(lines))[:, None] * normal + v0 * d
-    scanned = _Rays(origins, np.broadcast_to(d, (lines, 2)), 0.0, h, samples).scan(geometry, n)
+    scanned = Rays(origins, np.broadcast_to(d, (lines, 2)), 0.0, h, samples).scan(geometry, n)
     index = {"u0": u0, "v0": v0, "h": h, "nx": float(normal[0]), "ny": float(normal[1])}
-    return _tables(scanned, scanned["g0"], scanned.get("k1"), h), index
+    return finish_tables(scanned, scanned["g0"], scanned.get("k1"), h), index
 
 
 def scan_heights(
@@ -462,13 +208,13 @@ def scan_heights(
                 a = np.angle(np.exp(1j * (theta - k["theta0"]))) / k["dtheta"]
             j = (r - k["s0"]) / k["h"]
             wrap = bool(k["full"])
-        value = -material.s0 * _interpolate(g0, a, j, wrap)
+        value = -material.s0 * interpolate(g0, a, j, wrap)
         if g1 is not None:
             # the table holds K1 = G1 − Z: add the pixel's own depth back
             own = geometry.depth_px(px, py)
             assert own is not None
-            value = value + material.s1 * (_interpolate(g1, a, j, wrap) + own)
-        spread = _corner_spread(start, a, j, wrap)
+            value = value + material.s1 * (interpolate(g1, a, j, wrap) + own)
+        spread = corner_spread(start, a, j, wrap)
         # where neighbouring rays start their segments far apart (rays grazing an edge,
         # restarts in a non-convex domain) interpolation between rays is not the pixel's
         # own ray: those pixels take the exact walk
@@ -476,9 +222,9 @@ def scan_heights(
         if g1 is not None:
             # K1 = G1 − Z is smooth between rays unless their segments start on two sides of
             # a depth step: then, too, the pixel's own ray decides
-            exact |= ~(_corner_spread(g1, a, j, wrap) <= DEPTH_SPREAD_PX)
+            exact |= ~(corner_spread(g1, a, j, wrap) <= DEPTH_SPREAD_PX)
         if np.any(exact):
-            value[exact] = _walk(
+            value[exact] = walk_heights(
                 geometry, material, light, px[exact], py[exact], default_ray_angle_deg, step_px
             )
         f0[domain] = value

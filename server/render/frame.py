@@ -58,6 +58,10 @@ PROGRAMS = (
     "scan_step",
     "scan_carry",
     "heights_lookup",
+    "band_warp",
+    "band_step",
+    "band_query",
+    "band_merge",
 )
 
 
@@ -276,7 +280,17 @@ class Frame:
             method=heights_method,
         )
         clock.lap("heights")
-        visibility_pass(self, document, layers, lamps, heights[0], vis_fbo, width, height)
+        visibility_pass(
+            self,
+            document,
+            layers,
+            lamps,
+            heights[0],
+            vis_fbo,
+            width,
+            height,
+            method=heights_method,
+        )
         clock.lap("visibility")
         ao_pass(self, document, layers, heights[0], prepared[0], ao_fbo, width, height)
         clock.lap("ao")

@@ -51,7 +51,7 @@ class _Family:
     dtheta: float = 1.0
 
 
-def _rays(light: Light, width: int, height: int, oversample: float) -> _Family:
+def ray_family(light: Light, width: int, height: int, oversample: float) -> _Family:
     """The ray family covering the canvas: origins, directions, first sample, step, count."""
     h = 1.0 / oversample
     corners = np.array([[0.0, 0.0], [width, 0.0], [0.0, height], [width, height]])
@@ -203,7 +203,7 @@ def scan_visibilities(
     """
     if isinstance(light, DirectionalLight) and math.hypot(*light.direction[:2]) < 1e-6:
         raise ValueError("light: straight overhead; every segment is vertical (use the march)")
-    family = _rays(light, width, height, oversample)
+    family = ray_family(light, width, height, oversample)
     queries = [
         _queries(solid, family) if ok else None for solid, ok in zip(solids, receives, strict=True)
     ]

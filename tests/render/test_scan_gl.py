@@ -68,3 +68,31 @@ def test_gl_heights_method_is_checked(gl_frame: Frame) -> None:
     document, images = build_demo(32)
     with pytest.raises(ValueError, match="heights"):
         gl_frame.render(document, images, heights="guess")
+
+
+@pytest.mark.parametrize("case", ["dome", "board", "demo"])
+def test_gl_band_scan_shadows_match_the_march(gl_frame: Frame, case: str) -> None:
+    """Hard directional shadows by band scans: masks within 1% of the numpy march away from
+    shadow boundaries, and the frame within 2/255."""
+    from tests.render.test_frame import _shrink
+    from tests.scene.scenes import billboard_document, dome_document
+
+    light = DirectionalLight(direction=(0.6, 0.5, 0.6))
+    if case == "dome":
+        document, images = dome_document(80, [light], 26.0)
+    elif case == "board":
+        document, images = billboard_document(
+            80, [DirectionalLight(direction=(-1.0, 0.0, 1.0))], z=20.0
+        )
+    else:
+        demo, images = build_demo(96)
+        document = demo.model_copy(update={"lights": [light]})
+    result = gl_frame.render(document, images, passes=True, heights="scan")
+    reference = render_document(document, images)
+    assert result.passes is not None
+    for layer, marched in enumerate(reference.visibility[0]):
+        lit = marched >= 0.5
+        judged = reference.layers[layer].support & (_shrink(lit, 2) | _shrink(~lit, 2))
+        scanned = result.passes.visibility[layer][..., 0] >= 0.5
+        assert np.mean(scanned[judged] != lit[judged]) <= 0.01
+    assert np.abs(np.rint(result.rgba * 255) - np.rint(reference.rgba * 255)).mean() <= 2.0

@@ -21,6 +21,7 @@ uniform float u_light_radii[MAX_LIGHTS];   // point: radius (px); directional: a
 uniform int u_light_rays[MAX_LIGHTS];      // 1 = hard shadow
 uniform float u_shadow_step;
 uniform float u_ceilings[MAX_LIGHTS];      // highest point of any casting solid, per light
+uniform int u_light_skip[MAX_LIGHTS];      // 1: this light's shadows come from the band scan
 
 out vec4 o_color;
 
@@ -162,6 +163,9 @@ void main() {
         for (int i = 0; i < MAX_LIGHTS; ++i) {
             if (i >= u_light_count) {
                 break;
+            }
+            if (u_light_skip[i] == 1) {
+                continue;
             }
             vec4 mine = texelFetch(u_heights, heightsGrid(u_receiver, i).origin + ivec2(p), 0);
             result[i] = lightVisibility(i, p, layerBase(u_receiver, p) + mine.x);

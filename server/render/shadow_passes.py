@@ -1,0 +1,160 @@
+"""Hard shadows on the GPU by band scans along rays (web/shaders/band_*.frag).
+
+The method of ``server/scene/shadow_scan.py``: per casting layer, its solid on the light's
+ray family as bands of segment values, the stretch starts counted along each ray, the
+prefix min/max of each of the first four stretches scanned (Hillis–Steele, whole-texel
+offsets), and each receiver tested against the bands between it and the light; the flags
+of all casting layers are combined with MAX blending. Soft lights and a light straight
+overhead keep the march.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import moderngl
+
+from server.render.uniforms import LayerInputs
+from server.scene.model import DirectionalLight, Document, Light
+from server.scene.shadow_scan import ray_family
+
+if TYPE_CHECKING:
+    from server.render.frame import Frame
+
+OVERSAMPLE = 2.0
+
+
+def scannable(document: Document, light: Light) -> bool:
+    """Whether this light's shadows should come from the band scan: hard directional lights
+    (not overhead). Point lights stay marched: with the march's early stop above every solid,
+    the march beats a full circle of rays about the foot on llvmpipe (measured: 1.6 s
+    against 2.2 s at 512², light inside; 4.1 s against 6.6 s, light outside), while
+    parallel lines win 4× (3.3 s against 0.8 s). A sector of rays for far point lights is
+    the next step."""
+    if not isinstance(light, DirectionalLight):
+        return False
+    hard = not (document.render.soft_shadows and light.angular_radius_deg > 0.0)
+    return hard and math.hypot(*light.direction[:2]) >= 1e-6
+
+
+def _family_uniforms(light: Light, width: int, height: int) -> tuple[dict[str, Any], int, int]:
+    family = ray_family(light, width, height, OVERSAMPLE)
+    uniforms = {
+        "u_parallel": int(family.kind == "parallel"),
+        "u_foot": (float(family.foot[0]), float(family.foot[1])),
+        "u_theta0": 0.0,
+        "u_dtheta": family.dtheta,
+        "u_r0": 0.0,
+        "u_ray_dir": (float(family.d[0]), float(family.d[1])),
+        "u_ray_normal": (float(family.normal[0]), float(family.normal[1])),
+        "u_u0": family.u0,
+        "u_v0": family.v0,
+        "u_h": family.h,
+        "u_light_z": family.z if math.isfinite(family.z) else 0.0,
+        "u_tan": family.tan,
+        "u_rays": family.origins.shape[0],
+        "u_samples": family.samples,
+    }
+    return uniforms, family.origins.shape[0], family.samples
+
+
+def _scan(
+    frame: Frame,
+    source: moderngl.Texture,
+    rect: tuple[int, int, int, int],
+    mode: int,
+    owned: list[Any],
+    second: moderngl.Texture | None = None,
+) -> tuple[moderngl.Texture, moderngl.Texture | None]:
+    """Hillis–Steele steps of ``band_step`` mode ``mode`` over the rows of ``source``,
+    ping-ponging between two targets made once."""
+    samples, rays = rect[2], rect[3]
+    pair = [frame.target(samples, rays, attachments=2) for _ in range(2)]
+    owned += [obj for textures, fbo in pair for obj in (*textures, fbo)]
+    offset, turn = 1, 0
+    while offset < samples:
+        textures, fbo = pair[turn]
+        samplers = {"u_source": source, "u_second": second if second is not None else source}
+        frame.draw("band_step", fbo, rect, {"u_mode": mode, "u_offset": offset}, samplers)
+        source, second = textures[0], (textures[1] if second is not None else None)
+        offset, turn = offset * 2, 1 - turn
+    return source, second
+
+
+def scan_light_into(
+    frame: Frame,
+    document: Document,
+    layers: Sequence[LayerInputs],
+    light: Light,
+    row: int,
+    common: dict[str, Any],
+    heights: moderngl.Texture,
+    vis_fbo: moderngl.Framebuffer,
+    width: int,
+    height: int,
+) -> bool:
+    """Write light ``row``'s hard-shadow visibility of every receiving layer into its
+    channel of the visibility atlas; False (nothing written) where the scan does not apply."""
+    family, rays, samples = _family_uniforms(light, width, height)
+    if max(rays, samples) > frame.max_texture:
+        return False
+    uniforms = {**common, **family, "u_light_row": row}
+    rect = (0, 0, samples, rays)
+    owned: list[Any] = []
+    receivers = [i for i, inputs in enumerate(layers) if inputs.layer.material.receives_shadows]
+    try:
+        blocked = {}
+        for r in receivers:
+            textures, fbo = frame.target(width, height)
+            fbo.clear(0.0, 0.0, 0.0, 0.0)
+            owned += [*textures, fbo]
+            blocked[r] = (textures[0], fbo)
+        for k, inputs in enumerate(layers):
+            if not inputs.layer.material.casts_shadows:
+                continue
+            warp, warp_fbo = frame.target(samples, rays)
+            owned += [*warp, warp_fbo]
+            frame.draw(
+                "band_warp", warp_fbo, rect, {**uniforms, "u_layer": k}, {"u_heights": heights}
+            )
+            counted, _ = _scan(frame, warp[0], rect, 0, owned)
+            init, init_fbo = frame.target(samples, rays, attachments=2)
+            owned += [*init, init_fbo]
+            frame.draw(
+                "band_step",
+                init_fbo,
+                rect,
+                {"u_mode": 1, "u_offset": 0},
+                {"u_source": counted, "u_second": counted},
+            )
+            bands, bands2 = _scan(frame, init[0], rect, 2, owned, second=init[1])
+            assert bands2 is not None
+            frame.ctx.enable(moderngl.BLEND)
+            # moderngl's stub types blend_equation as a pair; one value sets both
+            frame.ctx.blend_equation = moderngl.MAX  # type: ignore[assignment]
+            try:
+                for r, (_, fbo) in blocked.items():
+                    query = {**uniforms, "u_layer": k, "u_receiver": r}
+                    samplers = {"u_heights": heights, "u_bands": bands, "u_bands2": bands2}
+                    frame.draw("band_query", fbo, (0, 0, width, height), query, samplers)
+            finally:
+                frame.ctx.blend_equation = moderngl.FUNC_ADD  # type: ignore[assignment]
+                frame.ctx.disable(moderngl.BLEND)
+        vis_fbo.color_mask = (row == 0, row == 1, row == 2, row == 3)
+        try:
+            for r, (texture, _) in blocked.items():
+                origin = (r * width, 0)
+                frame.draw(
+                    "band_merge",
+                    vis_fbo,
+                    (*origin, width, height),
+                    {"u_origin": origin},
+                    {"u_blocked": texture},
+                )
+        finally:
+            vis_fbo.color_mask = (True, True, True, True)
+        return True
+    finally:
+        frame.release(*owned)

@@ -47,6 +47,7 @@ def relight_scene(size: int, light: str) -> tuple[Document, dict[str, np.ndarray
     ring = ring_shape(size, size, 0.18 * size, 0.45 * size, twist=0.25)
     ground = constant_shape(size, size, (0.0, 0.0), thickness=0.0)
     shape = np.where(ring[..., 3:4] >= 0.5, ring, ground)
+    shape[..., 3] = 1.0  # the ring is drawn onto the ground: the whole image is the domain
     lights: dict[str, Light] = {
         "inside": PointLight(position=(0.42 * size, 0.38 * size, 0.5 * size)),
         "outside": PointLight(position=(-0.4 * size, 0.3 * size, 0.6 * size)),

@@ -19,7 +19,13 @@ import numpy as np
 from server.render.uniforms import LayerInputs
 from server.scene.lights import OVERHEAD_XY, default_direction
 from server.scene.model import DirectionalLight, Document, Light
-from server.scene.scan import ParallelLayout, PolarLayout, parallel_layout, polar_layout
+from server.scene.scan import (
+    START_SPREAD_PX,
+    ParallelLayout,
+    PolarLayout,
+    parallel_layout,
+    polar_layout,
+)
 
 if TYPE_CHECKING:
     from server.render.frame import Frame
@@ -82,7 +88,7 @@ def scan_heights_into(
     common = {
         **uniforms,
         **family,
-        "u_oversample": OVERSAMPLE,
+        "u_oversample": OVERSAMPLE * START_SPREAD_PX,
         "u_rays": lay.count,
         "u_samples": lay.samples,
     }

@@ -39,6 +39,10 @@ from server.scene.rayscan import (
     walk_heights,
 )
 
+#: Largest difference between the segment starts of the rays a lookup blends (px). Straight
+#: edges met at a slant give differences of h/tan(angle); 2 px keeps edges met at more than
+#: ~14° (and the common 2:1 slope, exactly at 1 px) interpolated, grazing ones walked.
+START_SPREAD_PX = 2.0
 #: Largest difference of K1 = G1 − Z between the rays a lookup blends (px).
 DEPTH_SPREAD_PX = 0.25
 
@@ -218,7 +222,7 @@ def scan_heights(
         # where neighbouring rays start their segments far apart (rays grazing an edge,
         # restarts in a non-convex domain) interpolation between rays is not the pixel's
         # own ray: those pixels take the exact walk
-        exact = ~(spread <= oversample)
+        exact = ~(spread <= START_SPREAD_PX * oversample)
         if g1 is not None:
             # K1 = G1 − Z is smooth between rays unless their segments start on two sides of
             # a depth step: then, too, the pixel's own ray decides

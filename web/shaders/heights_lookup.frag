@@ -13,7 +13,7 @@ uniform sampler2D u_warp;     // (contribution, starts, start, inside) per sampl
 uniform sampler2D u_field;    // (g, alpha) per sample
 uniform sampler2D u_carry;    // polar: (integral to the first exit, exit position) per ray
 uniform int u_full;           // polar with the foot on the layer: angles wrap, carry applies
-uniform float u_oversample;
+uniform float u_oversample;   // largest spread of the corners' segment starts (samples)
 uniform int u_rays;
 uniform int u_samples;
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import moderngl
 
 from server.render.uniforms import LayerInputs
-from server.scene.model import DirectionalLight, Document, Light
+from server.scene.model import Document, Light, PointLight
 from server.scene.shadow_scan import ray_family
 
 if TYPE_CHECKING:
@@ -28,13 +28,14 @@ OVERSAMPLE = 2.0
 
 def scannable(document: Document, light: Light) -> bool:
     """Whether this light's shadows should come from the band scan: hard directional lights
-    (not overhead). Point lights stay marched: with the march's early stop above every solid,
-    the march beats a full circle of rays about the foot on llvmpipe (measured: 1.6 s
-    against 2.2 s at 512², light inside; 4.1 s against 6.6 s, light outside), while
-    parallel lines win 4× (3.3 s against 0.8 s). A sector of rays for far point lights is
-    the next step."""
-    if not isinstance(light, DirectionalLight):
-        return False
+    (not overhead) and hard point lights off the canvas (a sector of rays). Point lights over
+    the canvas stay marched: with the march's early stop above every solid, the march beats a
+    full circle of rays on llvmpipe (measured at 512²: 1.6 s against 2.2 s), while parallel
+    lines win 4× (3.3 s against 0.8 s)."""
+    if isinstance(light, PointLight):
+        x, y, _ = light.position
+        on_canvas = 0.0 <= x <= document.canvas.width and 0.0 <= y <= document.canvas.height
+        return not on_canvas and not (document.render.soft_shadows and light.radius_px > 0.0)
     hard = not (document.render.soft_shadows and light.angular_radius_deg > 0.0)
     return hard and math.hypot(*light.direction[:2]) >= 1e-6
 
@@ -44,7 +45,8 @@ def _family_uniforms(light: Light, width: int, height: int) -> tuple[dict[str, A
     uniforms = {
         "u_parallel": int(family.kind == "parallel"),
         "u_foot": (float(family.foot[0]), float(family.foot[1])),
-        "u_theta0": 0.0,
+        "u_theta0": family.theta0,
+        "u_wrap": int(family.wrap),
         "u_dtheta": family.dtheta,
         "u_r0": 0.0,
         "u_ray_dir": (float(family.d[0]), float(family.d[1])),

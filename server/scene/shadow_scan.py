@@ -49,6 +49,8 @@ class _Family:
     foot: np.ndarray = field(default_factory=lambda: np.zeros(2))
     z: float = math.inf
     dtheta: float = 1.0
+    theta0: float = 0.0
+    wrap: bool = True
 
 
 def ray_family(light: Light, width: int, height: int, oversample: float) -> _Family:
@@ -78,8 +80,19 @@ def ray_family(light: Light, width: int, height: int, oversample: float) -> _Fam
         )
     foot = np.array(light.position[:2], dtype=np.float64)
     r_max = float(np.max(np.linalg.norm(corners - foot, axis=1))) + 1.0
-    count = 2 * math.ceil(math.pi * r_max * oversample)
-    theta = 2.0 * math.pi * np.arange(count) / count
+    outside = not (0.0 <= foot[0] <= width and 0.0 <= foot[1] <= height)
+    if outside:
+        # only the sector of angles the canvas subtends (a far light needs few rays)
+        centre = np.array([width / 2.0, height / 2.0]) - foot
+        phi = math.atan2(centre[1], centre[0])
+        rel = np.angle(np.exp(1j * (np.arctan2(*(corners - foot)[:, ::-1].T) - phi)))
+        lo, hi = float(rel.min()) - 2.0 / r_max, float(rel.max()) + 2.0 / r_max
+        count = math.ceil((hi - lo) * r_max * oversample) + 2
+        theta0, dtheta = phi + lo, (hi - lo) / (count - 1)
+    else:
+        count = 2 * math.ceil(math.pi * r_max * oversample)
+        theta0, dtheta = 0.0, 2.0 * math.pi / count
+    theta = theta0 + dtheta * np.arange(count)
     dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)
     samples = math.ceil(r_max / h) + 2
     return _Family(
@@ -90,7 +103,9 @@ def ray_family(light: Light, width: int, height: int, oversample: float) -> _Fam
         samples,
         foot=foot,
         z=float(light.position[2]),
-        dtheta=2.0 * math.pi / count,
+        dtheta=dtheta,
+        theta0=theta0,
+        wrap=not outside,
     )
 
 
@@ -153,8 +168,12 @@ def _queries(solid: Blocker, family: _Family) -> dict[str, np.ndarray]:
         foot = family.foot
         dx, dy = x - foot[0], y - foot[1]
         dist = np.hypot(dx, dy)
-        theta = np.mod(np.arctan2(dy, dx), 2.0 * math.pi)
-        a = np.rint(theta / family.dtheta).astype(np.int64) % rays
+        theta = np.arctan2(dy, dx)
+        if family.wrap:
+            a = np.rint(np.mod(theta, 2.0 * math.pi) / family.dtheta).astype(np.int64) % rays
+        else:
+            rel = np.angle(np.exp(1j * (theta - family.theta0)))
+            a = np.rint(rel / family.dtheta).astype(np.int64)
         vertical = dist < 1e-9
         q = (z - family.z) / np.maximum(dist, 1e-9)
     return {

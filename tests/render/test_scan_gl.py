@@ -70,10 +70,10 @@ def test_gl_heights_method_is_checked(gl_frame: Frame) -> None:
         gl_frame.render(document, images, heights="guess")
 
 
-@pytest.mark.parametrize("case", ["dome", "board", "demo"])
+@pytest.mark.parametrize("case", ["dome", "board", "demo", "far point light"])
 def test_gl_band_scan_shadows_match_the_march(gl_frame: Frame, case: str) -> None:
-    """Hard directional shadows by band scans: masks within 1% of the numpy march away from
-    shadow boundaries, and the frame within 2/255."""
+    """Hard shadows by band scans (directional lights, point lights off the canvas): masks
+    within 1% of the numpy march away from shadow boundaries, and the frame within 2/255."""
     from tests.render.test_frame import _shrink
     from tests.scene.scenes import billboard_document, dome_document
 

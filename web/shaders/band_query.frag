@@ -11,6 +11,7 @@ uniform float u_light_z;
 uniform float u_tan;
 uniform int u_rays;
 uniform int u_samples;
+uniform int u_wrap;          // polar: 1 for a full circle of rays, 0 for a sector from u_theta0
 uniform sampler2D u_bands;   // (lo1, hi1, lo2, hi2) prefixes
 uniform sampler2D u_bands2;  // (lo3, hi3, lo4, hi4) prefixes
 
@@ -42,8 +43,13 @@ void main() {
         if (dist < 1e-9) {
             return;
         }
-        float theta = mod(atan(offset.y, offset.x), PI2);
-        a = int(floor(theta / u_dtheta + 0.5)) % u_rays;
+        float theta = atan(offset.y, offset.x);
+        if (u_wrap == 1) {
+            a = int(floor(mod(theta, PI2) / u_dtheta + 0.5)) % u_rays;
+        } else {
+            float rel = mod(theta - u_theta0 + 0.5 * PI2, PI2) - 0.5 * PI2;
+            a = int(floor(rel / u_dtheta + 0.5));
+        }
         q = (z - u_light_z) / dist;
     }
     a = clamp(a, 0, u_rays - 1);

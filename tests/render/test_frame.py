@@ -27,7 +27,7 @@ from server.scene.model import (
     RenderSettings,
 )
 from server.scene.render import RenderResult, render_document
-from tests.scene.scenes import billboard_document, dome_document, flat_images, ground_layer
+from tests.scene.scenes import billboard_document, dome_document, flat_images, ground_layer, shrink
 
 pytestmark = pytest.mark.gl
 
@@ -37,22 +37,11 @@ LIGHTS: list[Light] = [
 ]
 
 
-def _shrink(mask: np.ndarray, radius: int) -> np.ndarray:
-    """Pixels whose whole (2r+1)² neighbourhood is in ``mask`` (edges count as outside)."""
-    padded = np.pad(mask, radius, constant_values=False)
-    out = np.ones_like(mask)
-    rows, cols = mask.shape
-    for di in range(-radius, radius + 1):
-        for dj in range(-radius, radius + 1):
-            out &= padded[radius + di : radius + di + rows, radius + dj : radius + dj + cols]
-    return out
-
-
 def _compare(gl: FrameResult, ref: RenderResult, *, hard: bool = True) -> None:
     assert gl.passes is not None
     for light, per_layer in enumerate(ref.heights):
         for layer, heights in enumerate(per_layer):
-            away = _shrink(heights.domain, 2)
+            away = shrink(heights.domain, 2)
             if not away.any():
                 continue
             error = np.abs(gl.passes.heights[light, layer][..., 0] - heights.f0)[away]
@@ -65,7 +54,7 @@ def _compare(gl: FrameResult, ref: RenderResult, *, hard: bool = True) -> None:
             support = ref.layers[layer].support
             if hard:
                 lit = vis >= 0.5
-                far = _shrink(lit, 2) | _shrink(~lit, 2)
+                far = shrink(lit, 2) | shrink(~lit, 2)
                 judged = support & far
                 gl_lit = gl.passes.visibility[layer][..., light] >= 0.5
                 assert np.mean(gl_lit[judged] != lit[judged]) <= 0.01, (light, layer)

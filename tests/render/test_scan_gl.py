@@ -74,8 +74,7 @@ def test_gl_heights_method_is_checked(gl_frame: Frame) -> None:
 def test_gl_band_scan_shadows_match_the_march(gl_frame: Frame, case: str) -> None:
     """Hard shadows by band scans (directional lights, point lights off the canvas): masks
     within 1% of the numpy march away from shadow boundaries, and the frame within 2/255."""
-    from tests.render.test_frame import _shrink
-    from tests.scene.scenes import billboard_document, dome_document
+    from tests.scene.scenes import billboard_document, dome_document, shrink
 
     light = DirectionalLight(direction=(0.6, 0.5, 0.6))
     if case == "dome":
@@ -92,7 +91,7 @@ def test_gl_band_scan_shadows_match_the_march(gl_frame: Frame, case: str) -> Non
     assert result.passes is not None
     for layer, marched in enumerate(reference.visibility[0]):
         lit = marched >= 0.5
-        judged = reference.layers[layer].support & (_shrink(lit, 2) | _shrink(~lit, 2))
+        judged = reference.layers[layer].support & (shrink(lit, 2) | shrink(~lit, 2))
         scanned = result.passes.visibility[layer][..., 0] >= 0.5
         assert np.mean(scanned[judged] != lit[judged]) <= 0.01
     assert np.abs(np.rint(result.rgba * 255) - np.rint(reference.rgba * 255)).mean() <= 2.0

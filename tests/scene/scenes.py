@@ -72,3 +72,14 @@ def dome_document(
         layers=[ground_layer(), Layer(id="dome", channels={"shape": "dome"})],
     )
     return document, images
+
+
+def shrink(mask: np.ndarray, radius: int) -> np.ndarray:
+    """Pixels whose whole (2r+1)² neighbourhood is in ``mask`` (edges count as outside)."""
+    padded = np.pad(mask, radius, constant_values=False)
+    out = np.ones_like(mask)
+    rows, cols = mask.shape
+    for di in range(-radius, radius + 1):
+        for dj in range(-radius, radius + 1):
+            out &= padded[radius + di : radius + di + rows, radius + dj : radius + dj + cols]
+    return out

@@ -10,17 +10,7 @@ from server.scene.fields import ring_shape
 from server.scene.model import Canvas, DirectionalLight, Document, Layer, Light, PointLight
 from server.scene.render import RenderResult, render_document
 from server.scene.shadow_scan import scan_visibilities
-from tests.scene.scenes import billboard_document, dome_document, flat_images, ground_layer
-
-
-def _shrink(mask: np.ndarray, radius: int) -> np.ndarray:
-    padded = np.pad(mask, radius, constant_values=False)
-    out = np.ones_like(mask)
-    rows, cols = mask.shape
-    for di in range(-radius, radius + 1):
-        for dj in range(-radius, radius + 1):
-            out &= padded[radius + di : radius + di + rows, radius + dj : radius + dj + cols]
-    return out
+from tests.scene.scenes import billboard_document, dome_document, flat_images, ground_layer, shrink
 
 
 def _mismatch(result: RenderResult, document: Document) -> float:
@@ -40,7 +30,7 @@ def _mismatch(result: RenderResult, document: Document) -> float:
             zip(scanned, result.visibility[index], strict=True)
         ):
             lit = marched >= 0.5
-            judged = result.layers[layer].support & (_shrink(lit, 2) | _shrink(~lit, 2))
+            judged = result.layers[layer].support & (shrink(lit, 2) | shrink(~lit, 2))
             if judged.any():
                 worst = max(worst, float(np.mean((fast >= 0.5)[judged] != lit[judged])))
     return worst

@@ -112,6 +112,22 @@ def check_limits(document: Document, lights: Sequence[Light], max_texture: int) 
         )
 
 
+def mip_layout(
+    sizes: Sequence[tuple[int, int]],
+) -> tuple[tuple[int, int], list[tuple[int, int]]]:
+    """The lib/mips.glsl layout of levels of ``(width, height)``: the atlas size and each
+    level's corner (level 0 at the origin, the others stacked in a column to its right)."""
+    width, height = sizes[0]
+    corners = [(0, 0)]
+    y = 0
+    for _, level_height in sizes[1:]:
+        corners.append((width, y))
+        y += level_height
+    extra = sizes[1][0] if len(sizes) > 1 else 0
+    # halving rounds up, so the column can be taller than level 0 (5 → 3 + 2 + 1)
+    return (width + extra, max(height, y)), corners
+
+
 class Frame:
     """Programs and an empty vertex array on one context; renders documents."""
 
@@ -177,32 +193,21 @@ class Frame:
             self.release(fbo)
             levels.append(textures[0])
             made.append(textures[0])
-        atlas_w = width + (levels[1].size[0] if len(levels) > 1 else 0)
-        textures, fbo = self.target(atlas_w, height)
-        y = 0
-        for index, level in enumerate(levels):
-            x, y0 = (0, 0) if index == 0 else (width, y)
-            self.draw(
-                "place", fbo, (x, y0, *level.size), {"u_offset": (x, y0)}, {"u_source": level}
-            )
-            if index > 0:
-                y += level.size[1]
+        (atlas_w, atlas_h), corners = mip_layout([level.size for level in levels])
+        textures, fbo = self.target(atlas_w, atlas_h)
+        for (x, y), level in zip(corners, levels, strict=True):
+            self.draw("place", fbo, (x, y, *level.size), {"u_offset": (x, y)}, {"u_source": level})
         self.release(fbo, *made)
         return textures[0], len(levels)
 
     def mip_atlas_of(self, pyramid: list[np.ndarray]) -> tuple[moderngl.Texture, int]:
         """Pack a numpy mip chain (RGB, from scene.sampling.mip_pyramid) into a mip atlas."""
-        height, width = pyramid[0].shape[:2]
-        atlas_w = width + (pyramid[1].shape[1] if len(pyramid) > 1 else 0)
-        atlas = np.zeros((height, atlas_w, 4), dtype=np.float32)
-        y = 0
-        for index, level in enumerate(pyramid):
+        (atlas_w, atlas_h), corners = mip_layout([(lv.shape[1], lv.shape[0]) for lv in pyramid])
+        atlas = np.zeros((atlas_h, atlas_w, 4), dtype=np.float32)
+        for (x, y), level in zip(corners, pyramid, strict=True):
             rows, cols = level.shape[:2]
-            x, y0 = (0, 0) if index == 0 else (width, y)
-            atlas[y0 : y0 + rows, x : x + cols, :3] = level
-            atlas[y0 : y0 + rows, x : x + cols, 3] = 1.0
-            if index > 0:
-                y += rows
+            atlas[y : y + rows, x : x + cols, :3] = level
+            atlas[y : y + rows, x : x + cols, 3] = 1.0
         return self.upload(atlas), len(pyramid)
 
     def render(

@@ -196,7 +196,7 @@ def visibility_pass(
         "u_shadow_step": document.render.shadow_step_px,
     }
     use_scan = [
-        method == "scan" and document.render.shadows and scannable(document, light)
+        method == "scan" and document.render.shadows and scannable(frame, document, light)
         for light in lights
     ]
     common["u_light_skip"] = padded([int(flag) for flag in use_scan], MAX_LIGHTS, 0)
@@ -208,23 +208,8 @@ def visibility_pass(
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
         frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights})
     for row, light in enumerate(lights):
-        if use_scan[row] and not scan_light_into(
-            frame, document, layers, light, row, common, heights, fbo, width, height
-        ):
-            # beyond the texture size: march this light after all
-            marched = {
-                **common,
-                "u_light_skip": padded([int(i != row) for i in range(len(lights))], MAX_LIGHTS, 1),
-            }
-            fbo.color_mask = (row == 0, row == 1, row == 2, row == 3)
-            try:
-                for index, inputs in enumerate(layers):
-                    if inputs.layer.material.receives_shadows:
-                        rect = (index * width, 0, width, height)
-                        uniforms = {**marched, "u_origin": rect[:2], "u_receiver": index}
-                        frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights})
-            finally:
-                fbo.color_mask = (True, True, True, True)
+        if use_scan[row]:
+            scan_light_into(frame, layers, light, row, common, heights, fbo, width, height)
 
 
 def ao_pass(

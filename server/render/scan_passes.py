@@ -9,7 +9,6 @@ Layers with a depth channel keep the walk (G1 is not scanned on the GPU yet).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -17,7 +16,7 @@ import moderngl
 import numpy as np
 
 from server.render.uniforms import LayerInputs
-from server.scene.lights import OVERHEAD_XY, default_direction
+from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Document, Light
 from server.scene.scan import (
     START_SPREAD_PX,
@@ -38,13 +37,7 @@ def _layout(
 ) -> tuple[PolarLayout | ParallelLayout, dict[str, Any]]:
     geometry = inputs.geometry
     if isinstance(light, DirectionalLight):
-        wx, wy, _ = light.direction
-        norm = math.hypot(wx, wy)
-        d = np.array(
-            default_direction(document.default_ray_angle_deg)
-            if norm < OVERHEAD_XY
-            else (-wx / norm, -wy / norm)
-        )
+        d = np.array(parallel_direction(light, document.default_ray_angle_deg))
         lay = parallel_layout(geometry, d, OVERSAMPLE)
         return lay, {
             "u_parallel": 1,

@@ -26,18 +26,25 @@ if TYPE_CHECKING:
 OVERSAMPLE = 2.0
 
 
-def scannable(document: Document, light: Light) -> bool:
+def scannable(frame: Frame, document: Document, light: Light) -> bool:
     """Whether this light's shadows should come from the band scan: hard directional lights
     (not overhead) and hard point lights off the canvas (a sector of rays). Point lights over
     the canvas stay marched: with the march's early stop above every solid, the march beats a
     full circle of rays on llvmpipe (measured at 512²: 1.6 s against 2.2 s), while parallel
     lines win 4× (3.3 s against 0.8 s)."""
+    width, height = document.canvas.width, document.canvas.height
     if isinstance(light, PointLight):
         x, y, _ = light.position
-        on_canvas = 0.0 <= x <= document.canvas.width and 0.0 <= y <= document.canvas.height
-        return not on_canvas and not (document.render.soft_shadows and light.radius_px > 0.0)
-    hard = not (document.render.soft_shadows and light.angular_radius_deg > 0.0)
-    return hard and math.hypot(*light.direction[:2]) >= 1e-6
+        on_canvas = 0.0 <= x <= width and 0.0 <= y <= height
+        wanted = not on_canvas and not (document.render.soft_shadows and light.radius_px > 0.0)
+    else:
+        hard = not (document.render.soft_shadows and light.angular_radius_deg > 0.0)
+        wanted = hard and math.hypot(*light.direction[:2]) >= 1e-6
+    if not wanted:
+        return False
+    family = ray_family(light, width, height, OVERSAMPLE)
+    # rays beyond the texture size: the march serves the light after all
+    return bool(max(family.origins.shape[0], family.samples) <= frame.max_texture)
 
 
 def _family_uniforms(light: Light, width: int, height: int) -> tuple[dict[str, Any], int, int]:
@@ -87,7 +94,6 @@ def _scan(
 
 def scan_light_into(
     frame: Frame,
-    document: Document,
     layers: Sequence[LayerInputs],
     light: Light,
     row: int,
@@ -96,12 +102,10 @@ def scan_light_into(
     vis_fbo: moderngl.Framebuffer,
     width: int,
     height: int,
-) -> bool:
+) -> None:
     """Write light ``row``'s hard-shadow visibility of every receiving layer into its
-    channel of the visibility atlas; False (nothing written) where the scan does not apply."""
+    channel of the visibility atlas (for a light that is :func:`scannable`)."""
     family, rays, samples = _family_uniforms(light, width, height)
-    if max(rays, samples) > frame.max_texture:
-        return False
     uniforms = {**common, **family, "u_light_row": row}
     rect = (0, 0, samples, rays)
     owned: list[Any] = []
@@ -157,6 +161,5 @@ def scan_light_into(
                 )
         finally:
             vis_fbo.color_mask = (True, True, True, True)
-        return True
     finally:
         frame.release(*owned)

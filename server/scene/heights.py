@@ -15,6 +15,7 @@ alpha (so anti-aliased edges give sub-pixel boundaries).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -196,15 +197,31 @@ def layer_heights(
     -------
     Heights
     """
+
+    def front(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        dx, dy = ray_directions(light, xs, ys, default_ray_angle_deg)
+        g0, g1, _ = integrate_rays(geometry, xs, ys, dx, dy, step_px=step_px, n=material.n)
+        return -material.s0 * g0 + material.s1 * g1
+
+    return heights_on_canvas(geometry, material, width, height, front)
+
+
+def heights_on_canvas(
+    geometry: LayerGeometry,
+    material: Material,
+    width: int,
+    height: int,
+    front: Callable[[np.ndarray, np.ndarray], np.ndarray],
+) -> Heights:
+    """Assemble :class:`Heights` on the canvas grid from ``front(x, y) → −s0·G0 + s1·G1``
+    at the domain's pixel centres (the walk and the scans differ only there): fringe
+    pixels sit on the boundary (F0 = 0), F1 = F0 − s2·T·D_layer over the support."""
     x, y = canvas_grid(width, height)
     alpha = geometry.alpha(x, y)
     domain = alpha >= INSIDE
     f0 = np.zeros((height, width))
-    xs, ys = x[domain], y[domain]
-    if xs.size:
-        dx, dy = ray_directions(light, xs, ys, default_ray_angle_deg)
-        g0, g1, _ = integrate_rays(geometry, xs, ys, dx, dy, step_px=step_px, n=material.n)
-        f0[domain] = -material.s0 * g0 + material.s1 * g1
+    if np.any(domain):
+        f0[domain] = front(x[domain], y[domain])
     support = alpha > 0.0
     f1 = np.where(support, f0 - material.s2 * geometry.thickness_px(x, y), 0.0)
     return Heights(f0=f0, f1=f1, alpha=alpha, domain=domain)

@@ -29,6 +29,18 @@ def default_direction(angle_deg: float) -> tuple[float, float]:
     return math.cos(theta), math.sin(theta)
 
 
+def parallel_direction(
+    light: DirectionalLight, default_ray_angle_deg: float
+) -> tuple[float, float]:
+    """The common ray direction ``d = −ω_xy/|ω_xy|`` of a directional light (the default
+    angle's direction when it is straight overhead)."""
+    wx, wy, _ = light.direction
+    norm = math.hypot(wx, wy)
+    if norm < OVERHEAD_XY:
+        return default_direction(default_ray_angle_deg)
+    return -wx / norm, -wy / norm
+
+
 def ray_directions(
     light: Light, x: np.ndarray, y: np.ndarray, default_ray_angle_deg: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -51,9 +63,7 @@ def ray_directions(
     y = np.asarray(y, dtype=np.float64)
     fallback = default_direction(default_ray_angle_deg)
     if isinstance(light, DirectionalLight):
-        wx, wy, _ = light.direction
-        norm = math.hypot(wx, wy)
-        d = fallback if norm < OVERHEAD_XY else (-wx / norm, -wy / norm)
+        d = parallel_direction(light, default_ray_angle_deg)
         return np.full(x.shape, d[0]), np.full(x.shape, d[1])
     ox = x - light.position[0]
     oy = y - light.position[1]

@@ -8,6 +8,8 @@ between rays, with the exact walk where neighbouring rays disagree.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from server.scene.geometry import LayerGeometry
@@ -274,3 +276,16 @@ def segment_distance(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     ab = b - a
     t = float(np.clip(np.dot(c - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
     return float(np.linalg.norm(c - (a + t * ab)))
+
+
+def sector(
+    corners: np.ndarray, foot: np.ndarray, r_max: float, oversample: float
+) -> tuple[float, float, int]:
+    """The fan of rays from ``foot`` (outside the convex polygon ``corners``) that covers it:
+    first angle, angle step and ray count, with 2 px of margin at ``r_max``."""
+    centre = corners.mean(axis=0) - foot
+    phi = math.atan2(centre[1], centre[0])
+    rel = np.angle(np.exp(1j * (np.arctan2(*(corners - foot)[:, ::-1].T) - phi)))
+    lo, hi = float(rel.min()) - 2.0 / r_max, float(rel.max()) + 2.0 / r_max
+    count = math.ceil((hi - lo) * r_max * oversample) + 2
+    return phi + lo, (hi - lo) / (count - 1), count

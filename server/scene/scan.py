@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from server.scene.geometry import LayerGeometry
-from server.scene.heights import INSIDE, Heights, canvas_grid
-from server.scene.lights import OVERHEAD_XY, default_direction
+from server.scene.heights import Heights, heights_on_canvas
+from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Light, Material
 from server.scene.rayscan import (
     Rays,
@@ -35,6 +35,7 @@ from server.scene.rayscan import (
     first_exit_integral,
     interpolate,
     layer_corners,
+    sector,
     segment_distance,
     walk_heights,
 )
@@ -86,12 +87,7 @@ def polar_layout(geometry: LayerGeometry, foot: np.ndarray, oversample: float) -
         count = 2 * math.ceil(math.pi * r_max * oversample)
         theta0, dtheta, s0 = 0.0, 2.0 * math.pi / count, 0.0
     else:
-        centre = corners.mean(axis=0) - foot
-        phi = math.atan2(centre[1], centre[0])
-        rel = np.angle(np.exp(1j * (np.arctan2(*(corners - foot)[:, ::-1].T) - phi)))
-        lo, hi = float(rel.min()) - 2.0 / r_max, float(rel.max()) + 2.0 / r_max
-        count = math.ceil((hi - lo) * r_max * oversample) + 2
-        theta0, dtheta = phi + lo, (hi - lo) / (count - 1)
+        theta0, dtheta, count = sector(corners, foot, r_max, oversample)
         edges = [(0, 1), (1, 3), (3, 2), (2, 0)]
         r_min = min(segment_distance(foot, corners[i], corners[j]) for i, j in edges)
         s0 = max(0.0, r_min - h)
@@ -182,20 +178,10 @@ def scan_heights(
     """
     if not 0.25 <= oversample <= 16.0:
         raise ValueError(f"oversample: expected 0.25 to 16 samples per pixel, got {oversample!r}")
-    x, y = canvas_grid(width, height)
-    alpha = geometry.alpha(x, y)
-    domain = alpha >= INSIDE
-    f0 = np.zeros((height, width))
-    px, py = x[domain], y[domain]
-    if px.size:
+
+    def front(px: np.ndarray, py: np.ndarray) -> np.ndarray:
         if isinstance(light, DirectionalLight):
-            wx, wy, _ = light.direction
-            norm = math.hypot(wx, wy)
-            d = np.array(
-                default_direction(default_ray_angle_deg)
-                if norm < OVERHEAD_XY
-                else (-wx / norm, -wy / norm)
-            )
+            d = np.array(parallel_direction(light, default_ray_angle_deg))
             (g0, g1, start), k = _directional_tables(geometry, material.n, d, oversample)
             a = (px * k["nx"] + py * k["ny"] - k["u0"]) / k["h"]
             j = (px * d[0] + py * d[1] - k["v0"]) / k["h"]
@@ -231,7 +217,6 @@ def scan_heights(
             value[exact] = walk_heights(
                 geometry, material, light, px[exact], py[exact], default_ray_angle_deg, step_px
             )
-        f0[domain] = value
-    support = alpha > 0.0
-    f1 = np.where(support, f0 - material.s2 * geometry.thickness_px(x, y), 0.0)
-    return Heights(f0=f0, f1=f1, alpha=alpha, domain=domain)
+        return value
+
+    return heights_on_canvas(geometry, material, width, height, front)

@@ -25,7 +25,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Light
+from server.scene.rayscan import sector
 from server.scene.shadows import SELF_EXCLUSION_PX, Blocker, _vertical_hits
 
 STRETCHES = 4
@@ -58,9 +60,9 @@ def ray_family(light: Light, width: int, height: int, oversample: float) -> _Fam
     h = 1.0 / oversample
     corners = np.array([[0.0, 0.0], [width, 0.0], [0.0, height], [width, height]])
     if isinstance(light, DirectionalLight):
-        wx, wy, wz = light.direction
-        norm = math.hypot(wx, wy)
-        d = np.array([-wx / norm, -wy / norm])
+        d = np.array(parallel_direction(light, 90.0))
+        wz = light.direction[2]
+        norm = math.hypot(*light.direction[:2])
         normal = np.array([-d[1], d[0]])
         u, v = corners @ normal, corners @ d
         lines = math.ceil((u.max() - u.min()) / h) + 2
@@ -83,12 +85,7 @@ def ray_family(light: Light, width: int, height: int, oversample: float) -> _Fam
     outside = not (0.0 <= foot[0] <= width and 0.0 <= foot[1] <= height)
     if outside:
         # only the sector of angles the canvas subtends (a far light needs few rays)
-        centre = np.array([width / 2.0, height / 2.0]) - foot
-        phi = math.atan2(centre[1], centre[0])
-        rel = np.angle(np.exp(1j * (np.arctan2(*(corners - foot)[:, ::-1].T) - phi)))
-        lo, hi = float(rel.min()) - 2.0 / r_max, float(rel.max()) + 2.0 / r_max
-        count = math.ceil((hi - lo) * r_max * oversample) + 2
-        theta0, dtheta = phi + lo, (hi - lo) / (count - 1)
+        theta0, dtheta, count = sector(corners, foot, r_max, oversample)
     else:
         count = 2 * math.ceil(math.pi * r_max * oversample)
         theta0, dtheta = 0.0, 2.0 * math.pi / count

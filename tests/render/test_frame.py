@@ -207,3 +207,39 @@ def test_frame_refuses_more_than_the_gpu_supports(gl_frame: Frame) -> None:
     )
     with pytest.raises(GPULimitError, match="soft_shadow_rays"):
         gl_frame.render(rays, images)
+
+
+def test_mip_layout_fits_every_level() -> None:
+    """Odd sizes round up, so the column of levels may be taller than level 0 (5 → 3+2+1)."""
+    from server.render.frame import mip_layout
+
+    sizes = [(7, 5), (4, 3), (2, 2), (1, 1)]
+    (width, height), corners = mip_layout(sizes)
+    assert corners == [(0, 0), (7, 0), (7, 3), (7, 5)]
+    assert (width, height) == (11, 6)
+    for (x, y), (w, h) in zip(corners, sizes, strict=True):
+        assert x + w <= width and y + h <= height
+
+
+def test_frame_frosted_glass_on_an_odd_canvas(gl_frame: Frame) -> None:
+    """Translucency blur samples the GPU mip chain of the buffer; on a 50×45 canvas its
+    levels overflow level 0's height, and the frame still matches the reference."""
+    images = {"flat": constant_shape(45, 50, (0.0, 0.0), thickness=0.0)}
+    x = (np.arange(50) + 0.5) / 50.0
+    images["stripes"] = np.stack([0.5 + 0.5 * np.sin(25 * x)[None, :].repeat(45, 0)] * 3, axis=-1)
+    images["frost"] = constant_shape(45, 50, (0.0, 0.0), thickness=0.3)
+    document = Document(
+        id="frost",
+        canvas=Canvas(width=50, height=45),
+        lights=[PointLight(position=(25.0, 20.0, 60.0))],
+        render=RenderSettings(ao="off"),
+        layers=[
+            Layer(id="back", channels={"shape": "flat", "albedo": "stripes"}),
+            Layer(
+                id="frost",
+                channels={"shape": "frost"},
+                material=Material(opacity=0.0, translucency=3.0),
+            ),
+        ],
+    )
+    _compare(*_both(gl_frame, document, images))

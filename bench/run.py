@@ -94,7 +94,7 @@ def gl_baseline_s(frame: Frame, size: int) -> float:
         for k in range(CHAIN):
             frame.draw("copy", target, (0, 0, size, size), {}, {"u_source": source})
             source, target = (textures_b[0], fbo_a) if k % 2 == 0 else (textures_a[0], fbo_b)
-        frame.ctx.finish()
+        frame.finish()
 
     chain()  # warm up
     seconds = _best_of(3, chain) / CHAIN

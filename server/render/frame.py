@@ -16,7 +16,8 @@ This module runs on the renderer's worker thread only (it owns no thread itself)
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,6 +44,7 @@ from server.scene.model import Document, Light
 MAX_LAYERS = 8
 MAX_LIGHTS = 4
 MAX_RAYS = 32
+POOL_BYTES = 768 * 2**20  # render targets kept for reuse
 PROGRAMS = (
     "copy",
     "present",
@@ -139,21 +141,113 @@ class Frame:
         # bound while others are released: releasing the bound framebuffer makes moderngl
         # rebind a dead one on its next call (GL_INVALID_OPERATION)
         self._idle = ctx.simple_framebuffer((1, 1))
+        # render targets handed back by release(), kept for the next frame: allocating a
+        # float32 target costs llvmpipe far more than drawing into it (fresh pages)
+        self._pool: dict[tuple[int, int, int], list[_Target]] = {}
+        self._owners: dict[int, _Target] = {}  # id of each part of every target made
+        self._pooled_bytes = 0
 
     def release(self, *objects: Any) -> None:
-        """Release GL objects safely (the idle framebuffer is bound first)."""
+        """Hand back targets made by :meth:`target` (a target is kept for reuse once its
+        framebuffer and all its textures are handed back; handing a part back twice is
+        harmless) and release every other GL object (the idle framebuffer is bound first)."""
         self._idle.use()
         for obj in objects:
-            obj.release()
+            owner = self._owners.get(id(obj))
+            if owner is None:
+                obj.release()
+                continue
+            if owner.outstanding:
+                owner.outstanding.discard(id(obj))
+                if not owner.outstanding:
+                    self._keep(owner)
+
+    def _keep(self, kept: _Target) -> None:
+        self._pool.setdefault(kept.key, []).append(kept)
+        self._pooled_bytes += kept.nbytes
+        while self._pooled_bytes > POOL_BYTES:
+            key = next(iter(self._pool))
+            dropped = self._pool[key].pop(0)
+            if not self._pool[key]:
+                del self._pool[key]
+            self._pooled_bytes -= dropped.nbytes
+            for part in dropped.parts:
+                del self._owners[id(part)]
+                part.release()
 
     def target(
         self, width: int, height: int, attachments: int = 1
     ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
-        """Float32 RGBA textures (nearest) and a framebuffer drawing into them."""
-        textures = [self.ctx.texture((width, height), 4, dtype="f4") for _ in range(attachments)]
-        for texture in textures:
-            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        return textures, self.ctx.framebuffer(color_attachments=textures)
+        """Float32 RGBA textures (nearest) and a framebuffer drawing into them, cleared to 0.
+        Hand both back with :meth:`release`: targets are reused across frames."""
+        key = (width, height, attachments)
+        free = self._pool.get(key)
+        if free:
+            made = free.pop()
+            if not free:
+                del self._pool[key]
+            self._pooled_bytes -= made.nbytes
+            made.fbo.clear(0.0, 0.0, 0.0, 0.0)
+        else:
+            textures = [
+                self.ctx.texture((width, height), 4, dtype="f4") for _ in range(attachments)
+            ]
+            for texture in textures:
+                texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            made = _Target(key, textures, self.ctx.framebuffer(color_attachments=textures))
+            for part in made.parts:
+                self._owners[id(part)] = made
+        made.outstanding = {id(part) for part in made.parts}
+        return list(made.textures), made.fbo
+
+    def clear(
+        self,
+        fbo: moderngl.Framebuffer,
+        rgba: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+        rect: tuple[int, int, int, int] | None = None,
+    ) -> None:
+        """Clear ``rect`` of ``fbo`` (all of it by default) to ``rgba``."""
+        fbo.clear(*rgba, viewport=rect)
+
+    @contextmanager
+    def blend_max(self) -> Iterator[None]:
+        """Draws inside combine with what is there by MAX (per channel)."""
+        self.ctx.enable(moderngl.BLEND)
+        # moderngl's stub types blend_equation as a pair; one value sets both
+        self.ctx.blend_equation = moderngl.MAX  # type: ignore[assignment]
+        try:
+            yield
+        finally:
+            self.ctx.blend_equation = moderngl.FUNC_ADD  # type: ignore[assignment]
+            self.ctx.disable(moderngl.BLEND)
+
+    @contextmanager
+    def color_mask(
+        self, fbo: moderngl.Framebuffer, mask: tuple[bool, bool, bool, bool]
+    ) -> Iterator[None]:
+        """Draws into ``fbo`` inside write only the channels of ``mask``."""
+        fbo.color_mask = mask
+        try:
+            yield
+        finally:
+            fbo.color_mask = (True, True, True, True)
+
+    def finish(self) -> None:
+        """Wait for every queued draw."""
+        self.ctx.finish()
+
+    def read_presented(self, fbo: moderngl.Framebuffer) -> np.ndarray:
+        """A framebuffer written by ``present``, as an image (row 0 = top; readback.py)."""
+        return read_rgba(fbo)
+
+    def read_target(self, fbo: moderngl.Framebuffer, attachment: int = 0) -> np.ndarray:
+        """A render target as stored (texel row i = scene row i; passes.read_texels)."""
+        return read_texels(fbo, attachment)
+
+    def read_texture(self, texture: moderngl.Texture) -> np.ndarray:
+        """A float32 RGBA texture as stored, (rows, cols, 4): row i = texel row i."""
+        cols, rows = texture.size
+        return np.frombuffer(texture.read(), dtype=np.float32).reshape(rows, cols, 4).copy()
 
     def upload(self, array: np.ndarray) -> moderngl.Texture:
         """A float32 RGBA texture of ``array`` (rows, cols, 4): texel row i = array row i."""
@@ -240,7 +334,6 @@ class Frame:
             rows: int = 1, attachments: int = 1
         ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
             textures, fbo = self.target(count * width, rows * height, attachments)
-            fbo.clear(0.0, 0.0, 0.0, 0.0)
             owned.extend([*textures, fbo])
             return textures, fbo
 
@@ -264,7 +357,7 @@ class Frame:
         heights_method: str = "walk",
     ) -> FrameResult:
         width, height = document.canvas.width, document.canvas.height
-        clock = _Clock(self.ctx)
+        clock = _Clock(self)
         uploads = [{k: self.upload(v) for k, v in i.images.items()} for i in layers]
         owned.extend(t for u in uploads for t in u.values())
         prepared, prepared_fbo = atlas()
@@ -333,21 +426,21 @@ class Frame:
         out, out_fbo = self.target(width, height)
         owned.extend([*out, out_fbo])
         self.draw("present", out_fbo, (0, 0, width, height), {}, {"u_source": final})
-        rgba = unpremultiply(read_rgba(out_fbo).astype(np.float64))
+        rgba = unpremultiply(self.read_presented(out_fbo).astype(np.float64))
         clock.lap("shading+composite")
         frame_passes = None
         if passes:
             count = max(1, len(layers))
             frame_passes = FramePasses(
-                prepared=split_atlas(read_texels(prepared_fbo), count, 1, width, height)[0],
+                prepared=split_atlas(self.read_target(prepared_fbo), count, 1, width, height)[0],
                 heights=split_atlas(
-                    read_texels(heights_fbo), count, len(ray_lights), width, height
+                    self.read_target(heights_fbo), count, len(ray_lights), width, height
                 ),
-                visibility=split_atlas(read_texels(vis_fbo), count, 1, width, height)[0],
-                ao=split_atlas(read_texels(ao_fbo), count, 1, width, height)[0][..., 0],
+                visibility=split_atlas(self.read_target(vis_fbo), count, 1, width, height)[0],
+                ao=split_atlas(self.read_target(ao_fbo), count, 1, width, height)[0][..., 0],
                 paint=np.stack(
                     [
-                        split_atlas(read_texels(paint_fbo, k), count, 1, width, height)[0]
+                        split_atlas(self.read_target(paint_fbo, k), count, 1, width, height)[0]
                         for k in range(3)
                     ]
                 ),
@@ -355,16 +448,34 @@ class Frame:
         return FrameResult(rgba=rgba, passes=frame_passes, timings_s=clock.laps)
 
 
+class _Target:
+    """A render target of :meth:`Frame.target` and which of its parts are still lent."""
+
+    def __init__(
+        self, key: tuple[int, int, int], textures: list[moderngl.Texture], fbo: moderngl.Framebuffer
+    ) -> None:
+        self.key = key  # width, height, attachments
+        self.textures = textures
+        self.fbo = fbo
+        self.parts: list[Any] = [*textures, fbo]
+        self.outstanding: set[int] = set()
+
+    @property
+    def nbytes(self) -> int:
+        width, height, attachments = self.key
+        return 16 * width * height * attachments
+
+
 class _Clock:
     """Wall time of each pass (the GL queue is drained first, so a lap is the pass's)."""
 
-    def __init__(self, ctx: moderngl.Context) -> None:
-        self.ctx = ctx
+    def __init__(self, frame: Frame) -> None:
+        self.frame = frame
         self.laps: dict[str, float] = {}
         self._last = time.perf_counter()
 
     def lap(self, name: str) -> None:
-        self.ctx.finish()
+        self.frame.finish()
         now = time.perf_counter()
         self.laps[name] = now - self._last
         self._last = now

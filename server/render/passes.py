@@ -148,9 +148,7 @@ def ceilings(
 ) -> list[float]:
     """Per light, the highest point of any casting layer's solid (as shadows.Blocker.highest):
     the visibility march stops once a segment is above it. One small readback."""
-    data = np.frombuffer(heights.read(), dtype=np.float32).reshape(
-        heights.size[1], heights.size[0], 4
-    )
+    data = frame.read_texture(heights)
     x, y = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
     out = []
     for row in range(len(lights)):
@@ -203,7 +201,7 @@ def visibility_pass(
     for index, inputs in enumerate(layers):
         rect = (index * width, 0, width, height)
         if not lights or not document.render.shadows or not inputs.layer.material.receives_shadows:
-            fbo.clear(1.0, 1.0, 1.0, 1.0, viewport=rect)
+            frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
         frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights})
@@ -235,7 +233,7 @@ def ao_pass(
     for index, inputs in enumerate(layers):
         rect = (index * width, 0, width, height)
         if settings.ao == "off" or not inputs.layer.material.receives_ao:
-            fbo.clear(1.0, 1.0, 1.0, 1.0, viewport=rect)
+            frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
         frame.draw("ao", fbo, rect, uniforms, {"u_heights": heights, "u_prepared": prepared})

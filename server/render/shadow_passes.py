@@ -114,7 +114,6 @@ def scan_light_into(
         blocked = {}
         for r in receivers:
             textures, fbo = frame.target(width, height)
-            fbo.clear(0.0, 0.0, 0.0, 0.0)
             owned += [*textures, fbo]
             blocked[r] = (textures[0], fbo)
         for k, inputs in enumerate(layers):
@@ -137,19 +136,12 @@ def scan_light_into(
             )
             bands, bands2 = _scan(frame, init[0], rect, 2, owned, second=init[1])
             assert bands2 is not None
-            frame.ctx.enable(moderngl.BLEND)
-            # moderngl's stub types blend_equation as a pair; one value sets both
-            frame.ctx.blend_equation = moderngl.MAX  # type: ignore[assignment]
-            try:
+            with frame.blend_max():
                 for r, (_, fbo) in blocked.items():
                     query = {**uniforms, "u_layer": k, "u_receiver": r}
                     samplers = {"u_heights": heights, "u_bands": bands, "u_bands2": bands2}
                     frame.draw("band_query", fbo, (0, 0, width, height), query, samplers)
-            finally:
-                frame.ctx.blend_equation = moderngl.FUNC_ADD  # type: ignore[assignment]
-                frame.ctx.disable(moderngl.BLEND)
-        vis_fbo.color_mask = (row == 0, row == 1, row == 2, row == 3)
-        try:
+        with frame.color_mask(vis_fbo, (row == 0, row == 1, row == 2, row == 3)):
             for r, (texture, _) in blocked.items():
                 origin = (r * width, 0)
                 frame.draw(
@@ -159,7 +151,5 @@ def scan_light_into(
                     {"u_origin": origin},
                     {"u_blocked": texture},
                 )
-        finally:
-            vis_fbo.color_mask = (True, True, True, True)
     finally:
         frame.release(*owned)

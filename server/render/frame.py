@@ -16,7 +16,7 @@ This module runs on the renderer's worker thread only (it owns no thread itself)
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
@@ -26,19 +26,11 @@ import numpy as np
 
 from server.render.context import compile_program
 from server.render.passes import (
-    ao_pass,
-    compose_pass,
-    heights_pass,
-    paint_pass,
-    prepare_pass,
     read_texels,
-    split_atlas,
-    visibility_pass,
 )
+from server.render.quality import FULL, Quality
 from server.render.readback import read_rgba
-from server.render.uniforms import LayerInputs, layer_inputs, set_uniforms
-from server.scene.compose import background_plane, environment_pyramid, unpremultiply
-from server.scene.lights import OVERHEAD
+from server.render.uniforms import set_uniforms
 from server.scene.model import Document, Light
 
 MAX_LAYERS = 8
@@ -64,6 +56,7 @@ PROGRAMS = (
     "band_step",
     "band_query",
     "band_merge",
+    "upsample",
 )
 
 
@@ -312,140 +305,19 @@ class Frame:
         *,
         passes: bool = False,
         heights: str = "walk",
+        quality: Quality = FULL,
     ) -> FrameResult:
         """Render ``document``; with ``passes`` also read every intermediate pass back.
 
         ``heights``: ``walk`` (the per-pixel march of the reference; the default) or
         ``scan`` (scans along rays: several times faster, within 1e-3 of the walk).
+        ``quality``: the resolution of the light-dependent passes (``quality.py``).
+        One set-up and one frame of a :class:`~server.render.relight.Relighter`.
         """
-        if heights not in ("walk", "scan"):
-            raise ValueError(f"heights: expected 'walk' or 'scan', got {heights!r}")
-        lamps = list(document.lights if lights is None else lights)
-        check_limits(document, lamps, self.max_texture)
-        width, height = document.canvas.width, document.canvas.height
-        layers = [
-            layer_inputs(layer, images, width, height) for layer in document.layers if layer.visible
-        ]
-        ray_lights = lamps or [OVERHEAD]
-        count = max(1, len(layers))
-        owned: list[Any] = []
+        from server.render.relight import Relighter
 
-        def atlas(
-            rows: int = 1, attachments: int = 1
-        ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
-            textures, fbo = self.target(count * width, rows * height, attachments)
-            owned.extend([*textures, fbo])
-            return textures, fbo
-
-        try:
-            return self._passes(
-                document, images, layers, lamps, ray_lights, atlas, owned, passes, heights
-            )
-        finally:
-            self.release(*owned)
-
-    def _passes(
-        self,
-        document: Document,
-        images: Mapping[str, np.ndarray],
-        layers: list[LayerInputs],
-        lamps: list[Light],
-        ray_lights: list[Light],
-        atlas: Callable[..., tuple[list[moderngl.Texture], moderngl.Framebuffer]],
-        owned: list[Any],
-        passes: bool,
-        heights_method: str = "walk",
-    ) -> FrameResult:
-        width, height = document.canvas.width, document.canvas.height
-        clock = _Clock(self)
-        uploads = [{k: self.upload(v) for k, v in i.images.items()} for i in layers]
-        owned.extend(t for u in uploads for t in u.values())
-        prepared, prepared_fbo = atlas()
-        heights, heights_fbo = atlas(rows=len(ray_lights))
-        vis, vis_fbo = atlas()
-        ao, ao_fbo = atlas()
-        paint, paint_fbo = atlas(attachments=3)
-        prepare_pass(self, layers, uploads, prepared_fbo, width, height)
-        heights_pass(
-            self,
-            document,
-            layers,
-            uploads,
-            ray_lights,
-            heights_fbo,
-            width,
-            height,
-            method=heights_method,
-        )
-        clock.lap("heights")
-        visibility_pass(
-            self,
-            document,
-            layers,
-            lamps,
-            heights[0],
-            vis_fbo,
-            width,
-            height,
-            method=heights_method,
-        )
-        clock.lap("visibility")
-        ao_pass(self, document, layers, heights[0], prepared[0], ao_fbo, width, height)
-        clock.lap("ao")
-        pyramid = environment_pyramid(document, images)
-        env, env_levels = self.mip_atlas_of(pyramid)
-        owned.append(env)
-        atlases = {
-            "u_prepared": prepared[0],
-            "u_heights": heights[0],
-            "u_vis": vis[0],
-            "u_ao": ao[0],
-        }
-        paint_pass(
-            self,
-            document,
-            layers,
-            uploads,
-            lamps,
-            atlases,
-            (env, env_levels, (pyramid[0].shape[1], pyramid[0].shape[0])),
-            paint_fbo,
-            width,
-            height,
-        )
-        composed = {
-            "u_prepared": prepared[0],
-            "u_heights": heights[0],
-            "u_paint_color": paint[0],
-            "u_paint_reflect": paint[1],
-            "u_paint_refract": paint[2],
-        }
-        background = background_plane(document, images)
-        final, made = compose_pass(self, document, layers, background, composed, width, height)
-        owned.extend(made)
-        out, out_fbo = self.target(width, height)
-        owned.extend([*out, out_fbo])
-        self.draw("present", out_fbo, (0, 0, width, height), {}, {"u_source": final})
-        rgba = unpremultiply(self.read_presented(out_fbo).astype(np.float64))
-        clock.lap("shading+composite")
-        frame_passes = None
-        if passes:
-            count = max(1, len(layers))
-            frame_passes = FramePasses(
-                prepared=split_atlas(self.read_target(prepared_fbo), count, 1, width, height)[0],
-                heights=split_atlas(
-                    self.read_target(heights_fbo), count, len(ray_lights), width, height
-                ),
-                visibility=split_atlas(self.read_target(vis_fbo), count, 1, width, height)[0],
-                ao=split_atlas(self.read_target(ao_fbo), count, 1, width, height)[0][..., 0],
-                paint=np.stack(
-                    [
-                        split_atlas(self.read_target(paint_fbo, k), count, 1, width, height)[0]
-                        for k in range(3)
-                    ]
-                ),
-            )
-        return FrameResult(rgba=rgba, passes=frame_passes, timings_s=clock.laps)
+        with Relighter(self, document, images, heights=heights, quality=quality) as relighter:
+            return relighter.frame_result(lights, passes=passes)
 
 
 class _Target:

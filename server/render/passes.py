@@ -219,15 +219,21 @@ def ao_pass(
     fbo: moderngl.Framebuffer,
     width: int,
     height: int,
+    *,
+    max_samples: int | None = None,
 ) -> None:
+    """AO of every receiving layer; ``max_samples`` caps the samples per direction."""
     settings = document.render
     radius = settings.ao_radius * width
+    samples = max(2, min(16, int(math.ceil(radius))))
+    if max_samples is not None:
+        samples = max(1, min(samples, max_samples))
     common = {
         **layer_arrays(layers, width, height),
         "u_mode": 2 if settings.ao == "divergence" else 1,
         "u_radius": radius,
         "u_directions": settings.ao_directions,
-        "u_samples": max(2, min(16, int(math.ceil(radius)))),
+        "u_samples": samples,
         "u_strength": settings.ao_strength,
     }
     for index, inputs in enumerate(layers):
@@ -329,18 +335,19 @@ def compose_pass(
     frame: Frame,
     document: Document,
     layers: Sequence[LayerInputs],
-    background: np.ndarray,
+    background: moderngl.Texture,
     atlases: Mapping[str, moderngl.Texture],
     width: int,
     height: int,
 ) -> tuple[moderngl.Texture, list[moderngl.Texture]]:
-    """Composite all layers over ``background`` (premultiplied RGBA, rows = scene rows)."""
+    """Composite all layers over ``background`` (premultiplied RGBA, rows = scene rows);
+    the composite and the textures made for it (the caller releases them)."""
     mode = document.render.layer_order
     if mode == "auto":
         mode = "depth" if any(i.layer.has_depth for i in layers) else "list"
     transmitting = any(i.layer.material.opacity < 1.0 or "transparency" in i.images for i in layers)
-    current = frame.upload(background)
-    made = [current]
+    current = background
+    made: list[moderngl.Texture] = []
     for step in range(len(layers)):
         if transmitting:
             behind, levels = frame.mip_atlas(current)

@@ -1,0 +1,77 @@
+"""Quality knobs of the GL frame, and choosing them from a frame-time budget.
+
+A relight frame spends its time in the light-dependent geometry: heights (scans along
+rays), hard shadows (band scans) and AO. :class:`Quality` trades their resolution for
+speed: with ``scale = k < 1`` they run on the document scaled by ``k`` (every length, so the
+same scene with fewer pixels; ``scene/resize.py``) and an edge-aware upsample
+(``upsample.frag``) brings them back to the canvas, where shading and compositing stay at
+full resolution. ``ao_directions`` / ``ao_samples`` cap the horizon search.
+
+:func:`choose` picks the best level whose predicted time fits a budget. Predictions are in
+units of the baseline pass B (one dependent full-canvas texel copy, measured on the device
+at the canvas size; DESIGN.md §9): a level's cost in B is close to constant across devices
+(llvmpipe, SwiftShader, GPUs) because every pass is a full-screen pass of the same kind.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Quality:
+    """How the light-dependent passes of a frame are computed.
+
+    scale : float in (0, 1]
+        Fraction of the canvas size at which heights, shadows and AO are computed.
+    ao_directions, ao_samples : int or None
+        Caps on the horizon AO's directions and samples per direction (None: the
+        document's own settings).
+    """
+
+    scale: float = 1.0
+    ao_directions: int | None = None
+    ao_samples: int | None = None
+    name: str = "full"
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.scale <= 1.0:
+            raise ValueError(f"scale: expected a fraction in (0, 1], got {self.scale}")
+        for field, value in (
+            ("ao_directions", self.ao_directions),
+            ("ao_samples", self.ao_samples),
+        ):
+            if value is not None and value < 1:
+                raise ValueError(f"{field}: expected at least 1, got {value}")
+
+
+FULL = Quality()
+#: best first; ``choose`` walks down this list
+LEVELS: tuple[Quality, ...] = (
+    FULL,
+    Quality(scale=0.5, ao_directions=8, ao_samples=8, name="half"),
+    Quality(scale=0.5, ao_directions=4, ao_samples=4, name="half-fast-ao"),
+    Quality(scale=0.25, ao_directions=4, ao_samples=4, name="quarter"),
+)
+
+
+def choose(
+    budget_s: float,
+    baseline_s: float,
+    costs_in_b: Mapping[str, float],
+    levels: Sequence[Quality] = LEVELS,
+) -> Quality:
+    """The best level whose predicted frame time ``costs_in_b[name] · baseline_s`` fits
+    ``budget_s``; the cheapest level when none fits. Levels without a cost are skipped."""
+    if budget_s <= 0.0 or baseline_s <= 0.0:
+        raise ValueError(
+            f"budget_s, baseline_s: expected positive times, got {budget_s}, {baseline_s}"
+        )
+    known = [level for level in levels if level.name in costs_in_b]
+    if not known:
+        raise ValueError("costs_in_b: no cost for any level")
+    for level in known:
+        if costs_in_b[level.name] * baseline_s <= budget_s:
+            return level
+    return min(known, key=lambda level: costs_in_b[level.name])

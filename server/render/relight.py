@@ -1,0 +1,334 @@
+"""A document set up once on a :class:`Frame` and relit many times (DESIGN.md §8–9).
+
+Everything that does not depend on the lights is done once, when the document is set
+up: uploads, the prepared layers (canvas-frame field, coverage, base depth), the
+environment's mip atlas and the background. Each frame then runs only the passes that
+depend on the lights: heights, visibility, AO, paint, compose, present. With a reduced
+:class:`Quality` the first three run on the document scaled by ``k = quality.scale``
+(``scene/resize.py``) and ``upsample.frag`` brings them back to the canvas (edge-aware:
+values never cross a layer's rim, and coverage comes from the full canvas).
+
+``Frame.render`` is one set-up and one frame. The viewer and the benchmark keep a
+:class:`Relighter` and call :meth:`Relighter.relight` as the light moves.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import moderngl
+import numpy as np
+
+from server.render.passes import (
+    ao_pass,
+    compose_pass,
+    heights_pass,
+    paint_pass,
+    prepare_pass,
+    split_atlas,
+    visibility_pass,
+)
+from server.render.quality import FULL, Quality
+from server.render.uniforms import LayerInputs, layer_inputs
+from server.scene.compose import background_plane, environment_pyramid, unpremultiply
+from server.scene.lights import OVERHEAD
+from server.scene.model import Document, Light
+from server.scene.resize import resized, scale_lights
+
+if TYPE_CHECKING:
+    from server.render.frame import Frame, FramePasses, FrameResult
+
+HEIGHTS_METHODS = ("walk", "scan")
+Target = tuple[list[moderngl.Texture], moderngl.Framebuffer]
+
+
+class _Canvas:
+    """One resolution of a set-up document: its layers and prepared atlas."""
+
+    def __init__(
+        self,
+        frame: Frame,
+        document: Document,
+        images: Mapping[str, np.ndarray],
+        owned: list[Any],
+    ) -> None:
+        self.document = document
+        self.width, self.height = document.canvas.width, document.canvas.height
+        self.layers: list[LayerInputs] = [
+            layer_inputs(layer, images, self.width, self.height)
+            for layer in document.layers
+            if layer.visible
+        ]
+        self.prepared = frame.target(self.columns * self.width, self.height)
+        owned.extend([*self.prepared[0], self.prepared[1]])
+
+    def prepare(self, frame: Frame, uploads: list[dict[str, moderngl.Texture]]) -> None:
+        prepare_pass(frame, self.layers, uploads, self.prepared[1], self.width, self.height)
+
+    @property
+    def columns(self) -> int:
+        return max(1, len(self.layers))
+
+
+class Relighter:
+    """``document`` set up on ``frame`` for frames under changing lights.
+
+    heights : ``walk`` or ``scan``
+        How heights (and hard shadows, where the band scan applies) are computed.
+    quality : Quality
+        The resolution of heights, shadows and AO (``quality.py``).
+    """
+
+    def __init__(
+        self,
+        frame: Frame,
+        document: Document,
+        images: Mapping[str, np.ndarray],
+        *,
+        heights: str = "walk",
+        quality: Quality = FULL,
+    ) -> None:
+        from server.render.frame import check_limits
+
+        if heights not in HEIGHTS_METHODS:
+            raise ValueError(f"heights: expected 'walk' or 'scan', got {heights!r}")
+        check_limits(document, document.lights, frame.max_texture)
+        self.frame = frame
+        self.document = document
+        self.method = heights
+        self.quality = quality
+        self._setup: list[Any] = []
+        self._last: list[Any] = []
+        self._atlases: dict[str, Target] = {}
+        self._lights: list[Light] = []
+        try:
+            self._set_up(images)
+        except BaseException:
+            self.close()
+            raise
+
+    def _set_up(self, images: Mapping[str, np.ndarray]) -> None:
+        frame, document = self.frame, self.document
+        self.full = _Canvas(frame, document, images, self._setup)
+        self.uploads = [{k: frame.upload(v) for k, v in i.images.items()} for i in self.full.layers]
+        self._setup.extend(t for u in self.uploads for t in u.values())
+        self.full.prepare(frame, self.uploads)
+        self.small = self.full
+        if self.quality.scale < 1.0:
+            width, height = self.full.width, self.full.height
+            size = (
+                max(1, round(width * self.quality.scale)),
+                max(1, round(height * self.quality.scale)),
+            )
+            small_doc, _ = resized(document, images, None, size)
+            if self.quality.ao_directions is not None:
+                settings = small_doc.render
+                directions = min(settings.ao_directions, self.quality.ao_directions)
+                small_doc = small_doc.model_copy(
+                    update={"render": settings.model_copy(update={"ao_directions": directions})}
+                )
+            self.small = _Canvas(frame, small_doc, images, self._setup)
+            self.small.prepare(frame, self.uploads)
+        self.k = self.small.width / self.full.width
+        pyramid = environment_pyramid(document, images)
+        env, levels = frame.mip_atlas_of(pyramid)
+        self._setup.append(env)
+        self.env = (env, levels, (pyramid[0].shape[1], pyramid[0].shape[0]))
+        self.background = frame.upload(background_plane(document, images))
+        self._setup.append(self.background)
+
+    def close(self) -> None:
+        """Release every GL object of the document (the relighter is unusable after)."""
+        self.frame.release(*self._last, *self._setup)
+        self._last, self._setup = [], []
+
+    def __enter__(self) -> Relighter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _target(self, canvas: _Canvas, rows: int = 1, attachments: int = 1) -> Target:
+        made = self.frame.target(canvas.columns * canvas.width, rows * canvas.height, attachments)
+        self._last.extend([*made[0], made[1]])
+        return made
+
+    def relight(self, lights: Sequence[Light] | None = None) -> dict[str, float]:
+        """Draw one frame under ``lights`` (the document's by default) and keep it for
+        :meth:`read` and :meth:`passes`; the passes' wall times (s)."""
+        from server.render.frame import _Clock, check_limits
+
+        lamps = list(self.document.lights if lights is None else lights)
+        check_limits(self.document, lamps, self.frame.max_texture)
+        self.frame.release(*self._last)
+        self._last = []
+        self._lights = lamps
+        clock = _Clock(self.frame)
+        ray_lights = lamps or [OVERHEAD]
+        geometry = self._geometry(self.small, scale_lights(lamps, self.k), clock)
+        if self.small is not self.full:
+            geometry = self._upsample(geometry, len(ray_lights))
+            clock.lap("upsample")
+        self._atlases = {"prepared": self.full.prepared, **geometry}
+        self._shade(lamps)
+        clock.lap("shading+composite")
+        return clock.laps
+
+    def _geometry(self, canvas: _Canvas, lamps: list[Light], clock: Any) -> dict[str, Target]:
+        """Heights, visibility and AO of ``canvas`` under ``lamps``."""
+        frame, document = self.frame, canvas.document
+        ray_lights = lamps or [OVERHEAD]
+        width, height = canvas.width, canvas.height
+        out = {
+            "heights": self._target(canvas, rows=len(ray_lights)),
+            "vis": self._target(canvas),
+            "ao": self._target(canvas),
+        }
+        heights_pass(
+            frame,
+            document,
+            canvas.layers,
+            self.uploads,
+            ray_lights,
+            out["heights"][1],
+            width,
+            height,
+            method=self.method,
+        )
+        clock.lap("heights")
+        heights = out["heights"][0][0]
+        visibility_pass(
+            frame,
+            document,
+            canvas.layers,
+            lamps,
+            heights,
+            out["vis"][1],
+            width,
+            height,
+            method=self.method,
+        )
+        clock.lap("visibility")
+        ao_pass(
+            frame,
+            document,
+            canvas.layers,
+            heights,
+            canvas.prepared[0][0],
+            out["ao"][1],
+            width,
+            height,
+            max_samples=self.quality.ao_samples,
+        )
+        clock.lap("ao")
+        return out
+
+    def _upsample(self, small: dict[str, Target], light_rows: int) -> dict[str, Target]:
+        full, low = self.full, self.small
+        width, height, sw, sh = full.width, full.height, low.width, low.height
+        out = {
+            "heights": self._target(full, rows=light_rows),
+            "vis": self._target(full),
+            "ao": self._target(full),
+        }
+        for index in range(len(full.layers)):
+            for name, rows in (("heights", light_rows), ("vis", 1), ("ao", 1)):
+                for row in range(rows):
+                    origin = (index * width, row * height)
+                    uniforms = {
+                        "u_origin": origin,
+                        "u_small_origin": (index * sw, row * sh),
+                        "u_small_size": (sw, sh),
+                        "u_domain_origin": (index * sw, (row if name == "heights" else 0) * sh),
+                        "u_prepared_origin": (index * width, 0),
+                        "u_k": self.k,
+                        "u_mode": 0 if name == "heights" else 1,
+                    }
+                    samplers = {
+                        "u_small": small[name][0][0],
+                        "u_small_domain": small["heights"][0][0],
+                        "u_prepared": full.prepared[0][0],
+                    }
+                    self.frame.draw(
+                        "upsample", out[name][1], (*origin, width, height), uniforms, samplers
+                    )
+        return out
+
+    def _shade(self, lamps: list[Light]) -> None:
+        frame, full = self.frame, self.full
+        width, height = full.width, full.height
+        atlases = {name: target[0][0] for name, target in self._atlases.items()}
+        paint = self._target(full, attachments=3)
+        self._atlases["paint"] = paint
+        paint_pass(
+            frame,
+            self.document,
+            full.layers,
+            self.uploads,
+            lamps,
+            {
+                "u_prepared": atlases["prepared"],
+                "u_heights": atlases["heights"],
+                "u_vis": atlases["vis"],
+                "u_ao": atlases["ao"],
+            },
+            self.env,
+            paint[1],
+            width,
+            height,
+        )
+        composed = {
+            "u_prepared": atlases["prepared"],
+            "u_heights": atlases["heights"],
+            "u_paint_color": paint[0][0],
+            "u_paint_reflect": paint[0][1],
+            "u_paint_refract": paint[0][2],
+        }
+        final, made = compose_pass(
+            frame, self.document, full.layers, self.background, composed, width, height
+        )
+        self._last.extend(made)
+        out = frame.target(width, height)
+        self._last.extend([*out[0], out[1]])
+        frame.draw("present", out[1], (0, 0, width, height), {}, {"u_source": final})
+        self._atlases["presented"] = out
+
+    def read(self) -> np.ndarray:
+        """The last frame: straight RGBA floats, row 0 = top."""
+        if "presented" not in self._atlases:
+            raise RuntimeError("read: no frame has been drawn yet (call relight first)")
+        presented = self.frame.read_presented(self._atlases["presented"][1])
+        return unpremultiply(presented.astype(np.float64))
+
+    def passes(self) -> FramePasses:
+        """The last frame's intermediate passes, read back."""
+        from server.render.frame import FramePasses
+
+        if "presented" not in self._atlases:
+            raise RuntimeError("passes: no frame has been drawn yet (call relight first)")
+        full, frame = self.full, self.frame
+        count, width, height = full.columns, full.width, full.height
+        rows = len(self._lights or [OVERHEAD])
+
+        def split(name: str, attachment: int = 0, light_rows: int = 1) -> np.ndarray:
+            data = frame.read_target(self._atlases[name][1], attachment)
+            return split_atlas(data, count, light_rows, width, height)
+
+        return FramePasses(
+            prepared=split("prepared")[0],
+            heights=split("heights", light_rows=rows),
+            visibility=split("vis")[0],
+            ao=split("ao")[0][..., 0],
+            paint=np.stack([split("paint", k)[0] for k in range(3)]),
+        )
+
+    def frame_result(
+        self, lights: Sequence[Light] | None = None, *, passes: bool = False
+    ) -> FrameResult:
+        """One frame drawn and read back (with its passes if asked)."""
+        from server.render.frame import FrameResult
+
+        timings = self.relight(lights)
+        rgba = self.read()
+        return FrameResult(rgba=rgba, passes=self.passes() if passes else None, timings_s=timings)

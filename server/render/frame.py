@@ -57,6 +57,7 @@ PROGRAMS = (
     "band_query",
     "band_merge",
     "upsample",
+    "compose_opaque",
 )
 
 
@@ -228,6 +229,10 @@ class Frame:
     def finish(self) -> None:
         """Wait for every queued draw."""
         self.ctx.finish()
+
+    def mark(self, name: str) -> None:
+        """Start a segment called ``name``: a no-op here; a recording (server/render/record.py)
+        starts a named segment of its plan."""
 
     def read_presented(self, fbo: moderngl.Framebuffer) -> np.ndarray:
         """A framebuffer written by ``present``, as an image (row 0 = top; readback.py)."""

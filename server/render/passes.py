@@ -118,8 +118,10 @@ def heights_pass(
     height: int,
     *,
     method: str = "walk",
+    oversample: float | None = None,
 ) -> None:
-    """Heights of every layer for every light: by the walk, or by scans along rays."""
+    """Heights of every layer for every light: by the walk, or by scans along rays
+    (``oversample``: ray samples per pixel, along and across; None: the scan's default)."""
     from server.render.scan_passes import scan_heights_into
 
     for row, light in enumerate(lights):
@@ -132,7 +134,7 @@ def heights_pass(
             }
             rect = (*origin, width, height)
             if method == "scan" and scan_heights_into(
-                frame, document, inputs, light, uniforms, samplers, fbo, rect
+                frame, document, inputs, light, uniforms, samplers, fbo, rect, oversample
             ):
                 continue
             frame.draw("heights", fbo, rect, uniforms, samplers)
@@ -180,10 +182,13 @@ def visibility_pass(
     height: int,
     *,
     method: str = "walk",
+    oversample: float | None = None,
 ) -> None:
     """Visibility of every light on every layer: marched, or (``scan``) hard shadows by
     band scans along rays (``shadow_passes``) and the rest marched."""
-    from server.render.shadow_passes import scan_light_into, scannable
+    from server.render.shadow_passes import OVERSAMPLE, scan_light_into, scannable
+
+    rate = OVERSAMPLE if oversample is None else oversample
 
     common = {
         **layer_arrays(layers, width, height),
@@ -194,7 +199,7 @@ def visibility_pass(
         "u_shadow_step": document.render.shadow_step_px,
     }
     use_scan = [
-        method == "scan" and document.render.shadows and scannable(frame, document, light)
+        method == "scan" and document.render.shadows and scannable(frame, document, light, rate)
         for light in lights
     ]
     common["u_light_skip"] = padded([int(flag) for flag in use_scan], MAX_LIGHTS, 0)
@@ -207,7 +212,7 @@ def visibility_pass(
         frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights})
     for row, light in enumerate(lights):
         if use_scan[row]:
-            scan_light_into(frame, layers, light, row, common, heights, fbo, width, height)
+            scan_light_into(frame, layers, light, row, common, heights, fbo, width, height, rate)
 
 
 def ao_pass(
@@ -284,6 +289,12 @@ def _material_uniforms(document: Document, inputs: LayerInputs) -> dict[str, Any
     }
 
 
+def transmits(layers: Sequence[LayerInputs]) -> bool:
+    """Whether any layer lets what is behind it through (opacity < 1 or a transparency
+    image): only then does compositing need the reflected and refracted outputs."""
+    return any(i.layer.material.opacity < 1.0 or "transparency" in i.images for i in layers)
+
+
 def paint_pass(
     frame: Frame,
     document: Document,
@@ -303,6 +314,7 @@ def paint_pass(
     )
     common = {
         **light_arrays(document, lights),
+        "u_opaque_document": int(not transmits(layers)),
         "u_canvas": (width, height),
         "u_ambient": document.ambient,
         "u_toward": tuple(float(v) for v in toward),
@@ -345,15 +357,28 @@ def compose_pass(
     mode = document.render.layer_order
     if mode == "auto":
         mode = "depth" if any(i.layer.has_depth for i in layers) else "list"
-    transmitting = any(i.layer.material.opacity < 1.0 or "transparency" in i.images for i in layers)
+    transmitting = transmits(layers)
     current = background
     made: list[moderngl.Texture] = []
+    if not transmitting:
+        textures, fbo = frame.target(width, height)
+        uniforms = {
+            "u_canvas": (width, height),
+            "u_layer_count": len(layers),
+            "u_depth_order": int(mode == "depth"),
+        }
+        samplers = {
+            "u_prepared": atlases["u_prepared"],
+            "u_heights": atlases["u_heights"],
+            "u_paint_color": atlases["u_paint_color"],
+            "u_background": background,
+        }
+        frame.draw("compose_opaque", fbo, (0, 0, width, height), uniforms, samplers)
+        frame.release(fbo)
+        return textures[0], textures
     for step in range(len(layers)):
-        if transmitting:
-            behind, levels = frame.mip_atlas(current)
-            made.append(behind)
-        else:
-            behind, levels = current, 1
+        behind, levels = frame.mip_atlas(current)
+        made.append(behind)
         textures, fbo = frame.target(width, height)
         made.extend(textures)
         uniforms = {

@@ -25,12 +25,15 @@ class Quality:
 
     scale : float in (0, 1]
         Fraction of the canvas size at which heights, shadows and AO are computed.
+    oversample : float or None
+        Ray samples per pixel (along and across) of the scans; None: their default (2).
     ao_directions, ao_samples : int or None
         Caps on the horizon AO's directions and samples per direction (None: the
         document's own settings).
     """
 
     scale: float = 1.0
+    oversample: float | None = None
     ao_directions: int | None = None
     ao_samples: int | None = None
     name: str = "full"
@@ -38,6 +41,10 @@ class Quality:
     def __post_init__(self) -> None:
         if not 0.0 < self.scale <= 1.0:
             raise ValueError(f"scale: expected a fraction in (0, 1], got {self.scale}")
+        if self.oversample is not None and not 0.5 <= self.oversample <= 4.0:
+            raise ValueError(
+                f"oversample: expected 0.5 to 4 samples per pixel, got {self.oversample}"
+            )
         for field, value in (
             ("ao_directions", self.ao_directions),
             ("ao_samples", self.ao_samples),
@@ -50,9 +57,9 @@ FULL = Quality()
 #: best first; ``choose`` walks down this list
 LEVELS: tuple[Quality, ...] = (
     FULL,
-    Quality(scale=0.5, ao_directions=8, ao_samples=8, name="half"),
-    Quality(scale=0.5, ao_directions=4, ao_samples=4, name="half-fast-ao"),
-    Quality(scale=0.25, ao_directions=4, ao_samples=4, name="quarter"),
+    Quality(scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, name="half"),
+    Quality(scale=0.5, oversample=1.0, ao_directions=4, ao_samples=4, name="half-fast-ao"),
+    Quality(scale=0.25, oversample=1.0, ao_directions=4, ao_samples=4, name="quarter"),
 )
 
 

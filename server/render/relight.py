@@ -195,6 +195,7 @@ class Relighter:
             width,
             height,
             method=self.method,
+            oversample=self.quality.oversample,
         )
         clock.lap("heights")
         heights = out["heights"][0][0]
@@ -208,6 +209,7 @@ class Relighter:
             width,
             height,
             method=self.method,
+            oversample=self.quality.oversample,
         )
         clock.lap("visibility")
         ao_pass(

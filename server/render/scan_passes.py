@@ -33,12 +33,12 @@ OVERSAMPLE = 2.0
 
 
 def _layout(
-    document: Document, inputs: LayerInputs, light: Light
+    document: Document, inputs: LayerInputs, light: Light, oversample: float
 ) -> tuple[PolarLayout | ParallelLayout, dict[str, Any]]:
     geometry = inputs.geometry
     if isinstance(light, DirectionalLight):
         d = np.array(parallel_direction(light, document.default_ray_angle_deg))
-        lay = parallel_layout(geometry, d, OVERSAMPLE)
+        lay = parallel_layout(geometry, d, oversample)
         return lay, {
             "u_parallel": 1,
             "u_ray_dir": (float(d[0]), float(d[1])),
@@ -49,7 +49,7 @@ def _layout(
             "u_full": 0,
         }
     foot = np.array(light.position[:2], dtype=np.float64)
-    polar = polar_layout(geometry, foot, OVERSAMPLE)
+    polar = polar_layout(geometry, foot, oversample)
     return polar, {
         "u_parallel": 0,
         "u_foot": (float(foot[0]), float(foot[1])),
@@ -70,18 +70,20 @@ def scan_heights_into(
     samplers: Mapping[str, moderngl.Texture],
     fbo: moderngl.Framebuffer,
     rect: tuple[int, int, int, int],
+    oversample: float | None = None,
 ) -> bool:
     """Draw one layer's heights for one light into ``rect`` by scans; False (nothing drawn)
     where the scan does not apply (a depth channel, or rays beyond the texture size)."""
     if "depth" in inputs.images:
         return False
-    lay, family = _layout(document, inputs, light)
+    rate = OVERSAMPLE if oversample is None else oversample
+    lay, family = _layout(document, inputs, light, rate)
     if max(lay.count, lay.samples) > frame.max_texture:
         return False
     common = {
         **uniforms,
         **family,
-        "u_oversample": OVERSAMPLE * START_SPREAD_PX,
+        "u_oversample": rate * START_SPREAD_PX,
         "u_rays": lay.count,
         "u_samples": lay.samples,
     }

@@ -26,7 +26,9 @@ if TYPE_CHECKING:
 OVERSAMPLE = 2.0
 
 
-def scannable(frame: Frame, document: Document, light: Light) -> bool:
+def scannable(
+    frame: Frame, document: Document, light: Light, oversample: float = OVERSAMPLE
+) -> bool:
     """Whether this light's shadows should come from the band scan: hard directional lights
     (not overhead) and hard point lights off the canvas (a sector of rays). Point lights over
     the canvas stay marched: with the march's early stop above every solid, the march beats a
@@ -42,13 +44,15 @@ def scannable(frame: Frame, document: Document, light: Light) -> bool:
         wanted = hard and math.hypot(*light.direction[:2]) >= 1e-6
     if not wanted:
         return False
-    family = ray_family(light, width, height, OVERSAMPLE)
+    family = ray_family(light, width, height, oversample)
     # rays beyond the texture size: the march serves the light after all
     return bool(max(family.origins.shape[0], family.samples) <= frame.max_texture)
 
 
-def _family_uniforms(light: Light, width: int, height: int) -> tuple[dict[str, Any], int, int]:
-    family = ray_family(light, width, height, OVERSAMPLE)
+def _family_uniforms(
+    light: Light, width: int, height: int, oversample: float
+) -> tuple[dict[str, Any], int, int]:
+    family = ray_family(light, width, height, oversample)
     uniforms = {
         "u_parallel": int(family.kind == "parallel"),
         "u_foot": (float(family.foot[0]), float(family.foot[1])),
@@ -102,10 +106,11 @@ def scan_light_into(
     vis_fbo: moderngl.Framebuffer,
     width: int,
     height: int,
+    oversample: float = OVERSAMPLE,
 ) -> None:
     """Write light ``row``'s hard-shadow visibility of every receiving layer into its
     channel of the visibility atlas (for a light that is :func:`scannable`)."""
-    family, rays, samples = _family_uniforms(light, width, height)
+    family, rays, samples = _family_uniforms(light, width, height, oversample)
     uniforms = {**common, **family, "u_light_row": row}
     rect = (0, 0, samples, rays)
     owned: list[Any] = []

@@ -94,11 +94,16 @@ def layer_inputs(
 
 
 def set_uniforms(program: moderngl.Program, values: Mapping[str, Any]) -> None:
-    """Set every uniform the program kept (compilers drop unused ones: those are skipped)."""
+    """Set every uniform the program kept (compilers drop unused ones: those are skipped,
+    and trim arrays to the elements used: those get the first elements of the value)."""
     for name, value in values.items():
         if name in program:
             member = program[name]
             assert isinstance(member, moderngl.Uniform)
+            if isinstance(value, list) and member.array_length < len(value):
+                value = value[: member.array_length]
+                if member.array_length == 1:
+                    value = value[0]
             member.value = value
 
 

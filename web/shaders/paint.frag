@@ -56,6 +56,8 @@ uniform vec4 u_fresnel_x;
 uniform vec4 u_fresnel_y;
 uniform float u_fresnel_bias;
 
+uniform int u_opaque_document;  // 1: no layer transmits, only o_color is used
+
 uniform sampler2D u_env;        // mip atlas of the environment
 uniform ivec2 u_env_size;
 uniform int u_env_levels;
@@ -136,6 +138,13 @@ void main() {
         vec3 factors = 1.0 - m + u_material_opacity * m;
         opacity *= factors.r * factors.g * factors.b;
     }
+    o_color = vec4(fi, opacity);
+    if (u_opaque_document == 1) {
+        // nothing transmits: compose_opaque reads only o_color
+        o_reflect = vec4(0.0);
+        o_refract = vec4(0.0);
+        return;
+    }
     vec4 primary = texelFetch(u_heights, column + texel, 0);
     float thick = primary.x - primary.y;
     vec2 offset = u_refraction_mode < 0 ? vec2(0.0)
@@ -152,7 +161,6 @@ void main() {
     float f = u_reflection_mode < 0 ? 0.0
         : fresnelWeight(n.z, u_fresnel_mode, u_fresnel_x, u_fresnel_y, u_fresnel_bias);
     float blur = u_translucency + u_translucency_blur * length(offset) / maxSide;
-    o_color = vec4(fi, opacity);
     o_reflect = vec4(reflected, f);
     o_refract = vec4(p + offset, blur, clamp(prepared.z, 0.0, 1.0));
 }

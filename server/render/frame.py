@@ -58,6 +58,7 @@ PROGRAMS = (
     "band_merge",
     "upsample",
     "compose_opaque",
+    "surface",
 )
 
 
@@ -73,7 +74,7 @@ class FramePasses:
     heights: np.ndarray  # (NL, L, H, W, 4): F0, F1, alpha, domain
     visibility: np.ndarray  # (L, H, W, 4): lights 0..3
     ao: np.ndarray  # (L, H, W)
-    paint: np.ndarray  # (3, L, H, W, 4)
+    paint: np.ndarray | None  # (3, L, H, W, 4); None: layers went straight onto the composite
 
 
 @dataclass(frozen=True)
@@ -213,6 +214,17 @@ class Frame:
             yield
         finally:
             self.ctx.blend_equation = moderngl.FUNC_ADD  # type: ignore[assignment]
+            self.ctx.disable(moderngl.BLEND)
+
+    @contextmanager
+    def blend_over(self) -> Iterator[None]:
+        """Draws inside go over what is there, premultiplied: dst = src + (1 − src.a)·dst."""
+        self.ctx.enable(moderngl.BLEND)
+        self.ctx.blend_func = moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA
+        try:
+            yield
+        finally:
+            self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
             self.ctx.disable(moderngl.BLEND)
 
     @contextmanager

@@ -295,18 +295,54 @@ def transmits(layers: Sequence[LayerInputs]) -> bool:
     return any(i.layer.material.opacity < 1.0 or "transparency" in i.images for i in layers)
 
 
-def paint_pass(
+def surface_pass(
     frame: Frame,
     document: Document,
     layers: Sequence[LayerInputs],
     uploads: Sequence[Mapping[str, moderngl.Texture]],
+    prepared: moderngl.Texture,
+    fbo: moderngl.Framebuffer,
+    width: int,
+    height: int,
+) -> None:
+    """What no light changes of each layer's shading (surface.frag), into a 4-output atlas."""
+    for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
+        rect = (index * width, 0, width, height)
+        uniforms = {
+            **inputs.uniforms,
+            **_material_uniforms(document, inputs),
+            "u_canvas": (width, height),
+            "u_origin": rect[:2],
+            "u_layer": index,
+        }
+        shape = textures["shape"]
+        samplers = {
+            "u_prepared": prepared,
+            "u_shape": shape,
+            "u_dark_image": textures.get("dark", shape),
+            "u_light_image": textures.get("light", textures.get("albedo", shape)),
+            "u_specular_image": textures.get("specular", shape),
+            "u_transparency_image": textures.get("transparency", shape),
+        }
+        frame.draw("surface", fbo, rect, uniforms, samplers)
+
+
+def paint_pass(
+    frame: Frame,
+    document: Document,
+    layers: Sequence[LayerInputs],
     lights: Sequence[Light],
     atlases: Mapping[str, moderngl.Texture],
     env: tuple[moderngl.Texture, int, tuple[int, int]],
     fbo: moderngl.Framebuffer,
     width: int,
     height: int,
+    *,
+    over: bool = False,
 ) -> None:
+    """Shade every layer into the paint atlas; with ``over`` (nothing transmits, list
+    order) draw each layer premultiplied straight onto the composite ``fbo`` instead, back to
+    front, under "over" blending: that is the whole compositing of such documents."""
     from server.scene.lights import OVERHEAD, light_vectors
 
     toward, _ = light_vectors(
@@ -315,32 +351,30 @@ def paint_pass(
     common = {
         **light_arrays(document, lights),
         "u_opaque_document": int(not transmits(layers)),
+        "u_over": int(over),
         "u_canvas": (width, height),
         "u_ambient": document.ambient,
         "u_toward": tuple(float(v) for v in toward),
         "u_env_size": env[2],
         "u_env_levels": env[1],
     }
-    for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
-        rect = (index * width, 0, width, height)
+    for index, inputs in enumerate(layers):
+        rect = (0, 0, width, height) if over else (index * width, 0, width, height)
         uniforms = {
             **common,
-            **inputs.uniforms,
             **_material_uniforms(document, inputs),
             "u_origin": rect[:2],
             "u_layer": index,
         }
-        shape = textures["shape"]
-        samplers = {
-            **atlases,
-            "u_env": env[0],
-            "u_shape": shape,
-            "u_dark_image": textures.get("dark", shape),
-            "u_light_image": textures.get("light", textures.get("albedo", shape)),
-            "u_specular_image": textures.get("specular", shape),
-            "u_transparency_image": textures.get("transparency", shape),
-        }
-        frame.draw("paint", fbo, rect, uniforms, samplers)
+        frame.draw("paint", fbo, rect, uniforms, {**atlases, "u_env": env[0]})
+
+
+def layer_order(document: Document, layers: Sequence[LayerInputs]) -> str:
+    """``list`` or ``depth``: the document's order, ``auto`` resolved (docs/conventions.md)."""
+    mode = document.render.layer_order
+    if mode == "auto":
+        mode = "depth" if any(i.layer.has_depth for i in layers) else "list"
+    return mode
 
 
 def compose_pass(
@@ -354,9 +388,7 @@ def compose_pass(
 ) -> tuple[moderngl.Texture, list[moderngl.Texture]]:
     """Composite all layers over ``background`` (premultiplied RGBA, rows = scene rows);
     the composite and the textures made for it (the caller releases them)."""
-    mode = document.render.layer_order
-    if mode == "auto":
-        mode = "depth" if any(i.layer.has_depth for i in layers) else "list"
+    mode = layer_order(document, layers)
     transmitting = transmits(layers)
     current = background
     made: list[moderngl.Texture] = []

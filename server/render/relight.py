@@ -24,9 +24,12 @@ from server.render.passes import (
     ao_pass,
     compose_pass,
     heights_pass,
+    layer_order,
     paint_pass,
     prepare_pass,
     split_atlas,
+    surface_pass,
+    transmits,
     visibility_pass,
 )
 from server.render.quality import FULL, Quality
@@ -114,6 +117,22 @@ class Relighter:
         self.uploads = [{k: frame.upload(v) for k, v in i.images.items()} for i in self.full.layers]
         self._setup.extend(t for u in self.uploads for t in u.values())
         self.full.prepare(frame, self.uploads)
+        full = self.full
+        self.surface = frame.target(full.columns * full.width, full.height, attachments=4)
+        self._setup.extend([*self.surface[0], self.surface[1]])
+        surface_pass(
+            frame,
+            document,
+            full.layers,
+            self.uploads,
+            full.prepared[0][0],
+            self.surface[1],
+            full.width,
+            full.height,
+        )
+        # nothing transmits and the order is the list's: each layer is painted straight
+        # onto the composite with "over" blending (no paint atlas, no compositing steps)
+        self.over = not transmits(full.layers) and layer_order(document, full.layers) == "list"
         self.small = self.full
         if self.quality.scale < 1.0:
             width, height = self.full.width, self.full.height
@@ -261,36 +280,61 @@ class Relighter:
         frame, full = self.frame, self.full
         width, height = full.width, full.height
         atlases = {name: target[0][0] for name, target in self._atlases.items()}
-        paint = self._target(full, attachments=3)
-        self._atlases["paint"] = paint
-        paint_pass(
-            frame,
-            self.document,
-            full.layers,
-            self.uploads,
-            lamps,
-            {
-                "u_prepared": atlases["prepared"],
-                "u_heights": atlases["heights"],
-                "u_vis": atlases["vis"],
-                "u_ao": atlases["ao"],
-            },
-            self.env,
-            paint[1],
-            width,
-            height,
-        )
-        composed = {
+        dark, light, normal, specular = self.surface[0]
+        shading = {
             "u_prepared": atlases["prepared"],
             "u_heights": atlases["heights"],
-            "u_paint_color": paint[0][0],
-            "u_paint_reflect": paint[0][1],
-            "u_paint_refract": paint[0][2],
+            "u_vis": atlases["vis"],
+            "u_ao": atlases["ao"],
+            "u_surface_dark": dark,
+            "u_surface_light": light,
+            "u_surface_normal": normal,
+            "u_surface_specular": specular,
         }
-        final, made = compose_pass(
-            frame, self.document, full.layers, self.background, composed, width, height
-        )
-        self._last.extend(made)
+        if self.over:
+            composite = frame.target(width, height)
+            self._last.extend([*composite[0], composite[1]])
+            rect = (0, 0, width, height)
+            frame.draw("copy", composite[1], rect, {}, {"u_source": self.background})
+            with frame.blend_over():
+                paint_pass(
+                    frame,
+                    self.document,
+                    full.layers,
+                    lamps,
+                    shading,
+                    self.env,
+                    composite[1],
+                    width,
+                    height,
+                    over=True,
+                )
+            final = composite[0][0]
+        else:
+            paint = self._target(full, attachments=3)
+            self._atlases["paint"] = paint
+            paint_pass(
+                frame,
+                self.document,
+                full.layers,
+                lamps,
+                shading,
+                self.env,
+                paint[1],
+                width,
+                height,
+            )
+            composed = {
+                "u_prepared": atlases["prepared"],
+                "u_heights": atlases["heights"],
+                "u_paint_color": paint[0][0],
+                "u_paint_reflect": paint[0][1],
+                "u_paint_refract": paint[0][2],
+            }
+            final, made = compose_pass(
+                frame, self.document, full.layers, self.background, composed, width, height
+            )
+            self._last.extend(made)
         out = frame.target(width, height)
         self._last.extend([*out[0], out[1]])
         frame.draw("present", out[1], (0, 0, width, height), {}, {"u_source": final})
@@ -322,7 +366,11 @@ class Relighter:
             heights=split("heights", light_rows=rows),
             visibility=split("vis")[0],
             ao=split("ao")[0][..., 0],
-            paint=np.stack([split("paint", k)[0] for k in range(3)]),
+            paint=(
+                np.stack([split("paint", k)[0] for k in range(3)])
+                if "paint" in self._atlases
+                else None
+            ),
         )
 
     def frame_result(

@@ -1,8 +1,9 @@
 // Shade one layer's covered pixels (DESIGN §4; server/scene/paint.py): barycentric
 // diffuse between the dark and light paintings, Blinn-Phong specular, opacity, Fresnel,
-// the reflected environment and where refraction looks behind. Three outputs per pixel.
-#include "lib/shape.glsl"
-#include "lib/sampling.glsl"
+// the reflected environment and where refraction looks behind. Three outputs per pixel;
+// or (u_over = 1, documents where nothing transmits, list order) the layer premultiplied,
+// coverage * (FI, 1), drawn with "over" blending straight onto the composite.
+// What no light changes comes from the surface atlas (surface.frag, once per document).
 #include "lib/mips.glsl"
 #include "lib/shading.glsl"
 
@@ -25,22 +26,16 @@ uniform float u_light_decays[MAX_LIGHTS];
 uniform float u_ambient;
 uniform vec3 u_toward;          // unit vector from the canvas centre toward the primary light
 
-uniform int u_paint_mode;       // 0 dark + light, 1 albedo, 2 material colour
-uniform sampler2D u_dark_image;
-uniform sampler2D u_light_image;
-uniform vec3 u_color;
-uniform vec3 u_shadow_tint;
-uniform int u_has_specular_image;
-uniform sampler2D u_specular_image;
-uniform int u_has_transparency_image;
-uniform sampler2D u_transparency_image;
+uniform sampler2D u_surface_dark;      // (dark.rgb, opacity)
+uniform sampler2D u_surface_light;     // (light.rgb, coverage)
+uniform sampler2D u_surface_normal;    // (n.xyz, base)
+uniform sampler2D u_surface_specular;  // (ks.rgb, 0)
+uniform int u_over;
 
 uniform float u_s;
 uniform vec2 u_ramp;
-uniform float u_specular;       // 0 when specular is off
+uniform float u_specular;       // 0 when specular is off (ks is in the surface)
 uniform float u_shininess;
-uniform float u_opacity;
-uniform vec3 u_material_opacity;
 uniform int u_refraction_mode;  // -1 off, 0 linear, 1 snell
 uniform float u_refraction_a;
 uniform float u_ior;
@@ -66,11 +61,6 @@ layout(location = 0) out vec4 o_color;     // (FI, opacity)
 layout(location = 1) out vec4 o_reflect;   // (EI(R), Fresnel f)
 layout(location = 2) out vec4 o_refract;   // (T(p), blur LOD, coverage)
 
-vec3 paintingAt(sampler2D image, vec2 uv) {
-    ivec2 size = textureSize(image, 0);
-    return bilinearGrid(image, Grid(ivec2(0), size), uv * vec2(size)).rgb;
-}
-
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
     ivec2 texel = ivec2(p);
@@ -84,24 +74,13 @@ void main() {
     }
     vec2 field = prepared.xy;
     float base = prepared.w;
-    vec3 n = shadingNormal(field, u_s);
-    vec2 uv = toLocal(p) / vec2(textureSize(u_shape, 0));
-    vec3 dark;
-    vec3 light;
-    if (u_paint_mode == 0) {
-        dark = paintingAt(u_dark_image, uv);
-        light = paintingAt(u_light_image, uv);
-    } else {
-        vec3 albedo = u_paint_mode == 1 ? paintingAt(u_light_image, uv) : u_color;
-        dark = albedo * u_shadow_tint;
-        light = albedo;
-    }
+    vec4 darkOpacity = texelFetch(u_surface_dark, column + texel, 0);
+    vec3 dark = darkOpacity.rgb;
+    vec3 light = texelFetch(u_surface_light, column + texel, 0).rgb;
+    vec3 n = texelFetch(u_surface_normal, column + texel, 0).xyz;
+    vec3 ks = texelFetch(u_surface_specular, column + texel, 0).rgb;
     vec4 vis = texelFetch(u_vis, column + texel, 0);
     float ao = texelFetch(u_ao, column + texel, 0).r;
-    vec3 ks = vec3(u_specular);
-    if (u_has_specular_image == 1) {
-        ks *= paintingAt(u_specular_image, uv);
-    }
     float maxSide = float(max(u_canvas.x, u_canvas.y));
     vec3 total = vec3(u_ambient);
     vec3 spec = vec3(0.0);
@@ -132,11 +111,12 @@ void main() {
     }
     vec3 w = clamp(total, 0.0, 1.0) * ao;
     vec3 fi = dark + (light - dark) * w + spec;
-    float opacity = u_opacity;
-    if (u_has_transparency_image == 1) {
-        vec3 m = paintingAt(u_transparency_image, uv);
-        vec3 factors = 1.0 - m + u_material_opacity * m;
-        opacity *= factors.r * factors.g * factors.b;
+    float opacity = darkOpacity.a;
+    if (u_over == 1) {
+        o_color = clamp(prepared.z, 0.0, 1.0) * vec4(fi, 1.0);
+        o_reflect = vec4(0.0);
+        o_refract = vec4(0.0);
+        return;
     }
     o_color = vec4(fi, opacity);
     if (u_opaque_document == 1) {

@@ -189,23 +189,28 @@ def visibility_pass(
     from server.render.shadow_passes import OVERSAMPLE, scan_light_into, scannable
 
     rate = OVERSAMPLE if oversample is None else oversample
-
-    common = {
-        **layer_arrays(layers, width, height),
-        **light_arrays(document, lights),
-        "u_ceilings": padded(
-            ceilings(frame, layers, lights, heights, width, height), MAX_LIGHTS, 1e30
-        ),
-        "u_shadow_step": document.render.shadow_step_px,
-    }
     use_scan = [
         method == "scan" and document.render.shadows and scannable(frame, document, light, rate)
         for light in lights
     ]
-    common["u_light_skip"] = padded([int(flag) for flag in use_scan], MAX_LIGHTS, 0)
+    marched = not all(use_scan)
+    common = {
+        **layer_arrays(layers, width, height),
+        **light_arrays(document, lights),
+        # the march stops above every solid; the ceilings cost a readback: only if marching
+        "u_ceilings": padded(
+            ceilings(frame, layers, lights, heights, width, height) if marched else [],
+            MAX_LIGHTS,
+            1e30,
+        ),
+        "u_shadow_step": document.render.shadow_step_px,
+        "u_light_skip": padded([int(flag) for flag in use_scan], MAX_LIGHTS, 0),
+    }
     for index, inputs in enumerate(layers):
         rect = (index * width, 0, width, height)
-        if not lights or not document.render.shadows or not inputs.layer.material.receives_shadows:
+        receives = lights and document.render.shadows and inputs.layer.material.receives_shadows
+        if not receives or not marched:
+            # lit; scanned lights' channels are written by the band scans below
             frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}

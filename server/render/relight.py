@@ -246,35 +246,34 @@ class Relighter:
         return out
 
     def _upsample(self, small: dict[str, Target], light_rows: int) -> dict[str, Target]:
+        """One pass per layer and light row: heights, visibility and AO at once (three
+        targets of the heights atlas's size; vis and AO use its first light row)."""
         full, low = self.full, self.small
         width, height, sw, sh = full.width, full.height, low.width, low.height
-        out = {
-            "heights": self._target(full, rows=light_rows),
-            "vis": self._target(full),
-            "ao": self._target(full),
-        }
+        textures, fbo = self._target(full, rows=light_rows, attachments=3)
         for index in range(len(full.layers)):
-            for name, rows in (("heights", light_rows), ("vis", 1), ("ao", 1)):
-                for row in range(rows):
-                    origin = (index * width, row * height)
-                    uniforms = {
-                        "u_origin": origin,
-                        "u_small_origin": (index * sw, row * sh),
-                        "u_small_size": (sw, sh),
-                        "u_domain_origin": (index * sw, (row if name == "heights" else 0) * sh),
-                        "u_prepared_origin": (index * width, 0),
-                        "u_k": self.k,
-                        "u_mode": 0 if name == "heights" else 1,
-                    }
-                    samplers = {
-                        "u_small": small[name][0][0],
-                        "u_small_domain": small["heights"][0][0],
-                        "u_prepared": full.prepared[0][0],
-                    }
-                    self.frame.draw(
-                        "upsample", out[name][1], (*origin, width, height), uniforms, samplers
-                    )
-        return out
+            for row in range(light_rows):
+                origin = (index * width, row * height)
+                uniforms = {
+                    "u_origin": origin,
+                    "u_small_origin": (index * sw, row * sh),
+                    "u_small_layer": (index * sw, 0),
+                    "u_small_size": (sw, sh),
+                    "u_prepared_origin": (index * width, 0),
+                    "u_k": self.k,
+                }
+                samplers = {
+                    "u_small_heights": small["heights"][0][0],
+                    "u_small_vis": small["vis"][0][0],
+                    "u_small_ao": small["ao"][0][0],
+                    "u_prepared": full.prepared[0][0],
+                }
+                self.frame.draw("upsample", fbo, (*origin, width, height), uniforms, samplers)
+        return {
+            "heights": ([textures[0]], fbo),
+            "vis": ([textures[1]], fbo),
+            "ao": ([textures[2]], fbo),
+        }
 
     def _shade(self, lamps: list[Light]) -> None:
         frame, full = self.frame, self.full
@@ -357,8 +356,12 @@ class Relighter:
         count, width, height = full.columns, full.width, full.height
         rows = len(self._lights or [OVERHEAD])
 
-        def split(name: str, attachment: int = 0, light_rows: int = 1) -> np.ndarray:
-            data = frame.read_target(self._atlases[name][1], attachment)
+        def split(name: str, light_rows: int = 1, attachment: int = 0) -> np.ndarray:
+            textures, fbo = self._atlases[name]
+            # vis and AO may share a framebuffer with the heights (the upsample's outputs)
+            if attachment == 0 and len(fbo.color_attachments) > 1:
+                attachment = [id(t) for t in fbo.color_attachments].index(id(textures[0]))
+            data = frame.read_target(fbo, attachment)[: light_rows * height]
             return split_atlas(data, count, light_rows, width, height)
 
         return FramePasses(
@@ -367,7 +370,7 @@ class Relighter:
             visibility=split("vis")[0],
             ao=split("ao")[0][..., 0],
             paint=(
-                np.stack([split("paint", k)[0] for k in range(3)])
+                np.stack([split("paint", attachment=k)[0] for k in range(3)])
                 if "paint" in self._atlases
                 else None
             ),

@@ -1,0 +1,113 @@
+"""A document set up once and relit (server/render/relight.py), and the quality knobs.
+
+The reduced levels compute heights, shadows and AO on the document scaled by k and
+upsample them; they are held to their own, looser bounds against the full-quality frame
+of the same GL path (the exact bounds of the renderer issue belong to FULL).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from server.render.frame import Frame
+from server.render.quality import FULL, LEVELS, Quality, choose
+from server.render.relight import Relighter
+from server.scene.model import DirectionalLight, Light, PointLight
+from tests.scene.scenes import dome_document, shrink
+
+pytestmark = pytest.mark.gl
+
+A: list[Light] = [PointLight(position=(-20.0, 10.0, 40.0))]
+B: list[Light] = [DirectionalLight(direction=(0.6, -0.5, 0.6))]
+
+
+def test_relighting_keeps_nothing_of_the_previous_light(gl_frame: Frame) -> None:
+    """Relit from A then B, a set-up document gives B's frame exactly (pooled targets are
+    cleared, nothing light-dependent survives from one frame to the next)."""
+    document, images = dome_document(48, A, radius=16.0, soft_shadows=False)
+    fresh = gl_frame.render(document, images, B, heights="scan").rgba
+    with Relighter(gl_frame, document, images, heights="scan") as relighter:
+        relighter.relight(A)
+        relighter.relight(B)
+        np.testing.assert_array_equal(relighter.read(), fresh)
+        relighter.relight(A)
+        np.testing.assert_array_equal(
+            relighter.read(), gl_frame.render(document, images, A, heights="scan").rgba
+        )
+
+
+def test_read_before_any_frame_names_the_missing_call(gl_frame: Frame) -> None:
+    document, images = dome_document(16, A, radius=5.0)
+    with Relighter(gl_frame, document, images) as relighter:
+        with pytest.raises(RuntimeError, match="relight first"):
+            relighter.read()
+
+
+@pytest.mark.parametrize("level", [q for q in LEVELS if q.scale < 1.0], ids=lambda q: q.name)
+def test_reduced_levels_stay_close_to_the_full_frame(gl_frame: Frame, level: Quality) -> None:
+    """Heights within 2 % of the largest height (relative RMS, away from the rim), coverage
+    and domain exactly the full canvas's (they come from the full-resolution prepare), hard
+    shadow masks within 5 % of the judged pixels, the image within 3/255 on average."""
+    document, images = dome_document(96, A + B, radius=30.0, soft_shadows=False)
+    full = gl_frame.render(document, images, heights="scan", passes=True)
+    reduced = gl_frame.render(document, images, heights="scan", passes=True, quality=level)
+    assert full.passes is not None and reduced.passes is not None
+    for light in range(2):
+        exact = full.passes.heights[light, 1]
+        approx = reduced.passes.heights[light, 1]
+        np.testing.assert_array_equal(approx[..., 2:], exact[..., 2:])
+        away = shrink(exact[..., 3] > 0.5, 3)
+        error = (approx[..., 0] - exact[..., 0])[away]
+        assert math.sqrt(float(np.mean(error**2))) <= 0.02 * float(exact[..., 0].max()), light
+        lit = full.passes.visibility[1][..., light] >= 0.5
+        judged = (shrink(lit, 3) | shrink(~lit, 3)) & (exact[..., 3] > 0.5)
+        ours = reduced.passes.visibility[1][..., light] >= 0.5
+        assert np.mean(ours[judged] != lit[judged]) <= 0.05, light
+    a = np.rint(np.clip(full.rgba, 0, 1) * 255)
+    b = np.rint(np.clip(reduced.rgba, 0, 1) * 255)
+    assert np.abs(a - b).mean() <= 3.0
+
+
+def test_the_upsample_does_not_leak_across_the_rim(gl_frame: Frame) -> None:
+    """At a quarter of the size, the dome's heights next to its rim come from samples inside
+    the dome only: never pulled toward the zero of the texels outside it (a plain bilinear
+    would be). They extrapolate the nearest inside samples instead, so on the rim they
+    overshoot by at most the rim's slope (1 for this dome) times the 4 px between samples."""
+    document, images = dome_document(96, B, radius=30.0, soft_shadows=False)
+    full = gl_frame.render(document, images, heights="scan", passes=True)
+    quarter = Quality(scale=0.25, name="quarter")
+    reduced = gl_frame.render(document, images, heights="scan", passes=True, quality=quarter)
+    assert full.passes is not None and reduced.passes is not None
+    exact, approx = full.passes.heights[0, 1][..., 0], reduced.passes.heights[0, 1][..., 0]
+    domain = full.passes.heights[0, 1][..., 3] > 0.5
+    rim = domain & ~shrink(domain, 2)
+    difference = (approx - exact)[rim]
+    assert float(difference.min()) >= -0.5
+    assert float(difference.max()) <= 4.0
+
+
+def test_choose_takes_the_best_level_that_fits() -> None:
+    costs = {"full": 400.0, "half": 60.0, "half-fast-ao": 30.0, "quarter": 15.0}
+    assert choose(1.0, 0.001, costs) is FULL
+    assert choose(0.050, 0.001, costs).name == "half-fast-ao"
+    assert choose(0.016, 0.001, costs).name == "quarter"
+    # nothing fits: the cheapest
+    assert choose(0.001, 0.001, costs).name == "quarter"
+    # levels without a cost are skipped
+    assert choose(1.0, 0.001, {"half": 60.0}).name == "half"
+
+
+def test_quality_and_choose_refuse_bad_values() -> None:
+    with pytest.raises(ValueError, match="scale"):
+        Quality(scale=0.0)
+    with pytest.raises(ValueError, match="oversample"):
+        Quality(oversample=8.0)
+    with pytest.raises(ValueError, match="ao_samples"):
+        Quality(ao_samples=0)
+    with pytest.raises(ValueError, match="budget_s"):
+        choose(0.0, 0.001, {"full": 1.0})
+    with pytest.raises(ValueError, match="no cost"):
+        choose(1.0, 0.001, {"other": 1.0})

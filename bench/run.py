@@ -4,6 +4,8 @@
                         [--lights inside outside directional] [--scene relight|demo]
                         [--json OUT.json]
 
+    python bench/run.py --backends gl browser   # also headless Chromium (SwiftShader)
+
 Scenes: ``relight`` is a full relight frame of one non-conservative layer under one light,
 shadows and AO on (the figure of the "real time" issue); ``demo`` is the demo document.
 Per back end, size and light it prints the baseline pass B (one dependent full-canvas
@@ -11,14 +13,21 @@ texel copy of that back end: a ping-pong chain of copy passes ending in a finish
 bilinear copy in numpy), the frame time T, ρ = T/B, the passes' times, and ``err``, the
 mean absolute difference in 8-bit units against the numpy reference (``numpy``: the exact
 per-pixel walk) of the same frame. Never a test: the numbers belong to the machine.
+
+``browser`` / ``browser-scan`` record the frames of the ``gl`` / ``gl-scan`` rows (a warm-up
+and a timed render) and the baseline chain in one plan (server/render/record.py) and replay
+it in headless Chromium (bench/browser.py), timed in the page; ``err`` is that of the image
+the page read back.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 import time
 from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +35,8 @@ import numpy as np
 
 from server.render.context import create_context, renderer_string
 from server.render.frame import Frame
+from server.render.record import RecordingFrame
+from server.scene.compose import unpremultiply
 from server.scene.demo import build_demo
 from server.scene.fields import constant_shape, ring_shape
 from server.scene.model import (
@@ -40,6 +51,8 @@ from server.scene.render import render_document
 from server.scene.sampling import bilinear
 
 CHAIN = 16
+BROWSER_METHODS = {"browser": "walk", "browser-scan": "scan"}
+BACKENDS = ["gl", "gl-scan", "numpy-scan", "numpy", *BROWSER_METHODS]
 
 
 def relight_scene(size: int, light: str) -> tuple[Document, dict[str, np.ndarray]]:
@@ -129,8 +142,59 @@ def _row(
     }
 
 
+def _laps(finishes_ms: list[float], names: list[str]) -> dict[str, float]:
+    """Each pass's seconds from the page's finish times (one finish per lap of the frame's
+    clock, in order); nothing where they do not pair up."""
+    if len(finishes_ms) != len(names):
+        return {}
+    edges = [0.0, *finishes_ms]
+    return {name: (edges[k + 1] - edges[k]) / 1000 for k, name in enumerate(names)}
+
+
+def browser_rows(
+    chromium: Any,
+    frame: Frame,
+    case: tuple[Document, dict[str, np.ndarray], int, str],
+    kinds: list[str],
+    reference: np.ndarray,
+) -> list[dict[str, Any]]:
+    """The rows of ``kinds`` (browser, browser-scan) for one ``(document, images, size,
+    light)``: the gl rows' frames (a warm-up and a timed render) and the baseline chain,
+    recorded in one plan (``frame`` answers the frame's mid-frame read) and replayed in
+    ``chromium`` (a bench/browser.py ``Chromium``)."""
+    from browser import record_baseline, renderer_word  # bench/browser.py, beside this file
+
+    document, images, size, light = case
+    recording = RecordingFrame(live=frame)
+    record_baseline(recording, size, chain=CHAIN)
+    laps = {}
+    for kind in kinds:
+        method = BROWSER_METHODS[kind]
+        recording.mark(f"warmup-{method}")
+        recording.render(document, images, heights=method)
+        recording.mark(f"frame-{method}")
+        laps[kind] = list(recording.render(document, images, heights=method).timings_s)
+    with tempfile.TemporaryDirectory(prefix="mock3d-plan-") as temp:
+        result = chromium.replay(recording.write_plan(Path(temp)), timeout_s=600.0)
+    b = result.times_ms()["baseline"] / 1000 / CHAIN
+    rows = []
+    for kind in kinds:
+        segment = f"frame-{BROWSER_METHODS[kind]}"
+        timed = [s for s in result.segments if s.name == segment][-1]
+        rgba = unpremultiply(result.image(segment).astype(np.float64))
+        name = f"browser-{BROWSER_METHODS[kind]}-{renderer_word(result.renderer)}"
+        passes = _laps(timed.finishes_ms, laps[kind])
+        rows.append(_row(name, size, light, b, timed.ms / 1000, passes, _error(rgba, reference)))
+    return rows
+
+
 def bench_case(
-    scene: str, size: int, light: str, backends: list[str], frame: Frame | None
+    scene: str,
+    size: int,
+    light: str,
+    backends: list[str],
+    frame: Frame | None,
+    chromium: Any = None,
 ) -> list[dict[str, Any]]:
     """The rows of one scene, size and light; the exact reference is rendered once for err."""
     document, images = build_demo(size) if scene == "demo" else relight_scene(size, light)
@@ -168,6 +232,10 @@ def bench_case(
             name = f"gl-{method}-" + frame.ctx.info["GL_RENDERER"].split(" ")[0]
             err = _error(result.rgba, reference.rgba)
             rows.append(_row(name, size, light, b, t, result.timings_s, err))
+    browser_kinds = [b for b in backends if b in BROWSER_METHODS]
+    if browser_kinds and frame is not None and chromium is not None:
+        case = (document, images, size, light)
+        rows += browser_rows(chromium, frame, case, browser_kinds, reference.rgba)
     return rows
 
 
@@ -185,28 +253,37 @@ def main() -> None:
         "--backends",
         nargs="+",
         default=["gl", "gl-scan", "numpy-scan", "numpy"],
-        choices=["gl", "gl-scan", "numpy-scan", "numpy"],
+        choices=BACKENDS,
     )
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    frame = Frame(create_context()) if any(b.startswith("gl") for b in args.backends) else None
+    browsers = any(b in BROWSER_METHODS for b in args.backends)
+    # the browser rows record the GL frame: their plan needs a live frame (record.py)
+    needs_gl = browsers or any(b.startswith("gl") for b in args.backends)
+    frame = Frame(create_context()) if needs_gl else None
     if frame is not None:
         print(f"GL: {renderer_string(frame.ctx)}")
     lights = ["demo"] if args.scene == "demo" else args.lights
-    rows = [
-        row
-        for size in args.sizes
-        for light in lights
-        for row in bench_case(args.scene, size, light, args.backends, frame)
-    ]
+    with ExitStack() as stack:
+        chromium = None
+        if browsers:
+            from browser import Chromium  # bench/browser.py, beside this file
+
+            chromium = stack.enter_context(Chromium())
+        rows = [
+            row
+            for size in args.sizes
+            for light in lights
+            for row in bench_case(args.scene, size, light, args.backends, frame, chromium)
+        ]
     print(
-        f"{'backend':20} {'size':>5} {'light':12} {'B ms':>8} {'T ms':>10} {'rho':>8} "
+        f"{'backend':24} {'size':>5} {'light':12} {'B ms':>8} {'T ms':>10} {'rho':>8} "
         f"{'err':>6}  passes (ms)"
     )
     for row in rows:
         passes = " ".join(f"{k}={v:.0f}" for k, v in row["passes"].items())
         print(
-            f"{row['backend']:20} {row['size']:>5} {row['light']:12} {row['B_ms']:8.2f} "
+            f"{row['backend']:24} {row['size']:>5} {row['light']:12} {row['B_ms']:8.2f} "
             f"{row['T_ms']:10.0f} {row['rho']:8.0f} {row['err']:6.3f}  {passes}"
         )
     if args.json:

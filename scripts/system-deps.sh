@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# System packages for headless GL tests: Mesa EGL + llvmpipe, and glslangValidator.
+# System packages for headless GL tests: Mesa EGL + llvmpipe, and glslangValidator;
+# and Debian's chromium, which bench/browser.py and tests/browser drive (playwright).
 # As root with apt-get, install what is missing; otherwise say what is missing.
 # Idempotent: when everything is installed it only runs dpkg -s.
 set -euo pipefail
 
-packages=(libegl1 libgl1 libgl1-mesa-dri glslang-tools)
+packages=(libegl1 libgl1 libgl1-mesa-dri glslang-tools chromium)
 
 if ! command -v dpkg >/dev/null; then
     echo "system-deps: no dpkg here; GL tests need: ${packages[*]} (or your system's equivalents)" >&2
@@ -22,6 +23,6 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 else
-    echo "system-deps: missing ${missing[*]}; GL and glslang tests will skip." >&2
+    echo "system-deps: missing ${missing[*]}; GL, glslang and browser tests will skip." >&2
     echo "system-deps: install with: sudo apt-get install ${missing[*]}" >&2
 fi

@@ -1,0 +1,539 @@
+// @ts-check
+// Replays a plan recorded by server/render/record.py under WebGL2 and times each segment.
+//
+// The plan holds the assembled `webgl2` programs, float32 RGBA uploads (files beside it) and,
+// per segment, the ops that the Python GL path ran: targets, uploads, draws, clears, MAX
+// blending, colour masks, finishes, releases and reads. Everything is fetched and compiled
+// before the first segment; a segment's time runs from its first op to a 1-pixel readPixels
+// after its last (readPixels waits for the GPU; WebGL's finish() need not).
+
+const FORMAT = 'mock3d-plan';
+const VERSION = 1;
+const ALL = [true, true, true, true];
+
+/**
+ * @typedef {{size: number[], origin: string}} TextureSpec
+ * @typedef {{type: string, array: number | null}} UniformSpec
+ * @typedef {{vertex: string, fragment: string, uniforms: Object<string, UniformSpec>}} ProgramSpec
+ * @typedef {{op: string, [key: string]: any}} Op
+ * @typedef {{name: string, ops: Op[]}} Segment
+ * @typedef {{format: string, version: number, max_texture: number, pool_bytes: number,
+ *   programs: Object<string, ProgramSpec>, textures: Object<string, TextureSpec>,
+ *   segments: Segment[]}} Plan
+ * @typedef {{key: string, size: number[], textures: WebGLTexture[], fbo: WebGLFramebuffer,
+ *   bytes: number, mask: boolean[]}} Target
+ * @typedef {{target: Target, ids: number[], outstanding: Set<number>}} Lease
+ */
+
+/**
+ * An Error with the fields the driver (bench/browser.py) reports.
+ * @param {string} message
+ * @param {Object<string, string>} [fields] program, stage and log for compile errors
+ */
+export function replayError(message, fields = {}) {
+  return Object.assign(new Error(message), fields);
+}
+
+/**
+ * Fetch a plan and every upload file it names (same origin, relative to the plan).
+ * @param {string} url
+ * @returns {Promise<{plan: Plan, data: Map<string, Float32Array>}>}
+ */
+export async function fetchPlan(url) {
+  const response = await fetch(url);
+  if (!response.ok) throw replayError(`plan ${url}: HTTP ${response.status}`);
+  /** @type {Plan} */
+  const plan = await response.json();
+  if (plan.format !== FORMAT || plan.version !== VERSION) {
+    throw replayError(`plan ${url}: expected ${FORMAT} version ${VERSION}, got ` +
+      `${plan.format} version ${plan.version}`);
+  }
+  const base = new URL(url, location.href);
+  const names = new Set();
+  for (const segment of plan.segments) {
+    for (const op of segment.ops) if (op.op === 'upload') names.add(op.data);
+  }
+  const data = new Map();
+  await Promise.all([...names].map(async (name) => {
+    const file = await fetch(new URL(name, base));
+    if (!file.ok) throw replayError(`upload ${name}: HTTP ${file.status}`);
+    // raw little-endian float32; every platform a browser runs on is little-endian
+    data.set(name, new Float32Array(await file.arrayBuffer()));
+  }));
+  return { plan, data };
+}
+
+/**
+ * A WebGL2 context able to draw into float32 targets; throws without EXT_color_buffer_float.
+ * @param {HTMLCanvasElement} canvas
+ * @param {boolean} blends whether the plan blends into float32 targets (EXT_float_blend)
+ */
+export function createContext(canvas, blends) {
+  const gl = canvas.getContext('webgl2', { antialias: false, depth: false, stencil: false });
+  if (!gl) throw replayError('WebGL2 is not available in this browser');
+  if (!gl.getExtension('EXT_color_buffer_float')) {
+    throw replayError('EXT_color_buffer_float is missing: float32 render targets ' +
+      '(web/shaders/README.md) cannot be drawn into');
+  }
+  if (blends && !gl.getExtension('EXT_float_blend')) {
+    throw replayError('EXT_float_blend is missing: the plan blends into float32 targets');
+  }
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  return {
+    gl,
+    renderer: String(gl.getParameter(gl.RENDERER)),
+    unmaskedRenderer: info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : '',
+    maxTexture: Number(gl.getParameter(gl.MAX_TEXTURE_SIZE)),
+  };
+}
+
+/**
+ * @param {WebGL2RenderingContext} gl
+ * @param {number} type
+ * @param {string} source
+ * @param {string} program
+ * @param {string} stage
+ */
+function compileShader(gl, type, source, program, stage) {
+  const shader = /** @type {WebGLShader} */ (gl.createShader(type));
+  gl.shaderSource(shader, source);
+  gl.compileShader(shader);
+  if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) {
+    const log = gl.getShaderInfoLog(shader) || '(no log)';
+    throw replayError(`program '${program}': ${stage} shader (webgl2) failed to compile\n${log}`,
+      { program, stage, log });
+  }
+  return shader;
+}
+
+/**
+ * Compile and link every program of the plan; throws naming the program and stage.
+ * @param {WebGL2RenderingContext} gl
+ * @param {Object<string, ProgramSpec>} specs
+ */
+export function compilePrograms(gl, specs) {
+  const programs = new Map();
+  for (const [name, spec] of Object.entries(specs)) {
+    const program = /** @type {WebGLProgram} */ (gl.createProgram());
+    gl.attachShader(program, compileShader(gl, gl.VERTEX_SHADER, spec.vertex, name, 'vertex'));
+    gl.attachShader(program, compileShader(gl, gl.FRAGMENT_SHADER, spec.fragment, name, 'fragment'));
+    gl.linkProgram(program);
+    if (!gl.getProgramParameter(program, gl.LINK_STATUS)) {
+      const log = gl.getProgramInfoLog(program) || '(no log)';
+      throw replayError(`program '${name}': link failed (webgl2)\n${log}`,
+        { program: name, stage: 'link', log });
+    }
+    // compilers trim arrays to the elements used: set_uniforms sends only those, so do we
+    const sizes = new Map();
+    for (let i = 0; i < gl.getProgramParameter(program, gl.ACTIVE_UNIFORMS); i += 1) {
+      const active = /** @type {WebGLActiveInfo} */ (gl.getActiveUniform(program, i));
+      sizes.set(active.name.replace(/\[0\]$/, ''), active.size);
+    }
+    programs.set(name, { name, program, uniforms: spec.uniforms, sizes, locations: new Map() });
+  }
+  return programs;
+}
+
+const COMPONENTS = {
+  float: 1, int: 1, bool: 1, sampler2D: 1, vec2: 2, vec3: 3, vec4: 4,
+  ivec2: 2, ivec3: 3, ivec4: 4, mat2: 4, mat3: 9, mat4: 16,
+};
+
+/**
+ * Set one uniform by its registry type (arrays `u_x[N]` take N values at once).
+ * @param {WebGL2RenderingContext} gl
+ * @param {WebGLUniformLocation} location
+ * @param {UniformSpec} spec
+ * @param {number} active the elements the compiler kept (1 for a plain uniform)
+ * @param {any} value
+ * @param {string} where
+ */
+function setUniform(gl, location, spec, active, value, where) {
+  const all = [value].flat(Infinity).map(Number);
+  const size = COMPONENTS[/** @type {keyof COMPONENTS} */ (spec.type)];
+  if (!size) throw replayError(`${where}: unknown uniform type ${spec.type}`);
+  if (all.length === 0 || all.length % size || all.length > size * (spec.array || 1)) {
+    throw replayError(`${where}: ${all.length} values do not fit ${spec.type}` +
+      (spec.array ? `[${spec.array}]` : ''));
+  }
+  const flat = all.slice(0, size * active);
+  const t = spec.type;
+  if (t === 'float') gl.uniform1fv(location, flat);
+  else if (t === 'vec2') gl.uniform2fv(location, flat);
+  else if (t === 'vec3') gl.uniform3fv(location, flat);
+  else if (t === 'vec4') gl.uniform4fv(location, flat);
+  else if (t === 'int' || t === 'bool' || t === 'sampler2D') gl.uniform1iv(location, flat);
+  else if (t === 'ivec2') gl.uniform2iv(location, flat);
+  else if (t === 'ivec3') gl.uniform3iv(location, flat);
+  else if (t === 'ivec4') gl.uniform4iv(location, flat);
+  else if (t === 'mat2') gl.uniformMatrix2fv(location, false, flat);
+  else if (t === 'mat3') gl.uniformMatrix3fv(location, false, flat);
+  else gl.uniformMatrix4fv(location, false, flat);
+}
+
+/**
+ * The replay state of one plan on one context: objects by plan id and the target pool.
+ * @param {WebGL2RenderingContext} gl
+ * @param {Plan} plan
+ * @param {Map<string, Float32Array>} data
+ * @param {number} maxTexture
+ */
+export function createReplayer(gl, plan, data, maxTexture) {
+  const programs = compilePrograms(gl, plan.programs);
+  gl.bindVertexArray(gl.createVertexArray()); // empty: fullscreen.vert uses gl_VertexID
+  gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
+  gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
+  gl.pixelStorei(gl.PACK_ALIGNMENT, 1);
+  /** @type {Map<number, {texture?: WebGLTexture, target: Target | null, lease?: Lease}>} */
+  const objects = new Map();
+  /** @type {Map<string, Target[]>} */
+  const pool = new Map();
+  let pooledBytes = 0;
+  /** @type {Target | null} */
+  let lastTarget = null;
+  const scratch = gl.createFramebuffer();
+  const pixel = new Float32Array(4);
+  /** @type {Map<number, {width: number, height: number, pixels: Float32Array}>} */
+  const reads = new Map();
+
+  /** @param {number[]} size @param {string} what */
+  function checkSize(size, what) {
+    if (Math.max(size[0], size[1]) > maxTexture) {
+      throw replayError(`${what} of ${size[0]}×${size[1]} exceeds this GPU's ` +
+        `MAX_TEXTURE_SIZE ${maxTexture}`);
+    }
+  }
+
+  /** @param {number} width @param {number} height */
+  function newTexture(width, height) {
+    const texture = /** @type {WebGLTexture} */ (gl.createTexture());
+    gl.bindTexture(gl.TEXTURE_2D, texture);
+    gl.texStorage2D(gl.TEXTURE_2D, 1, gl.RGBA32F, width, height);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+    return texture;
+  }
+
+  /** @param {Target} target */
+  function clearWhole(target) {
+    gl.bindFramebuffer(gl.FRAMEBUFFER, target.fbo);
+    gl.colorMask(true, true, true, true);
+    target.textures.forEach((_, i) => gl.clearBufferfv(gl.COLOR, i, [0, 0, 0, 0]));
+  }
+
+  /** @param {number[]} size @param {number} attachments @returns {Target} */
+  function lend(size, attachments) {
+    const key = `${size[0]}x${size[1]}x${attachments}`;
+    const free = pool.get(key);
+    if (free && free.length) {
+      const made = /** @type {Target} */ (free.pop());
+      if (!free.length) pool.delete(key);
+      pooledBytes -= made.bytes;
+      clearWhole(made);
+      return made;
+    }
+    checkSize(size, 'target');
+    const textures = Array.from({ length: attachments }, () => newTexture(size[0], size[1]));
+    const fbo = /** @type {WebGLFramebuffer} */ (gl.createFramebuffer());
+    gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
+    const buffers = textures.map((texture, i) => {
+      gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0 + i, gl.TEXTURE_2D, texture, 0);
+      return gl.COLOR_ATTACHMENT0 + i;
+    });
+    gl.drawBuffers(buffers);
+    const status = gl.checkFramebufferStatus(gl.FRAMEBUFFER);
+    if (status !== gl.FRAMEBUFFER_COMPLETE) {
+      throw replayError(`target ${key}: framebuffer incomplete (0x${status.toString(16)})`);
+    }
+    const made = { key, size, textures, fbo, bytes: 16 * size[0] * size[1] * attachments, mask: ALL };
+    clearWhole(made);
+    return made;
+  }
+
+  /**
+   * Frame._keep: pool a returned target, dropping the oldest size first past the budget.
+   * @param {Target} target
+   */
+  function keep(target) {
+    if (!pool.has(target.key)) pool.set(target.key, []);
+    /** @type {Target[]} */ (pool.get(target.key)).push(target);
+    pooledBytes += target.bytes;
+    while (pooledBytes > plan.pool_bytes) {
+      const [key, list] = /** @type {[string, Target[]]} */ (pool.entries().next().value);
+      const dropped = /** @type {Target} */ (list.shift());
+      if (!list.length) pool.delete(key);
+      pooledBytes -= dropped.bytes;
+      if (dropped === lastTarget) lastTarget = null;
+      gl.deleteFramebuffer(dropped.fbo);
+      dropped.textures.forEach((texture) => gl.deleteTexture(texture));
+    }
+  }
+
+  /** @param {number} id @param {string} what */
+  function entry(id, what) {
+    const found = objects.get(id);
+    if (!found) throw replayError(`${what}: object #${id} is not live (never made, or released)`);
+    return found;
+  }
+  /** @param {number} id @param {string} what @returns {Target} */
+  const targetOf = (id, what) => {
+    const found = entry(id, what);
+    if (found.texture || !found.target) throw replayError(`${what}: #${id} is not a framebuffer`);
+    return found.target;
+  };
+  /** @param {number} id @param {string} what @returns {WebGLTexture} */
+  const textureOf = (id, what) => {
+    const found = entry(id, what);
+    if (!found.texture) throw replayError(`${what}: #${id} is not a texture`);
+    return found.texture;
+  };
+
+  /** Bind a target for drawing or clearing, with its colour mask. @param {Target} target */
+  function bindTarget(target) {
+    gl.bindFramebuffer(gl.FRAMEBUFFER, target.fbo);
+    gl.colorMask(target.mask[0], target.mask[1], target.mask[2], target.mask[3]);
+    lastTarget = target;
+  }
+
+  /**
+   * The location of a uniform (null where the compiler dropped it), cached per program.
+   * @param {any} program @param {string} name @returns {WebGLUniformLocation | null}
+   */
+  function location(program, name) {
+    if (!program.locations.has(name)) {
+      program.locations.set(name, gl.getUniformLocation(program.program, name));
+    }
+    return program.locations.get(name);
+  }
+
+  /** A 1-pixel read of the last target drawn: returns once the GPU has done the work. */
+  function sync() {
+    if (!lastTarget) return gl.finish();
+    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, lastTarget.fbo);
+    gl.readBuffer(gl.COLOR_ATTACHMENT0);
+    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.FLOAT, pixel);
+    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, null);
+  }
+
+  /** @param {Op} op */
+  function draw(op) {
+    const program = programs.get(op.program);
+    if (!program) {
+      throw replayError(`draw: program '${op.program}' is not in the plan ` +
+        `(plan programs: ${[...programs.keys()].join(', ') || 'none'})`, { program: op.program });
+    }
+    gl.useProgram(program.program);
+    op.samplers.forEach((/** @type {[string, number]} */ [name, id], /** @type {number} */ unit) => {
+      gl.activeTexture(gl.TEXTURE0 + unit);
+      gl.bindTexture(gl.TEXTURE_2D, textureOf(id, `draw ${op.program} ${name}`));
+      const where = location(program, name);
+      if (where) gl.uniform1i(where, unit);
+    });
+    for (const [name, value] of Object.entries(op.uniforms)) {
+      const spec = program.uniforms[name];
+      const where = location(program, name);
+      if (!spec) throw replayError(`draw ${op.program}: uniform ${name} is not in the registry`);
+      const active = program.sizes.get(name) || 1;
+      if (where) setUniform(gl, where, spec, active, value, `draw ${op.program}: ${name}`);
+    }
+    bindTarget(targetOf(op.fbo, `draw ${op.program}`));
+    gl.viewport(op.rect[0], op.rect[1], op.rect[2], op.rect[3]);
+    gl.drawArrays(gl.TRIANGLES, 0, 3);
+  }
+
+  /** @param {Op} op */
+  function read(op) {
+    const [width, height] = op.size;
+    let attachment = op.attachment || 0;
+    if (op.kind === 'texture') {
+      gl.bindFramebuffer(gl.READ_FRAMEBUFFER, scratch);
+      const texture = textureOf(op.texture, 'read');
+      gl.framebufferTexture2D(gl.READ_FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, texture, 0);
+      attachment = 0;
+    } else {
+      gl.bindFramebuffer(gl.READ_FRAMEBUFFER, targetOf(op.fbo, 'read').fbo);
+    }
+    gl.readBuffer(gl.COLOR_ATTACHMENT0 + attachment);
+    const pixels = new Float32Array(width * height * 4);
+    gl.readPixels(0, 0, width, height, gl.RGBA, gl.FLOAT, pixels);
+    if (op.kind === 'texture') {
+      gl.framebufferTexture2D(gl.READ_FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, null, 0);
+    }
+    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, null);
+    if (op.keep) reads.set(op.read, { width, height, pixels });
+  }
+
+  /** @param {Op} op */
+  function release(op) {
+    for (const id of op.objects) {
+      const found = objects.get(id);
+      if (!found) continue; // handed back before: harmless, as in Frame.release
+      if (found.lease) {
+        const lease = found.lease;
+        lease.outstanding.delete(id);
+        if (!lease.outstanding.size) {
+          lease.ids.forEach((part) => objects.delete(part));
+          keep(lease.target);
+        }
+      } else {
+        gl.deleteTexture(/** @type {WebGLTexture} */ (found.texture));
+        objects.delete(id);
+      }
+    }
+  }
+
+  /** @param {Op} op @param {number[]} finishes @param {number} start */
+  function apply(op, finishes, start) {
+    switch (op.op) {
+      case 'target': {
+        const target = lend(op.size, op.textures.length);
+        const lease = { target, ids: [op.fbo, ...op.textures], outstanding: new Set() };
+        lease.ids.forEach((id) => lease.outstanding.add(id));
+        objects.set(op.fbo, { target, lease });
+        op.textures.forEach((/** @type {number} */ id, /** @type {number} */ i) => {
+          objects.set(id, { texture: target.textures[i], target, lease });
+        });
+        break;
+      }
+      case 'upload': {
+        const [width, height] = op.size;
+        const pixels = data.get(op.data);
+        if (!pixels || pixels.length !== width * height * 4) {
+          throw replayError(`upload ${op.data}: expected ${width}×${height} RGBA float32`);
+        }
+        checkSize(op.size, 'upload');
+        const texture = newTexture(width, height);
+        gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, width, height, gl.RGBA, gl.FLOAT, pixels);
+        objects.set(op.texture, { texture, target: null });
+        break;
+      }
+      case 'draw':
+        draw(op);
+        break;
+      case 'clear': {
+        const target = targetOf(op.fbo, 'clear');
+        bindTarget(target);
+        if (op.rect) {
+          gl.enable(gl.SCISSOR_TEST);
+          gl.scissor(op.rect[0], op.rect[1], op.rect[2], op.rect[3]);
+        }
+        target.textures.forEach((_, i) => gl.clearBufferfv(gl.COLOR, i, op.rgba));
+        gl.disable(gl.SCISSOR_TEST);
+        break;
+      }
+      case 'blend': // Frame.blend_max, Frame.blend_over, and back to no blending
+        if (op.mode === 'max') {
+          gl.enable(gl.BLEND);
+          gl.blendEquation(gl.MAX);
+        } else if (op.mode === 'over') {
+          gl.enable(gl.BLEND);
+          gl.blendEquation(gl.FUNC_ADD);
+          gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
+        } else if (op.mode === 'none') {
+          gl.blendEquation(gl.FUNC_ADD);
+          gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
+          gl.disable(gl.BLEND);
+        } else {
+          throw replayError(`blend: unknown mode ${JSON.stringify(op.mode)}`);
+        }
+        break;
+      case 'color_mask':
+        targetOf(op.fbo, 'color_mask').mask = op.mask;
+        break;
+      case 'finish':
+        sync();
+        finishes.push(performance.now() - start);
+        break;
+      case 'release':
+        release(op);
+        break;
+      case 'read':
+        read(op);
+        break;
+      default:
+        throw replayError(`unknown op ${JSON.stringify(op.op)}`);
+    }
+  }
+
+  /**
+   * Replay one segment; its time ends with a 1-pixel read that waits for the GPU.
+   * @param {Segment} segment
+   * @param {boolean} check getError after every op (slow: names the op that failed)
+   */
+  function run(segment, check) {
+    /** @type {number[]} */
+    const finishes = [];
+    const start = performance.now();
+    segment.ops.forEach((op, index) => {
+      apply(op, finishes, start);
+      const error = check ? gl.getError() : gl.NO_ERROR;
+      if (error !== gl.NO_ERROR) {
+        throw replayError(`segment '${segment.name}' op ${index} (${op.op}` +
+          `${op.program ? ' ' + op.program : ''}): GL error 0x${error.toString(16)}`);
+      }
+    });
+    sync();
+    const ms = performance.now() - start;
+    const error = gl.getError();
+    if (gl.isContextLost()) throw replayError(`segment '${segment.name}': WebGL context lost`);
+    if (error !== gl.NO_ERROR) {
+      throw replayError(`segment '${segment.name}': GL error 0x${error.toString(16)} ` +
+        '(replay with check=1 to name the op)');
+    }
+    return { name: segment.name, ms, finishes };
+  }
+
+  return { run, reads };
+}
+
+/** @param {Float32Array} array */
+function base64(array) {
+  const bytes = new Uint8Array(array.buffer, array.byteOffset, array.byteLength);
+  let text = '';
+  for (let i = 0; i < bytes.length; i += 0x8000) {
+    text += String.fromCharCode.apply(null, /** @type {any} */ (bytes.subarray(i, i + 0x8000)));
+  }
+  return btoa(text);
+}
+
+/**
+ * Fetch, compile and replay the plan named by `?plan=URL` (`&check=1`: getError after each
+ * op); publish `window.replayResult`, `window.replayRead(id)` (base64 float32 RGBA) and
+ * `window.replayDone`.
+ * @param {HTMLCanvasElement} canvas
+ * @param {HTMLElement} status
+ */
+export async function runFromLocation(canvas, status) {
+  const win = /** @type {any} */ (window);
+  const params = new URLSearchParams(location.search);
+  try {
+    const url = params.get('plan');
+    if (!url) throw replayError('no plan: open this page as index.html?plan=URL');
+    const { plan, data } = await fetchPlan(url);
+    const blends = plan.segments.some((s) => s.ops.some((op) => op.op === 'blend'));
+    const context = createContext(canvas, blends);
+    const replayer = createReplayer(context.gl, plan, data, context.maxTexture);
+    const segments = [];
+    for (const segment of plan.segments) {
+      status.textContent = `replaying ${segment.name}`;
+      segments.push(replayer.run(segment, params.get('check') === '1'));
+      await new Promise((resolve) => setTimeout(resolve, 0)); // let the page breathe
+    }
+    const reads = Object.fromEntries([...replayer.reads].map(([id, r]) => [id,
+      { width: r.width, height: r.height }]));
+    win.replayRead = (/** @type {number} */ id) => {
+      const found = replayer.reads.get(id);
+      if (!found) throw replayError(`no read #${id}`);
+      return base64(found.pixels);
+    };
+    const { renderer, unmaskedRenderer, maxTexture } = context;
+    win.replayResult = { ok: true, renderer, unmaskedRenderer, maxTexture, segments, reads };
+    status.textContent = segments.map((s) => `${s.name}: ${s.ms.toFixed(1)} ms`).join('\n');
+  } catch (error) {
+    const e = /** @type {any} */ (error);
+    const fields = { program: e.program, stage: e.stage, log: e.log };
+    win.replayResult = { ok: false, error: { message: String(e.message || e), ...fields } };
+    status.textContent = `error: ${e.message || e}`;
+  }
+  win.replayDone = true;
+}

@@ -344,10 +344,12 @@ def paint_pass(
     height: int,
     *,
     over: bool = False,
+    extra: Mapping[str, Any] | None = None,
 ) -> None:
-    """Shade every layer into the paint atlas; with ``over`` (nothing transmits, list
-    order) draw each layer premultiplied straight onto the composite ``fbo`` instead, back to
-    front, under "over" blending: that is the whole compositing of such documents."""
+    """Shade every layer into the paint atlas (``extra``: more uniforms); with ``over``
+    (nothing transmits, list order) draw each layer premultiplied straight onto the
+    composite ``fbo`` instead, back to front, under "over" blending: that is the whole
+    compositing of such documents."""
     from server.scene.lights import OVERHEAD, light_vectors
 
     toward, _ = light_vectors(
@@ -362,6 +364,8 @@ def paint_pass(
         "u_toward": tuple(float(v) for v in toward),
         "u_env_size": env[2],
         "u_env_levels": env[1],
+        "u_reduced": 0,
+        **(extra or {}),
     }
     for index, inputs in enumerate(layers):
         rect = (0, 0, width, height) if over else (index * width, 0, width, height)

@@ -105,6 +105,7 @@ class Relighter:
         self._last: list[Any] = []
         self._atlases: dict[str, Target] = {}
         self._lights: list[Light] = []
+        self._full_passes = True
         try:
             self._set_up(images)
         except BaseException:
@@ -173,9 +174,15 @@ class Relighter:
         self._last.extend([*made[0], made[1]])
         return made
 
-    def relight(self, lights: Sequence[Light] | None = None) -> dict[str, float]:
+    def relight(
+        self, lights: Sequence[Light] | None = None, *, full_passes: bool = False
+    ) -> dict[str, float]:
         """Draw one frame under ``lights`` (the document's by default) and keep it for
-        :meth:`read` and :meth:`passes`; the passes' wall times (s)."""
+        :meth:`read` (and, with ``full_passes``, :meth:`passes`); the passes' wall times (s).
+
+        At a reduced quality, layers painted straight onto the composite read the small
+        heights, visibility and AO themselves (lib/upsample.glsl); ``full_passes`` upsamples
+        them into canvas-sized atlases first, as the other documents need anyway."""
         from server.render.frame import _Clock, check_limits
 
         lamps = list(self.document.lights if lights is None else lights)
@@ -186,11 +193,16 @@ class Relighter:
         clock = _Clock(self.frame)
         ray_lights = lamps or [OVERHEAD]
         geometry = self._geometry(self.small, scale_lights(lamps, self.k), clock)
+        small = None
         if self.small is not self.full:
-            geometry = self._upsample(geometry, len(ray_lights))
-            clock.lap("upsample")
+            if full_passes or not self.over:
+                geometry = self._upsample(geometry, len(ray_lights))
+                clock.lap("upsample")
+            else:
+                small = {name: target[0][0] for name, target in geometry.items()}
+        self._full_passes = small is None
         self._atlases = {"prepared": self.full.prepared, **geometry}
-        self._shade(lamps)
+        self._shade(lamps, small)
         clock.lap("shading+composite")
         return clock.laps
 
@@ -256,10 +268,10 @@ class Relighter:
                 origin = (index * width, row * height)
                 uniforms = {
                     "u_origin": origin,
-                    "u_small_origin": (index * sw, row * sh),
-                    "u_small_layer": (index * sw, 0),
+                    "u_layer": index,
+                    "u_light": row,
+                    "u_canvas": (width, height),
                     "u_small_size": (sw, sh),
-                    "u_prepared_origin": (index * width, 0),
                     "u_k": self.k,
                 }
                 samplers = {
@@ -275,12 +287,21 @@ class Relighter:
             "ao": ([textures[2]], fbo),
         }
 
-    def _shade(self, lamps: list[Light]) -> None:
+    def _shade(self, lamps: list[Light], small: dict[str, moderngl.Texture] | None) -> None:
         frame, full = self.frame, self.full
         width, height = full.width, full.height
         atlases = {name: target[0][0] for name, target in self._atlases.items()}
         dark, light, normal, specular = self.surface[0]
+        reduced = {
+            "u_reduced": int(small is not None),
+            "u_small_size": (self.small.width, self.small.height),
+            "u_k": self.k,
+        }
+        geometry = small or {key: atlases[key] for key in ("heights", "vis", "ao")}
         shading = {
+            "u_small_heights": geometry["heights"],
+            "u_small_vis": geometry["vis"],
+            "u_small_ao": geometry["ao"],
             "u_prepared": atlases["prepared"],
             "u_heights": atlases["heights"],
             "u_vis": atlases["vis"],
@@ -307,6 +328,7 @@ class Relighter:
                     width,
                     height,
                     over=True,
+                    extra=reduced,
                 )
             final = composite[0][0]
         else:
@@ -352,6 +374,11 @@ class Relighter:
 
         if "presented" not in self._atlases:
             raise RuntimeError("passes: no frame has been drawn yet (call relight first)")
+        if not self._full_passes:
+            raise RuntimeError(
+                "passes: this frame's heights, visibility and AO are at the reduced size "
+                "(call relight with full_passes=True)"
+            )
         full, frame = self.full, self.frame
         count, width, height = full.columns, full.width, full.height
         rows = len(self._lights or [OVERHEAD])
@@ -382,6 +409,6 @@ class Relighter:
         """One frame drawn and read back (with its passes if asked)."""
         from server.render.frame import FrameResult
 
-        timings = self.relight(lights)
+        timings = self.relight(lights, full_passes=passes)
         rgba = self.read()
         return FrameResult(rgba=rgba, passes=self.passes() if passes else None, timings_s=timings)

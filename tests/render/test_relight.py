@@ -71,6 +71,23 @@ def test_reduced_levels_stay_close_to_the_full_frame(gl_frame: Frame, level: Qua
     assert np.abs(a - b).mean() <= 3.0
 
 
+def test_painting_from_the_small_atlases_equals_upsampling_them_first(gl_frame: Frame) -> None:
+    """Layers painted straight onto the composite read the reduced heights, visibility and
+    AO themselves (lib/upsample.glsl); asked for full passes, the frame upsamples them into
+    canvas-sized atlases first. Both give the same image."""
+    document, images = dome_document(64, A + B, radius=20.0, soft_shadows=False)
+    level = Quality(scale=0.5, oversample=1.0, name="half")
+    with Relighter(gl_frame, document, images, heights="scan", quality=level) as relighter:
+        assert relighter.over
+        laps = relighter.relight()
+        assert "upsample" not in laps
+        direct = relighter.read()
+        with pytest.raises(RuntimeError, match="full_passes"):
+            relighter.passes()
+        assert "upsample" in relighter.relight(full_passes=True)
+        np.testing.assert_allclose(direct, relighter.read(), atol=1e-5)
+
+
 def test_the_upsample_does_not_leak_across_the_rim(gl_frame: Frame) -> None:
     """At a quarter of the size, the dome's heights next to its rim come from samples inside
     the dome only: never pulled toward the zero of the texels outside it (a plain bilinear

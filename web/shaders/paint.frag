@@ -6,6 +6,7 @@
 // What no light changes comes from the surface atlas (surface.frag, once per document).
 #include "lib/mips.glsl"
 #include "lib/shading.glsl"
+#include "lib/upsample.glsl"
 
 const int MAX_LIGHTS = 4;
 const int LIGHT_POINT = 0;
@@ -31,6 +32,7 @@ uniform sampler2D u_surface_light;     // (light.rgb, coverage)
 uniform sampler2D u_surface_normal;    // (n.xyz, base)
 uniform sampler2D u_surface_specular;  // (ks.rgb, 0)
 uniform int u_over;
+uniform int u_reduced;          // 1: heights, vis and AO from the small atlases (lib/upsample.glsl)
 
 uniform float u_s;
 uniform vec2 u_ramp;
@@ -65,22 +67,34 @@ void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
     ivec2 texel = ivec2(p);
     ivec2 column = ivec2(u_layer * u_canvas.x, 0);
-    vec4 prepared = texelFetch(u_prepared, column + texel, 0);
-    if (prepared.z <= 0.0) {
+    vec4 lightCoverage = texelFetch(u_surface_light, column + texel, 0);
+    float coverage = lightCoverage.a;
+    if (coverage <= 0.0) {
         o_color = vec4(0.0);
         o_reflect = vec4(0.0);
         o_refract = vec4(0.0);
         return;
     }
-    vec2 field = prepared.xy;
-    float base = prepared.w;
+    vec3 light = lightCoverage.rgb;
     vec4 darkOpacity = texelFetch(u_surface_dark, column + texel, 0);
     vec3 dark = darkOpacity.rgb;
-    vec3 light = texelFetch(u_surface_light, column + texel, 0).rgb;
-    vec3 n = texelFetch(u_surface_normal, column + texel, 0).xyz;
+    vec4 normalBase = texelFetch(u_surface_normal, column + texel, 0);
+    vec3 n = normalBase.xyz;
+    float base = normalBase.w;
     vec3 ks = texelFetch(u_surface_specular, column + texel, 0).rgb;
-    vec4 vis = texelFetch(u_vis, column + texel, 0);
-    float ao = texelFetch(u_ao, column + texel, 0).r;
+    vec4 vis;
+    float ao;
+    float firstHeight;
+    if (u_reduced == 1) {
+        Upsampled g = upsampleAt(p, u_layer, 0, true);
+        vis = g.vis;
+        ao = g.ao;
+        firstHeight = g.heights.x;
+    } else {
+        vis = texelFetch(u_vis, column + texel, 0);
+        ao = texelFetch(u_ao, column + texel, 0).r;
+        firstHeight = texelFetch(u_heights, column + texel, 0).x;
+    }
     float maxSide = float(max(u_canvas.x, u_canvas.y));
     vec3 total = vec3(u_ambient);
     vec3 spec = vec3(0.0);
@@ -88,7 +102,11 @@ void main() {
         if (i >= u_light_count) {
             break;
         }
-        float f0 = texelFetch(u_heights, ivec2(u_layer * u_canvas.x, i * u_canvas.y) + texel, 0).x;
+        float f0 = firstHeight;
+        if (i > 0) {
+            f0 = u_reduced == 1 ? upsampleAt(p, u_layer, i, false).heights.x
+                : texelFetch(u_heights, ivec2(u_layer * u_canvas.x, i * u_canvas.y) + texel, 0).x;
+        }
         vec3 point = vec3(p, base + f0);
         vec3 l;
         float atten = 1.0;
@@ -113,7 +131,7 @@ void main() {
     vec3 fi = dark + (light - dark) * w + spec;
     float opacity = darkOpacity.a;
     if (u_over == 1) {
-        o_color = clamp(prepared.z, 0.0, 1.0) * vec4(fi, 1.0);
+        o_color = coverage * vec4(fi, 1.0);
         o_reflect = vec4(0.0);
         o_refract = vec4(0.0);
         return;
@@ -125,6 +143,8 @@ void main() {
         o_refract = vec4(0.0);
         return;
     }
+    vec4 prepared = texelFetch(u_prepared, column + texel, 0);
+    vec2 field = prepared.xy;
     vec4 primary = texelFetch(u_heights, column + texel, 0);
     float thick = primary.x - primary.y;
     vec2 offset = u_refraction_mode < 0 ? vec2(0.0)
@@ -142,5 +162,5 @@ void main() {
         : fresnelWeight(n.z, u_fresnel_mode, u_fresnel_x, u_fresnel_y, u_fresnel_bias);
     float blur = u_translucency + u_translucency_blur * length(offset) / maxSide;
     o_reflect = vec4(reflected, f);
-    o_refract = vec4(p + offset, blur, clamp(prepared.z, 0.0, 1.0));
+    o_refract = vec4(p + offset, blur, coverage);
 }

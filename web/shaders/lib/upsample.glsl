@@ -1,0 +1,59 @@
+// Edge-aware upsample of the reduced-resolution geometry (the "scale" quality knob;
+// server/render/quality.py): heights, visibility and AO were computed on the document
+// scaled by k < 1. At canvas point p, bilinear between the four nearest small texels, each
+// weighted by whether it lies inside the layer's domain at the small size, so values never
+// leak across the layer's rim (they extrapolate the nearest inside samples instead).
+#ifndef LIB_UPSAMPLE_GLSL
+#define LIB_UPSAMPLE_GLSL
+
+#include "lib/sampling.glsl"
+
+uniform sampler2D u_small_heights;  // small heights atlas: (F0, F1, alpha, domain)
+uniform sampler2D u_small_vis;
+uniform sampler2D u_small_ao;
+uniform ivec2 u_small_size;         // the small canvas
+uniform float u_k;                  // small canvas / full canvas
+
+struct Upsampled {
+    vec2 heights;   // (F0, F1) in canvas pixels
+    vec4 vis;       // light 0..3 (1 where no small texel of the layer is near)
+    float ao;
+    bool inside;    // some small texel of the layer is near
+};
+
+// Layer `layer`, light row `light` (vis and AO exist for the layer only: light row 0).
+Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
+    ivec2 corner;
+    vec2 f;
+    bilinearSetup(p * u_k, corner, f);
+    ivec2 heightsOrigin = ivec2(layer * u_small_size.x, light * u_small_size.y);
+    ivec2 layerOrigin = ivec2(layer * u_small_size.x, 0);
+    vec2 heights = vec2(0.0);
+    vec2 plain = vec2(0.0);
+    vec4 vis = vec4(0.0);
+    float ao = 0.0;
+    float total = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        ivec2 offset = ivec2(k & 1, k >> 1);
+        ivec2 texel = clamp(corner + offset, ivec2(0), u_small_size - 1);
+        float w = (offset.x == 1 ? f.x : 1.0 - f.x) * (offset.y == 1 ? f.y : 1.0 - f.y);
+        vec4 value = texelFetch(u_small_heights, heightsOrigin + texel, 0);
+        float inside = w * step(0.5, value.w);
+        heights += inside * value.xy;
+        plain += w * value.xy;
+        total += inside;
+        if (withShading) {
+            vis += inside * texelFetch(u_small_vis, layerOrigin + texel, 0);
+            ao += inside * texelFetch(u_small_ao, layerOrigin + texel, 0).x;
+        }
+    }
+    Upsampled result;
+    result.inside = total > 1e-6;
+    // no small texel inside (a sliver thinner than a small pixel): the plain bilinear
+    result.heights = (result.inside ? heights / total : plain) / u_k;
+    result.vis = result.inside ? vis / total : vec4(1.0);
+    result.ao = result.inside ? ao / total : 1.0;
+    return result;
+}
+
+#endif

@@ -39,24 +39,32 @@ float ownSlope(vec2 p, float z, vec2 e) {
     return 0.0;
 }
 
-// Length of the union of intervals [lo, hi] above floorValue (empty slots: lo = hi = 2).
-float unionAbove(float lo[MAX_LAYERS], float hi[MAX_LAYERS], float floorValue) {
-    // insertion sort by lo (at most 8 bands)
+// Length of the union of the first `count` intervals [lo, hi] above floorValue.
+float unionAbove(float lo[MAX_LAYERS], float hi[MAX_LAYERS], int count, float floorValue) {
+    // insertion sort by lo (at most 8 bands; loops bounded by the layer count, which CPU
+    // rasterisers such as llvmpipe pay for per iteration)
     for (int i = 1; i < MAX_LAYERS; ++i) {
-        for (int j = MAX_LAYERS - 1; j > 0; --j) {
-            if (j <= i && lo[j] < lo[j - 1]) {
-                float tl = lo[j];
-                lo[j] = lo[j - 1];
-                lo[j - 1] = tl;
-                float th = hi[j];
-                hi[j] = hi[j - 1];
-                hi[j - 1] = th;
+        if (i >= count) {
+            break;
+        }
+        for (int j = i; j > 0; --j) {
+            if (lo[j] >= lo[j - 1]) {
+                break;
             }
+            float tl = lo[j];
+            lo[j] = lo[j - 1];
+            lo[j - 1] = tl;
+            float th = hi[j];
+            hi[j] = hi[j - 1];
+            hi[j - 1] = th;
         }
     }
     float reach = floorValue;
     float total = 0.0;
     for (int i = 0; i < MAX_LAYERS; ++i) {
+        if (i >= count) {
+            break;
+        }
         float top = min(hi[i], 1.0);
         total += max(top - max(lo[i], reach), 0.0);
         reach = max(reach, max(top, floorValue));
@@ -79,7 +87,10 @@ float horizonAo(vec2 p, float z) {
         for (int l = 0; l < MAX_LAYERS; ++l) {
             lo[l] = 2.0;
             hi[l] = 2.0;
-            if (l >= u_layer_count || u_layer_casts[l] < 0.5) {
+            if (l >= u_layer_count) {
+                break;
+            }
+            if (u_layer_casts[l] < 0.5) {
                 continue;
             }
             float bandLo = 2.0;
@@ -105,7 +116,7 @@ float horizonAo(vec2 p, float z) {
                 hi[l] = bandHi;
             }
         }
-        occlusion += unionAbove(lo, hi, floorValue);
+        occlusion += unionAbove(lo, hi, u_layer_count, floorValue);
     }
     return clamp(1.0 - u_strength * occlusion / float(u_directions), 0.0, 1.0);
 }

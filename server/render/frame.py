@@ -59,6 +59,7 @@ PROGRAMS = (
     "upsample",
     "compose_opaque",
     "surface",
+    "paint_one_light",
 )
 
 

@@ -375,7 +375,8 @@ def paint_pass(
             "u_origin": rect[:2],
             "u_layer": index,
         }
-        frame.draw("paint", fbo, rect, uniforms, {**atlases, "u_env": env[0]})
+        program = "paint_one_light" if len(lights) <= 1 else "paint"
+        frame.draw(program, fbo, rect, uniforms, {**atlases, "u_env": env[0]})
 
 
 def layer_order(document: Document, layers: Sequence[LayerInputs]) -> str:

@@ -46,7 +46,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from server.render.frame import POOL_BYTES, PROGRAMS, Frame
-from server.render.glsl import UniformSpec
+from server.render.registry import UniformSpec
 from server.render.shaders import program_source, registry
 
 __all__ = [

@@ -10,7 +10,8 @@ import functools
 from pathlib import Path
 from typing import Literal
 
-from server.render.glsl import Assembled, Registry, ShaderSourceError, assemble, load_registry
+from server.render.glsl import Assembled, ShaderSourceError, assemble
+from server.render.registry import Registry, load_registry
 
 __all__ = ["SHADER_ROOT", "program_source", "read_sources", "registry"]
 
@@ -70,4 +71,4 @@ def program_source(
         ``program`` is not registered, or its sources break the rules (see `assemble`).
     """
     spec = registry(root).program(program)
-    return assemble(spec.file(stage), target, read_sources(root))
+    return assemble(spec.file(stage), target, read_sources(root), spec.defines)

@@ -12,8 +12,8 @@ from server.render.glsl import (
     ShaderSourceError,
     assemble,
     format_compile_error,
-    load_registry,
 )
+from server.render.registry import load_registry
 
 NESTED = {
     "main.frag": 'out vec4 o_color;\n#include "lib/a.glsl"\nvoid main() { o_color = vec4(a()); }\n',
@@ -281,6 +281,56 @@ def test_registry_unknown_program_is_an_error() -> None:
     """Asking for a program that is not registered names the known ones."""
     with pytest.raises(ShaderSourceError, match="unknown program 'nope'; registered: copy"):
         load_registry(_registry_text()).program("nope")
+
+
+def _with_variant(variant: object) -> str:
+    data = json.loads(_registry_text())
+    data["programs"]["copy_one"] = variant
+    return json.dumps(data)
+
+
+def test_a_variant_is_its_base_compiled_with_defines() -> None:
+    """A variant takes its base's files and uniforms; its defines come right after the
+    prelude, before ``#line 1 0``, so compiler messages keep their file:line."""
+    registry = load_registry(_with_variant({"base": "copy", "defines": {"LOOP": 1}}))
+    spec = registry.program("copy_one")
+    assert (spec.vertex, spec.fragment, dict(spec.defines)) == (
+        "fullscreen.vert",
+        "copy.frag",
+        {"LOOP": 1},
+    )
+    assert spec.uniforms == registry.program("copy").uniforms
+    sources = {"copy.frag": "out vec4 o_color;\nvoid main() { o_color = vec4(LOOP); }\n"}
+    text = assemble("copy.frag", "gl33", sources, spec.defines).text
+    assert text.splitlines()[:4] == [
+        "#version 330 core",
+        "#define TARGET_GL33 1",
+        "#define LOOP 1",
+        "#line 1 0",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("variant", "match"),
+    [
+        ({"base": "nope", "defines": {"A": 1}}, "base 'nope' must name a program"),
+        ({"base": "copy", "defines": {}}, "defines must be a non-empty object"),
+        ({"base": "copy", "defines": {"lower": 1}}, "defines.lower must be an UPPER_SNAKE"),
+        ({"base": "copy", "defines": {"A": "1"}}, "integer value"),
+        ({"base": "copy"}, "copy_one lacks defines"),
+        ({"base": "copy", "defines": {"A": 1}, "vertex": "x.vert"}, "unknown key"),
+    ],
+)
+def test_bad_variants_are_errors_naming_the_key(variant: object, match: str) -> None:
+    with pytest.raises(ShaderSourceError, match=match):
+        load_registry(_with_variant(variant))
+
+
+def test_a_variant_of_a_variant_is_refused() -> None:
+    data = json.loads(_with_variant({"base": "copy", "defines": {"A": 1}}))
+    data["programs"]["copy_two"] = {"base": "copy_one", "defines": {"A": 2}}
+    with pytest.raises(ShaderSourceError, match="copy_one' must name a program that is no"):
+        load_registry(json.dumps(data))
 
 
 @pytest.mark.parametrize(

@@ -9,6 +9,12 @@
 #include "lib/upsample.glsl"
 
 const int MAX_LIGHTS = 4;
+// The light loop's bound: the registry's paint_one_light variant defines it as 1, for
+// documents with at most one light (a loop with a constant bound of one costs CPU
+// rasterisers such as llvmpipe far less than one bounded by a uniform).
+#ifndef LIGHT_LOOP
+#define LIGHT_LOOP MAX_LIGHTS
+#endif
 const int LIGHT_POINT = 0;
 
 uniform vec2 u_origin;
@@ -98,7 +104,7 @@ void main() {
     float maxSide = float(max(u_canvas.x, u_canvas.y));
     vec3 total = vec3(u_ambient);
     vec3 spec = vec3(0.0);
-    for (int i = 0; i < MAX_LIGHTS; ++i) {
+    for (int i = 0; i < LIGHT_LOOP; ++i) {
         if (i >= u_light_count) {
             break;
         }

@@ -347,9 +347,9 @@ def paint_pass(
     extra: Mapping[str, Any] | None = None,
 ) -> None:
     """Shade every layer into the paint atlas (``extra``: more uniforms); with ``over``
-    (nothing transmits, list order) draw each layer premultiplied straight onto the
-    composite ``fbo`` instead, back to front, under "over" blending: that is the whole
-    compositing of such documents."""
+    (nothing transmits, list order) draw each layer premultiplied straight onto ``fbo``,
+    the presented background (rows flipped as ``present`` flips them), back to front, under
+    "over" blending: that is the whole compositing of such documents."""
     from server.scene.lights import OVERHEAD, light_vectors
 
     toward, _ = light_vectors(

@@ -311,11 +311,14 @@ class Relighter:
             "u_surface_normal": normal,
             "u_surface_specular": specular,
         }
+        out = frame.target(width, height)
+        self._last.extend([*out[0], out[1]])
+        self._atlases["presented"] = out
+        rect = (0, 0, width, height)
         if self.over:
-            composite = frame.target(width, height)
-            self._last.extend([*composite[0], composite[1]])
-            rect = (0, 0, width, height)
-            frame.draw("copy", composite[1], rect, {}, {"u_source": self.background})
+            # the background is presented, then each layer painted over it, rows flipped
+            # as the present pass flips them (no composite target, no present of it)
+            frame.draw("present", out[1], rect, {}, {"u_source": self.background})
             with frame.blend_over():
                 paint_pass(
                     frame,
@@ -324,42 +327,30 @@ class Relighter:
                     lamps,
                     shading,
                     self.env,
-                    composite[1],
+                    out[1],
                     width,
                     height,
                     over=True,
                     extra=reduced,
                 )
-            final = composite[0][0]
-        else:
-            paint = self._target(full, attachments=3)
-            self._atlases["paint"] = paint
-            paint_pass(
-                frame,
-                self.document,
-                full.layers,
-                lamps,
-                shading,
-                self.env,
-                paint[1],
-                width,
-                height,
-            )
-            composed = {
-                "u_prepared": atlases["prepared"],
-                "u_heights": atlases["heights"],
-                "u_paint_color": paint[0][0],
-                "u_paint_reflect": paint[0][1],
-                "u_paint_refract": paint[0][2],
-            }
-            final, made = compose_pass(
-                frame, self.document, full.layers, self.background, composed, width, height
-            )
-            self._last.extend(made)
-        out = frame.target(width, height)
-        self._last.extend([*out[0], out[1]])
-        frame.draw("present", out[1], (0, 0, width, height), {}, {"u_source": final})
-        self._atlases["presented"] = out
+            return
+        paint = self._target(full, attachments=3)
+        self._atlases["paint"] = paint
+        paint_pass(
+            frame, self.document, full.layers, lamps, shading, self.env, paint[1], width, height
+        )
+        composed = {
+            "u_prepared": atlases["prepared"],
+            "u_heights": atlases["heights"],
+            "u_paint_color": paint[0][0],
+            "u_paint_reflect": paint[0][1],
+            "u_paint_refract": paint[0][2],
+        }
+        final, made = compose_pass(
+            frame, self.document, full.layers, self.background, composed, width, height
+        )
+        self._last.extend(made)
+        frame.draw("present", out[1], rect, {}, {"u_source": final})
 
     def read(self) -> np.ndarray:
         """The last frame: straight RGBA floats, row 0 = top."""

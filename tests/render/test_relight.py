@@ -51,11 +51,12 @@ def test_reduced_levels_stay_close_to_the_full_frame(gl_frame: Frame, level: Qua
     """Heights within 2 % of the largest height (relative RMS, away from the rim), coverage
     and domain exactly the full canvas's (they come from the full-resolution prepare), hard
     shadow masks within 5 % of the judged pixels, the image within 3/255 on average."""
-    document, images = dome_document(96, A + B, radius=30.0, soft_shadows=False)
+    over = [PointLight(position=(60.0, 40.0, 50.0))]  # band-scanned at the reduced levels
+    document, images = dome_document(96, A + over + B, radius=30.0, soft_shadows=False)
     full = gl_frame.render(document, images, heights="scan", passes=True)
     reduced = gl_frame.render(document, images, heights="scan", passes=True, quality=level)
     assert full.passes is not None and reduced.passes is not None
-    for light in range(2):
+    for light in range(3):
         exact = full.passes.heights[light, 1]
         approx = reduced.passes.heights[light, 1]
         np.testing.assert_array_equal(approx[..., 2:], exact[..., 2:])

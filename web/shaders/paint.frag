@@ -2,7 +2,8 @@
 // diffuse between the dark and light paintings, Blinn-Phong specular, opacity, Fresnel,
 // the reflected environment and where refraction looks behind. Three outputs per pixel;
 // or (u_over = 1, documents where nothing transmits, list order) the layer premultiplied,
-// coverage * (FI, 1), drawn with "over" blending straight onto the composite.
+// coverage * (FI, 1), drawn with "over" blending straight onto the presented background
+// (so in the present pass's flipped rows).
 // What no light changes comes from the surface atlas (surface.frag, once per document).
 #include "lib/mips.glsl"
 #include "lib/shading.glsl"
@@ -71,6 +72,10 @@ layout(location = 2) out vec4 o_refract;   // (T(p), blur LOD, coverage)
 
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
+    if (u_over == 1) {
+        // drawn over the presented background: framebuffer row r shows scene row H-1-r
+        p.y = float(u_canvas.y) - p.y;
+    }
     ivec2 texel = ivec2(p);
     ivec2 column = ivec2(u_layer * u_canvas.x, 0);
     vec4 lightCoverage = texelFetch(u_surface_light, column + texel, 0);

@@ -315,6 +315,30 @@ class Frame:
             atlas[y : y + rows, x : x + cols, 3] = 1.0
         return self.upload(atlas), len(pyramid)
 
+    def baseline_s(self, width: int, height: int, chain: int = 16, runs: int = 3) -> float:
+        """The baseline pass B of DESIGN.md §9 at ``width × height``: one full-canvas texel
+        copy, timed as a dependent ping-pong chain of ``chain`` copies ending in a finish
+        (llvmpipe batches repeated draws into one target), best of ``runs``, per copy (s)."""
+        pair = [self.target(width, height) for _ in range(2)]
+        rect = (0, 0, width, height)
+
+        def run() -> None:
+            for k in range(chain):
+                source, target = pair[k % 2][0][0], pair[1 - k % 2][1]
+                self.draw("copy", target, rect, {}, {"u_source": source})
+            self.finish()
+
+        try:
+            run()  # warm up
+            times = []
+            for _ in range(runs):
+                start = time.perf_counter()
+                run()
+                times.append(time.perf_counter() - start)
+            return min(times) / chain
+        finally:
+            self.release(*(part for textures, fbo in pair for part in (*textures, fbo)))
+
     def render(
         self,
         document: Document,

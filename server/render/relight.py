@@ -14,6 +14,7 @@ values never cross a layer's rim, and coverage comes from the full canvas).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -403,3 +404,32 @@ class Relighter:
         timings = self.relight(lights, full_passes=passes)
         rgba = self.read()
         return FrameResult(rgba=rgba, passes=self.passes() if passes else None, timings_s=timings)
+
+
+def calibrate(
+    frame: Frame,
+    document: Document,
+    images: Mapping[str, np.ndarray],
+    levels: Sequence[Quality],
+    lights: Sequence[Light] | None = None,
+    *,
+    frames: int = 3,
+) -> tuple[float, dict[str, float]]:
+    """Measure on ``frame``'s device what each quality level costs for ``document``: the
+    baseline pass B (s) and each level's relight frame time in units of B (the median of
+    ``frames`` frames after one warm-up), for :func:`server.render.quality.choose`."""
+    if frames < 1:
+        raise ValueError(f"frames: expected at least 1, got {frames}")
+    width, height = document.canvas.width, document.canvas.height
+    baseline = frame.baseline_s(width, height)
+    costs = {}
+    for level in levels:
+        with Relighter(frame, document, images, heights="scan", quality=level) as relighter:
+            relighter.relight(lights)
+            times = []
+            for _ in range(frames):
+                start = time.perf_counter()
+                relighter.relight(lights)
+                times.append(time.perf_counter() - start)
+        costs[level.name] = float(np.median(times)) / baseline
+    return baseline, costs

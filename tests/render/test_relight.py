@@ -14,7 +14,7 @@ import pytest
 
 from server.render.frame import Frame
 from server.render.quality import FULL, LEVELS, Quality, choose
-from server.render.relight import Relighter
+from server.render.relight import Relighter, calibrate
 from server.scene.model import DirectionalLight, Light, PointLight
 from tests.scene.scenes import dome_document, shrink
 
@@ -105,6 +105,19 @@ def test_the_upsample_does_not_leak_across_the_rim(gl_frame: Frame) -> None:
     difference = (approx - exact)[rim]
     assert float(difference.min()) >= -0.5
     assert float(difference.max()) <= 4.0
+
+
+def test_calibrate_measures_every_level_in_baseline_units(gl_frame: Frame) -> None:
+    """The chooser's inputs come from the device itself: B, and each level's frame time in
+    units of B; the full level costs more than the quarter one, and choose() follows."""
+    document, images = dome_document(96, A, radius=30.0, soft_shadows=False)
+    levels = [FULL, LEVELS[-1]]
+    baseline, costs = calibrate(gl_frame, document, images, levels, frames=1)
+    assert baseline > 0.0
+    assert set(costs) == {"full", "quarter"}
+    assert costs["full"] > costs["quarter"] > 1.0
+    assert choose(1e3, baseline, costs) is FULL
+    assert choose(costs["quarter"] * baseline, baseline, costs).name == "quarter"
 
 
 def test_choose_takes_the_best_level_that_fits() -> None:

@@ -2,10 +2,13 @@
 // Replays a plan recorded by server/render/record.py under WebGL2 and times each segment.
 //
 // The plan holds the assembled `webgl2` programs, float32 RGBA uploads (files beside it) and,
-// per segment, the ops that the Python GL path ran: targets, uploads, draws, clears, MAX
-// blending, colour masks, finishes, releases and reads. Everything is fetched and compiled
-// before the first segment; a segment's time runs from its first op to a 1-pixel readPixels
-// after its last (readPixels waits for the GPU; WebGL's finish() need not).
+// per segment, the ops that the Python GL path ran: targets, uploads, draws, clears,
+// blending, colour masks, finishes, releases and reads (gl.js: context, programs, uniforms).
+// Everything is fetched and compiled before the first segment; a segment's time runs from
+// its first op to a 1-pixel readPixels after its last (readPixels must wait for the GPU's
+// result; the page does not rely on what WebGL's finish() does in a browser).
+
+import { compilePrograms, createContext, replayError, setUniform } from './gl.js';
 
 const FORMAT = 'mock3d-plan';
 const VERSION = 1;
@@ -13,8 +16,7 @@ const ALL = [true, true, true, true];
 
 /**
  * @typedef {{size: number[], origin: string}} TextureSpec
- * @typedef {{type: string, array: number | null}} UniformSpec
- * @typedef {{vertex: string, fragment: string, uniforms: Object<string, UniformSpec>}} ProgramSpec
+ * @typedef {import('./gl.js').ProgramSpec} ProgramSpec
  * @typedef {{op: string, [key: string]: any}} Op
  * @typedef {{name: string, ops: Op[]}} Segment
  * @typedef {{format: string, version: number, max_texture: number, pool_bytes: number,
@@ -24,15 +26,6 @@ const ALL = [true, true, true, true];
  *   bytes: number, mask: boolean[]}} Target
  * @typedef {{target: Target, ids: number[], outstanding: Set<number>}} Lease
  */
-
-/**
- * An Error with the fields the driver (bench/browser.py) reports.
- * @param {string} message
- * @param {Object<string, string>} [fields] program, stage and log for compile errors
- */
-export function replayError(message, fields = {}) {
-  return Object.assign(new Error(message), fields);
-}
 
 /**
  * Fetch a plan and every upload file it names (same origin, relative to the plan).
@@ -61,114 +54,6 @@ export async function fetchPlan(url) {
     data.set(name, new Float32Array(await file.arrayBuffer()));
   }));
   return { plan, data };
-}
-
-/**
- * A WebGL2 context able to draw into float32 targets; throws without EXT_color_buffer_float.
- * @param {HTMLCanvasElement} canvas
- * @param {boolean} blends whether the plan blends into float32 targets (EXT_float_blend)
- */
-export function createContext(canvas, blends) {
-  const gl = canvas.getContext('webgl2', { antialias: false, depth: false, stencil: false });
-  if (!gl) throw replayError('WebGL2 is not available in this browser');
-  if (!gl.getExtension('EXT_color_buffer_float')) {
-    throw replayError('EXT_color_buffer_float is missing: float32 render targets ' +
-      '(web/shaders/README.md) cannot be drawn into');
-  }
-  if (blends && !gl.getExtension('EXT_float_blend')) {
-    throw replayError('EXT_float_blend is missing: the plan blends into float32 targets');
-  }
-  const info = gl.getExtension('WEBGL_debug_renderer_info');
-  return {
-    gl,
-    renderer: String(gl.getParameter(gl.RENDERER)),
-    unmaskedRenderer: info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : '',
-    maxTexture: Number(gl.getParameter(gl.MAX_TEXTURE_SIZE)),
-  };
-}
-
-/**
- * @param {WebGL2RenderingContext} gl
- * @param {number} type
- * @param {string} source
- * @param {string} program
- * @param {string} stage
- */
-function compileShader(gl, type, source, program, stage) {
-  const shader = /** @type {WebGLShader} */ (gl.createShader(type));
-  gl.shaderSource(shader, source);
-  gl.compileShader(shader);
-  if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) {
-    const log = gl.getShaderInfoLog(shader) || '(no log)';
-    throw replayError(`program '${program}': ${stage} shader (webgl2) failed to compile\n${log}`,
-      { program, stage, log });
-  }
-  return shader;
-}
-
-/**
- * Compile and link every program of the plan; throws naming the program and stage.
- * @param {WebGL2RenderingContext} gl
- * @param {Object<string, ProgramSpec>} specs
- */
-export function compilePrograms(gl, specs) {
-  const programs = new Map();
-  for (const [name, spec] of Object.entries(specs)) {
-    const program = /** @type {WebGLProgram} */ (gl.createProgram());
-    gl.attachShader(program, compileShader(gl, gl.VERTEX_SHADER, spec.vertex, name, 'vertex'));
-    gl.attachShader(program, compileShader(gl, gl.FRAGMENT_SHADER, spec.fragment, name, 'fragment'));
-    gl.linkProgram(program);
-    if (!gl.getProgramParameter(program, gl.LINK_STATUS)) {
-      const log = gl.getProgramInfoLog(program) || '(no log)';
-      throw replayError(`program '${name}': link failed (webgl2)\n${log}`,
-        { program: name, stage: 'link', log });
-    }
-    // compilers trim arrays to the elements used: set_uniforms sends only those, so do we
-    const sizes = new Map();
-    for (let i = 0; i < gl.getProgramParameter(program, gl.ACTIVE_UNIFORMS); i += 1) {
-      const active = /** @type {WebGLActiveInfo} */ (gl.getActiveUniform(program, i));
-      sizes.set(active.name.replace(/\[0\]$/, ''), active.size);
-    }
-    programs.set(name, { name, program, uniforms: spec.uniforms, sizes, locations: new Map() });
-  }
-  return programs;
-}
-
-const COMPONENTS = {
-  float: 1, int: 1, bool: 1, sampler2D: 1, vec2: 2, vec3: 3, vec4: 4,
-  ivec2: 2, ivec3: 3, ivec4: 4, mat2: 4, mat3: 9, mat4: 16,
-};
-
-/**
- * Set one uniform by its registry type (arrays `u_x[N]` take N values at once).
- * @param {WebGL2RenderingContext} gl
- * @param {WebGLUniformLocation} location
- * @param {UniformSpec} spec
- * @param {number} active the elements the compiler kept (1 for a plain uniform)
- * @param {any} value
- * @param {string} where
- */
-function setUniform(gl, location, spec, active, value, where) {
-  const all = [value].flat(Infinity).map(Number);
-  const size = COMPONENTS[/** @type {keyof COMPONENTS} */ (spec.type)];
-  if (!size) throw replayError(`${where}: unknown uniform type ${spec.type}`);
-  if (all.length === 0 || all.length % size || all.length > size * (spec.array || 1)) {
-    throw replayError(`${where}: ${all.length} values do not fit ${spec.type}` +
-      (spec.array ? `[${spec.array}]` : ''));
-  }
-  const flat = all.slice(0, size * active);
-  const t = spec.type;
-  if (t === 'float') gl.uniform1fv(location, flat);
-  else if (t === 'vec2') gl.uniform2fv(location, flat);
-  else if (t === 'vec3') gl.uniform3fv(location, flat);
-  else if (t === 'vec4') gl.uniform4fv(location, flat);
-  else if (t === 'int' || t === 'bool' || t === 'sampler2D') gl.uniform1iv(location, flat);
-  else if (t === 'ivec2') gl.uniform2iv(location, flat);
-  else if (t === 'ivec3') gl.uniform3iv(location, flat);
-  else if (t === 'ivec4') gl.uniform4iv(location, flat);
-  else if (t === 'mat2') gl.uniformMatrix2fv(location, false, flat);
-  else if (t === 'mat3') gl.uniformMatrix3fv(location, false, flat);
-  else gl.uniformMatrix4fv(location, false, flat);
 }
 
 /**

@@ -69,12 +69,16 @@ class RecordingError(RuntimeError):
 
 
 class Handle:
-    """Stands in for a texture or framebuffer in a recording: its size and plan id."""
+    """Stands in for a texture or framebuffer in a recording: its plan id and what the
+    passes read of moderngl's objects (``size``; a framebuffer's ``color_attachments``)."""
 
-    def __init__(self, ident: int, kind: str, size: tuple[int, int]) -> None:
+    def __init__(
+        self, ident: int, kind: str, size: tuple[int, int], attachments: tuple[Handle, ...] = ()
+    ) -> None:
         self.id = ident
         self.kind = kind  # "texture" or "framebuffer"
         self.size = size
+        self.color_attachments = attachments
         self.alive = True
 
     def __repr__(self) -> str:
@@ -83,17 +87,13 @@ class Handle:
 
 @dataclass(frozen=True)
 class ReadSpec:
-    """One read op: what the replay returns for it (``flip``: read_presented's row flip)."""
+    """One read op; ``keep``: the replay returns its pixels (a mid-frame read's are known)."""
 
     id: int
     segment: int
     kind: str
     size: tuple[int, int]
     keep: bool
-
-    @property
-    def flip(self) -> bool:
-        return self.kind == "presented"
 
 
 def _plain(value: Any, where: str) -> Any:
@@ -136,7 +136,7 @@ class RecordingFrame(Frame):
         self._handles: dict[int, Handle] = {}
         self._leases: dict[int, _Lease] = {}  # the target of each target part
         self._arrays: dict[int, np.ndarray] = {}
-        self._used: set[str] = set()
+        self._programs: dict[str, dict[str, Any]] = {}  # each program drawn, as in the plan
         self._mirror = _Mirror(live) if live is not None else None
 
     def __getattr__(self, name: str) -> NoReturn:
@@ -164,8 +164,8 @@ class RecordingFrame(Frame):
         self._segments[self._segment()][1].append(op)
         self._flat.append(op)
 
-    def _new(self, kind: str, size: tuple[int, int]) -> Handle:
-        handle = Handle(len(self._handles) + 1, kind, (int(size[0]), int(size[1])))
+    def _new(self, kind: str, size: tuple[int, int], parts: tuple[Handle, ...] = ()) -> Handle:
+        handle = Handle(len(self._handles) + 1, kind, (int(size[0]), int(size[1])), parts)
         self._handles[handle.id] = handle
         return handle
 
@@ -179,7 +179,7 @@ class RecordingFrame(Frame):
     def target(self, width: int, height: int, attachments: int = 1) -> tuple[list[Any], Any]:
         """Handles of a float32 RGBA target, cleared to 0 (the replay pools them by size)."""
         textures = [self._new("texture", (width, height)) for _ in range(attachments)]
-        fbo = self._new("framebuffer", (width, height))
+        fbo = self._new("framebuffer", (width, height), tuple(textures))
         lease = _Lease([fbo.id, *(t.id for t in textures)])
         for ident in lease.parts:
             self._leases[ident] = lease
@@ -191,7 +191,8 @@ class RecordingFrame(Frame):
         """A handle of a float32 RGBA texture of ``array`` (rows, cols, 4), kept for the plan."""
         rows, cols = array.shape[:2]
         handle = self._new("texture", (cols, rows))
-        self._arrays[handle.id] = np.ascontiguousarray(array, dtype="<f4").reshape(rows, cols, 4)
+        # a copy, as Frame.upload's is: the caller may change the array afterwards
+        self._arrays[handle.id] = np.array(array, dtype="<f4", order="C").reshape(rows, cols, 4)
         self._op({"op": "upload", "texture": handle.id, "size": [cols, rows]})
         return handle
 
@@ -212,7 +213,9 @@ class RecordingFrame(Frame):
             if key in table and table[key].type != "sampler2D"
         }
         samplers = [[key, self._id(texture, "texture")] for key, texture in textures.items()]
-        self._used.add(name)
+        if name not in self._programs:
+            # assembled at first use, so that the plan has the programs the draws were made for
+            self._programs[name] = _program(name)
         self._op(
             {
                 "op": "draw",
@@ -320,17 +323,6 @@ class RecordingFrame(Frame):
 
     def plan(self, data: Mapping[int, str]) -> dict[str, Any]:
         """The plan as a JSON object; ``data`` names the file of each upload's texture id."""
-        programs = {}
-        for name in sorted(self._used):
-            sources = {stage: program_source(name, stage, "webgl2") for stage in _STAGES}
-            programs[name] = {
-                **{stage: sources[stage].text for stage in _STAGES},
-                "files": {stage: sources[stage].table for stage in _STAGES},
-                "uniforms": {
-                    u: {"type": s.type, "array": s.array}
-                    for u, s in registry().program(name).uniforms.items()
-                },
-            }
         textures, framebuffers = {}, {}
         for op in self._flat:
             if op["op"] == "target":
@@ -348,7 +340,7 @@ class RecordingFrame(Frame):
             "version": PLAN_VERSION,
             "max_texture": self.max_texture,
             "pool_bytes": POOL_BYTES,
-            "programs": programs,
+            "programs": dict(sorted(self._programs.items())),
             "textures": textures,
             "framebuffers": framebuffers,
             "segments": segments,
@@ -372,6 +364,17 @@ class RecordingFrame(Frame):
 
 
 _STAGES: tuple[Any, ...] = ("vertex", "fragment")
+
+
+def _program(name: str) -> dict[str, Any]:
+    """A program of the plan: both stages assembled for webgl2, and its registry uniforms."""
+    sources = {stage: program_source(name, stage, "webgl2") for stage in _STAGES}
+    table = registry().program(name).uniforms
+    return {
+        **{stage: sources[stage].text for stage in _STAGES},
+        "files": {stage: sources[stage].table for stage in _STAGES},
+        "uniforms": {u: {"type": s.type, "array": s.array} for u, s in table.items()},
+    }
 
 
 class _Lease:

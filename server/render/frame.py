@@ -60,6 +60,8 @@ PROGRAMS = (
     "compose_opaque",
     "surface",
     "paint_one_light",
+    "ao_envelope",
+    "ao_multiscale",
 )
 
 

@@ -246,13 +246,51 @@ def ao_pass(
         "u_samples": samples,
         "u_strength": settings.ao_strength,
     }
-    for index, inputs in enumerate(layers):
+    receivers = [
+        index
+        for index, inputs in enumerate(layers)
+        if settings.ao != "off" and inputs.layer.material.receives_ao
+    ]
+    for index in range(len(layers)):
+        if index not in receivers:
+            frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), (index * width, 0, width, height))
+    if settings.ao == "multiscale" and receivers:
+        _multiscale_ao(frame, common, receivers, heights, fbo, width, height)
+        return
+    for index in receivers:
         rect = (index * width, 0, width, height)
-        if settings.ao == "off" or not inputs.layer.material.receives_ao:
-            frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
-            continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
         frame.draw("ao", fbo, rect, uniforms, {"u_heights": heights, "u_prepared": prepared})
+
+
+def _multiscale_ao(
+    frame: Frame,
+    common: Mapping[str, Any],
+    receivers: Sequence[int],
+    heights: moderngl.Texture,
+    fbo: moderngl.Framebuffer,
+    width: int,
+    height: int,
+) -> None:
+    """Multi-scale AO (scene/ao.py: multiscale_ao): the casting layers' upper envelope,
+    its mip atlas, then one pass per receiving layer."""
+    textures, envelope_fbo = frame.target(width, height)
+    frame.draw("ao_envelope", envelope_fbo, (0, 0, width, height), common, {"u_heights": heights})
+    frame.release(envelope_fbo)
+    atlas, levels = frame.mip_atlas(textures[0])
+    try:
+        for index in receivers:
+            rect = (index * width, 0, width, height)
+            uniforms = {
+                **common,
+                "u_origin": rect[:2],
+                "u_receiver": index,
+                "u_envelope_levels": levels,
+            }
+            samplers = {"u_heights": heights, "u_envelope": atlas}
+            frame.draw("ao_multiscale", fbo, rect, uniforms, samplers)
+    finally:
+        frame.release(atlas, *textures)
 
 
 def _material_uniforms(document: Document, inputs: LayerInputs) -> dict[str, Any]:

@@ -17,6 +17,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Literal
+
+from server.scene.model import Document
 
 
 @dataclass(frozen=True)
@@ -30,12 +33,16 @@ class Quality:
     ao_directions, ao_samples : int or None
         Caps on the horizon AO's directions and samples per direction (None: the
         document's own settings).
+    ao : "multiscale" or None
+        Replaces the document's horizon AO (server/scene/ao.py: multiscale_ao, O(1) per
+        pixel whatever the radius); None keeps the document's AO.
     """
 
     scale: float = 1.0
     oversample: float | None = None
     ao_directions: int | None = None
     ao_samples: int | None = None
+    ao: Literal["multiscale"] | None = None
     name: str = "full"
 
     def __post_init__(self) -> None:
@@ -52,14 +59,26 @@ class Quality:
             if value is not None and value < 1:
                 raise ValueError(f"{field}: expected at least 1, got {value}")
 
+    def apply(self, document: Document) -> Document:
+        """``document`` with this level's AO settings (itself when they change nothing)."""
+        settings = document.render
+        update: dict[str, object] = {}
+        if self.ao is not None and settings.ao == "horizon":
+            update["ao"] = self.ao
+        if self.ao_directions is not None and self.ao_directions < settings.ao_directions:
+            update["ao_directions"] = self.ao_directions
+        if not update:
+            return document
+        return document.model_copy(update={"render": settings.model_copy(update=update)})
+
 
 FULL = Quality()
 #: best first; ``choose`` walks down this list
 LEVELS: tuple[Quality, ...] = (
     FULL,
     Quality(scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, name="half"),
-    Quality(scale=0.5, oversample=1.0, ao_directions=4, ao_samples=4, name="half-fast-ao"),
-    Quality(scale=0.25, oversample=1.0, ao_directions=4, ao_samples=4, name="quarter"),
+    Quality(scale=0.5, oversample=1.0, ao="multiscale", name="half-multiscale-ao"),
+    Quality(scale=0.25, oversample=1.0, ao="multiscale", name="quarter"),
 )
 
 

@@ -136,21 +136,18 @@ class Relighter:
         # onto the composite with "over" blending (no paint atlas, no compositing steps)
         self.over = not transmits(full.layers) and layer_order(document, full.layers) == "list"
         self.small = self.full
+        geometry_doc = self.quality.apply(document)
         if self.quality.scale < 1.0:
             width, height = self.full.width, self.full.height
             size = (
                 max(1, round(width * self.quality.scale)),
                 max(1, round(height * self.quality.scale)),
             )
-            small_doc, _ = resized(document, images, None, size)
-            if self.quality.ao_directions is not None:
-                settings = small_doc.render
-                directions = min(settings.ao_directions, self.quality.ao_directions)
-                small_doc = small_doc.model_copy(
-                    update={"render": settings.model_copy(update={"ao_directions": directions})}
-                )
+            small_doc, _ = resized(geometry_doc, images, None, size)
             self.small = _Canvas(frame, small_doc, images, self._setup)
             self.small.prepare(frame, self.uploads)
+        elif geometry_doc is not document:
+            self.full.document = geometry_doc  # paint keeps the document's own settings
         self.k = self.small.width / self.full.width
         pyramid = environment_pyramid(document, images)
         env, levels = frame.mip_atlas_of(pyramid)

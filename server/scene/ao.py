@@ -4,6 +4,10 @@ Horizon AO looks, from a layer's front surface, along ``K`` directions up to ``R
 over the solids of every layer (heights of the primary light). In each direction the
 occlusion is measured in sines of elevation above the surface's own tangent (so a
 convex dome is not darkened by its own curvature), and ``AO = 1 − strength · mean``.
+
+Multi-scale AO (the real-time levels' cheap estimate, ``server/render/quality.py``)
+compares the front surface with box averages of the scene's upper envelope at radii
+2, 4, … ≤ R_ao: O(1) work per pixel whatever the radius, no direction search.
 """
 
 from __future__ import annotations
@@ -13,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from server.scene.sampling import bilinear, masked_bilinear
+from server.scene.sampling import bilinear, masked_bilinear, mip_pyramid, sample_lod
 from server.scene.shadows import Blocker
 
 
@@ -164,4 +168,66 @@ def divergence_ao(
             denominator += w * (ox * ox + oy * oy)
     a = numerator / np.maximum(denominator, 1e-12)
     out[support] = np.clip(1.0 + strength * radius_px * np.minimum(a, 0.0), 0.0, 1.0)
+    return out
+
+
+def upper_envelope(solids: Sequence[Blocker | None]) -> tuple[np.ndarray, np.ndarray]:
+    """The highest front surface of the casting layers on the canvas grid, and where any
+    covers the pixel (E = 0 where none does)."""
+    tops = [
+        np.where(s.heights.domain, s.base + s.heights.f0, -np.inf) for s in solids if s is not None
+    ]
+    if not tops:
+        raise ValueError("solids: no casting layer")
+    top = np.max(np.stack(tops), axis=0)
+    weight = np.isfinite(top).astype(np.float64)
+    return np.where(weight > 0.0, top, 0.0), weight
+
+
+def multiscale_ao(
+    own: Blocker,
+    solids: Sequence[Blocker | None],
+    *,
+    radius_px: float,
+    strength: float = 1.0,
+) -> np.ndarray:
+    """Multi-scale AO of one layer against the upper envelope ``E`` of the casting layers.
+
+    The pyramid of ``(E·w, w, x·w, y·w)`` (2×2 boxes, ``mip_pyramid``) gives, at level
+    ``k``, the envelope's mean ``Ē`` over ``2^k`` px and the centroid ``c`` of the pixels it
+    covers there. What a locally planar front surface would show there is
+    ``Z + ∇Z·(c − p)`` (``∇Z`` by central differences over 1 px, one-sided at the layer's
+    edge, as the horizon AO's tangent); the rise above that, ``x = (Ē − Z − ∇Z·(c − p))/2^k``,
+    counts as the sine of its elevation, ``max(x, 0)/√(1 + x²)``, at every level with
+    ``2^k ≤ R_ao`` (at least level 1), and ``AO = 1 − strength · mean over the levels``.
+    So a plane (any tilt) or a dome is not darkened, not even at its rim; a hollow and the
+    ground next to a taller layer are. Outside the receiver's support AO is 1.
+    """
+    if radius_px <= 0.0:
+        raise ValueError(f"radius_px: expected a positive radius, got {radius_px!r}")
+    support = own.heights.support
+    out = np.ones(support.shape)
+    rows, cols = np.nonzero(support)
+    if rows.size == 0 or all(s is None for s in solids):
+        return out  # nothing to shade, or nothing occludes ambient light
+    envelope, weight = upper_envelope(solids)
+    height, width = envelope.shape
+    gx, gy = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    pyramid = mip_pyramid(
+        np.stack([envelope, np.ones_like(gx), gx, gy], axis=-1) * weight[..., None]
+    )
+    x, y = cols + 0.5, rows + 0.5
+    z = own.base[support] + own.heights.f0[support]
+    slope_x = _slope(own, x, y, z, 1.0, 0.0)
+    slope_y = _slope(own, x, y, z, 0.0, 1.0)
+    levels = [k for k in range(1, len(pyramid)) if 2.0**k <= radius_px] or [1]
+    occlusion = np.zeros(x.shape)
+    for k in levels:
+        mean = sample_lod(pyramid, x / width, y / height, float(min(k, len(pyramid) - 1)))
+        seen = mean[..., 1] > 0.0
+        w = np.where(seen, mean[..., 1], 1.0)
+        planar = z + slope_x * (mean[..., 2] / w - x) + slope_y * (mean[..., 3] / w - y)
+        rise = np.where(seen, np.maximum((mean[..., 0] / w - planar) / 2.0**k, 0.0), 0.0)
+        occlusion += rise / np.sqrt(1.0 + rise * rise)
+    out[support] = np.clip(1.0 - strength * occlusion / len(levels), 0.0, 1.0)
     return out

@@ -193,7 +193,7 @@ class RenderSettings(_Model):
 
     shadows: bool = True
     soft_shadows: bool = True
-    ao: Literal["off", "horizon", "divergence"] = "horizon"
+    ao: Literal["off", "horizon", "divergence", "multiscale"] = "horizon"
     ao_directions: Annotated[int, Field(ge=1, le=64)] = 8
     ao_radius: Annotated[float, Field(gt=0.0, le=1.0)] = 0.05
     ao_strength: Annotated[float, Field(ge=0.0, le=10.0)] = 1.0

@@ -13,7 +13,7 @@ from typing import Literal
 
 import numpy as np
 
-from server.scene.ao import divergence_ao, horizon_ao
+from server.scene.ao import divergence_ao, horizon_ao, multiscale_ao
 from server.scene.compose import (
     background_plane,
     composite,
@@ -130,6 +130,12 @@ def ambient_occlusion(
                     radius_px=radius,
                     directions=settings.ao_directions,
                     strength=settings.ao_strength,
+                )
+            )
+        elif settings.ao == "multiscale":
+            out.append(
+                multiscale_ao(
+                    solids[index], occluders, radius_px=radius, strength=settings.ao_strength
                 )
             )
         else:

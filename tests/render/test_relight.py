@@ -121,14 +121,26 @@ def test_calibrate_measures_every_level_in_baseline_units(gl_frame: Frame) -> No
 
 
 def test_choose_takes_the_best_level_that_fits() -> None:
-    costs = {"full": 400.0, "half": 60.0, "half-fast-ao": 30.0, "quarter": 15.0}
+    costs = {"full": 400.0, "half": 60.0, "half-multiscale-ao": 30.0, "quarter": 15.0}
     assert choose(1.0, 0.001, costs) is FULL
-    assert choose(0.050, 0.001, costs).name == "half-fast-ao"
+    assert choose(0.050, 0.001, costs).name == "half-multiscale-ao"
     assert choose(0.016, 0.001, costs).name == "quarter"
     # nothing fits: the cheapest
     assert choose(0.001, 0.001, costs).name == "quarter"
     # levels without a cost are skipped
     assert choose(1.0, 0.001, {"half": 60.0}).name == "half"
+
+
+def test_a_level_replaces_only_horizon_ao_and_caps_directions() -> None:
+    document, _ = dome_document(16, A, radius=5.0, ao_directions=16)
+    level = Quality(ao="multiscale", ao_directions=4)
+    settings = level.apply(document).render
+    assert (settings.ao, settings.ao_directions) == ("multiscale", 4)
+    divergence = document.model_copy(
+        update={"render": document.render.model_copy(update={"ao": "divergence"})}
+    )
+    assert level.apply(divergence).render.ao == "divergence"
+    assert FULL.apply(document) is document
 
 
 def test_quality_and_choose_refuse_bad_values() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from server.scene.ao import divergence_ao, horizon_ao
+from server.scene.ao import divergence_ao, horizon_ao, multiscale_ao
 from server.scene.fields import constant_shape, dome_shape
 from server.scene.geometry import layer_geometry
 from server.scene.heights import layer_heights
@@ -97,3 +97,23 @@ def test_layers_that_cast_no_shadow_occlude_no_ambient_light() -> None:
     document = document.model_copy(update={"layers": [document.layers[0], clear]})
     assert casting.min() < 0.9
     assert render_document(document, images).ao[0].min() == 1.0
+
+
+def test_multiscale_ao_spares_planes_and_domes_and_darkens_next_to_a_dome() -> None:
+    """A box mean of a plane is its centre value and of a dome lies below it: neither is
+    darkened, not even at the dome's rim (the centroid correction); ground next to a dome
+    is, less with distance, and not at all beyond R_ao of it."""
+    ground = _solid(constant_shape(64, 64, (0.0, 0.0), thickness=0.0), 64)
+    assert multiscale_ao(ground, [ground], radius_px=8.0).min() == 1.0
+    dome = _solid(dome_shape(40, 40, 16.0), 64, placement=Placement(x=12.0, y=12.0))
+    assert multiscale_ao(dome, [dome], radius_px=8.0)[dome.heights.domain].min() > 0.99
+    assert np.flatnonzero(dome.heights.domain[32])[-1] == 47  # the rim on row 32
+    around = multiscale_ao(ground, [ground, dome], radius_px=8.0)[32]
+    assert around[49] < 0.97
+    assert np.all(np.diff(around[48:53]) > 0.0)
+    assert around[60] == 1.0
+
+
+def test_multiscale_ao_without_casting_layers_is_one() -> None:
+    ground = _solid(constant_shape(16, 16, (0.0, 0.0), thickness=0.0), 16)
+    assert multiscale_ao(ground, [None], radius_px=4.0).min() == 1.0

@@ -19,26 +19,6 @@ uniform sampler2D u_prepared; // atlas: (field.xy, alpha, base) per layer at (l*
 
 out vec4 o_color;
 
-float ownSlope(vec2 p, float z, vec2 e) {
-    bool inF;
-    bool inB;
-    float bottom;
-    float topF;
-    float topB;
-    solidAt(u_receiver, 0, p + e, inF, bottom, topF);
-    solidAt(u_receiver, 0, p - e, inB, bottom, topB);
-    if (inF && inB) {
-        return 0.5 * (topF - topB);
-    }
-    if (inF) {
-        return topF - z;
-    }
-    if (inB) {
-        return z - topB;
-    }
-    return 0.0;
-}
-
 // Length of the union of the first `count` intervals [lo, hi] above floorValue.
 float unionAbove(float lo[MAX_LAYERS], float hi[MAX_LAYERS], int count, float floorValue) {
     // insertion sort by lo (at most 8 bands; loops bounded by the layer count, which CPU
@@ -80,7 +60,7 @@ float horizonAo(vec2 p, float z) {
         }
         float theta = 2.0 * PI * (float(k) + 0.5) / float(u_directions);
         vec2 e = vec2(cos(theta), sin(theta));
-        float tangent = ownSlope(p, z, e);
+        float tangent = frontSlope(u_receiver, p, z, e);
         float floorValue = tangent / sqrt(1.0 + tangent * tangent);
         float lo[MAX_LAYERS];
         float hi[MAX_LAYERS];

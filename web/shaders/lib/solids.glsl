@@ -31,4 +31,27 @@ void solidAt(int layer, int light, vec2 p, out bool inside, out float bottom, ou
     bottom = base + s.y;
 }
 
+// Slope of a layer's front surface along e at p (its top there is z; server/scene/ao.py:
+// _slope): central differences over 1 px, one-sided where the layer ends on one side, 0 where
+// it ends on both.
+float frontSlope(int layer, vec2 p, float z, vec2 e) {
+    bool inF;
+    bool inB;
+    float bottom;
+    float topF;
+    float topB;
+    solidAt(layer, 0, p + e, inF, bottom, topF);
+    solidAt(layer, 0, p - e, inB, bottom, topB);
+    if (inF && inB) {
+        return 0.5 * (topF - topB);
+    }
+    if (inF) {
+        return topF - z;
+    }
+    if (inB) {
+        return z - topB;
+    }
+    return 0.0;
+}
+
 #endif

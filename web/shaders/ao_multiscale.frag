@@ -1,0 +1,49 @@
+// Multi-scale AO of one layer (server/scene/ao.py: multiscale_ao): at every mip level k of
+// the upper envelope with 2^k <= R_ao (at least level 1), the rise of the envelope's box
+// mean above what a plane tangent to the front surface shows at the centroid c of what the
+// box covers, x = (mean - Z - grad Z . (c - p)) / 2^k, counts as the sine of its elevation,
+// max(x, 0) / sqrt(1 + x^2); AO = 1 - strength * mean over the levels.
+#include "lib/solids.glsl"
+#include "lib/mips.glsl"
+
+uniform vec2 u_origin;
+uniform int u_receiver;
+uniform float u_radius;          // R_ao (px)
+uniform float u_strength;
+uniform sampler2D u_envelope;    // mip atlas of (E, 1, x, y) * w, level 0 = the canvas
+uniform int u_envelope_levels;
+
+out vec4 o_color;
+
+void main() {
+    vec2 p = gl_FragCoord.xy - u_origin;
+    vec4 own = texelFetch(u_heights, heightsGrid(u_receiver, 0).origin + ivec2(p), 0);
+    if (own.z <= 0.0) {
+        o_color = vec4(1.0, 0.0, 0.0, 1.0);
+        return;
+    }
+    float front = layerBase(u_receiver, p) + own.x;
+    vec2 slope = vec2(
+        frontSlope(u_receiver, p, front, vec2(1.0, 0.0)),
+        frontSlope(u_receiver, p, front, vec2(0.0, 1.0))
+    );
+    float occlusion = 0.0;
+    int count = 0;
+    for (int k = 1; k < MAX_MIP_LEVELS; ++k) {
+        float r = exp2(float(k));
+        if (count > 0 && (k >= u_envelope_levels || r > u_radius)) {
+            break;
+        }
+        float level = float(min(k, u_envelope_levels - 1));
+        vec4 mean = sampleLod(u_envelope, u_canvas, u_envelope_levels, p / vec2(u_canvas), level);
+        float rise = 0.0;
+        if (mean.y > 0.0) {
+            float planar = front + dot(slope, mean.zw / mean.y - p);
+            rise = max((mean.x / mean.y - planar) / r, 0.0);
+        }
+        occlusion += rise / sqrt(1.0 + rise * rise);
+        count += 1;
+    }
+    float ao = clamp(1.0 - u_strength * occlusion / float(count), 0.0, 1.0);
+    o_color = vec4(ao, 0.0, 0.0, 1.0);
+}

@@ -1,0 +1,108 @@
+"""The FastAPI application factory: ``create_app(settings)``.
+
+The store and the render service are made in the lifespan and kept on ``app.state``;
+nothing stateful exists at import time. Run it with ``mock3d serve`` or
+``uvicorn server.api.app:create_app --factory`` (settings from ``MOCK3D_*``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from starlette.types import Scope
+
+from server.api.errors import install_handlers
+from server.api.middleware import BodyLimit
+from server.api.rendering import RenderService
+from server.api.routes import (
+    channels,
+    documents,
+    health,
+    layers,
+    lights,
+    pages,
+    renders,
+    transfers,
+)
+from server.api.settings import Settings, get_settings
+from server.storage.store import open_embedded
+
+API_PREFIX = "/api/v1"
+JSON_BODY_BYTES = 1 << 20
+DESCRIPTION = """\
+Mock-3D documents: 2D artwork that relights like 3D (DESIGN.md).
+
+**Access.** Creating a document returns its secret `edit_token` once; send it as
+`Authorization: Bearer <token>` on every write. Documents are `unlisted` (readable by
+id) or `private` (the token is needed to read too). Where the instance sets an API key,
+creating and importing need `X-API-Key`.
+
+**Concurrency.** Every document has an `ETag` (its version). Writes need `If-Match`
+with it: 428 without, 412 when another write came first.
+
+**Errors** are RFC 9457 `application/problem+json`; `errors[].field` names each bad field.
+"""
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The web service for ``settings`` (default: from the environment)."""
+    settings = settings or get_settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = open_embedded(settings.data_dir, orphan_grace_s=settings.orphan_grace_s)
+        store.collect_orphans()
+        renderer = RenderService(
+            settings.render_backend, settings.render_queue, settings.render_cache_bytes
+        )
+        app.state.store, app.state.renderer = store, renderer
+        try:
+            yield
+        finally:
+            renderer.close()
+            store.close()
+
+    app = FastAPI(
+        title="mock3d",
+        version="0.1.0",
+        description=DESCRIPTION,
+        lifespan=lifespan,
+        openapi_url=f"{API_PREFIX}/openapi.json",
+        docs_url=f"{API_PREFIX}/docs",
+        redoc_url=None,
+    )
+    app.state.settings = settings
+    app.state.retry_after_s = settings.retry_after_s
+    install_handlers(app)
+    for module in (documents, transfers, layers, channels, lights, renders, health):
+        app.include_router(module.router, prefix=API_PREFIX)
+    app.include_router(pages.router)
+    app.add_middleware(BodyLimit, limit_for=_limits(settings))
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST", "PUT", "PATCH", "DELETE"],
+            allow_headers=["Authorization", "If-Match", "Content-Type", "X-API-Key"],
+            expose_headers=["ETag", "Location", "Retry-After"],
+        )
+    return app
+
+
+def _limits(settings: Settings) -> Callable[[Scope], int]:
+    # a layer upload carries up to one file per channel kind, an import one bundle
+    uploads = 8 * settings.max_upload_bytes + JSON_BODY_BYTES
+    imports = settings.max_import_bytes + JSON_BODY_BYTES
+
+    def limit_for(scope: Scope) -> int:
+        path: str = scope.get("path", "")
+        if path.endswith("/import"):
+            return imports
+        if "/layers" in path:
+            return uploads
+        return JSON_BODY_BYTES
+
+    return limit_for

@@ -1,0 +1,83 @@
+"""Export (a ``.mock3d`` bundle, a self-contained HTML file) and import (a bundle)."""
+
+from __future__ import annotations
+
+import io
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, File, Response, UploadFile, status
+
+from server.api.deps import ReadableDep, RendererDep, SettingsDep, StoreDep, check_api_key
+from server.api.errors import READ_ERRORS, ApiProblem, body, problems
+from server.api.pages import export_html
+from server.api.routes.documents import issue, optional_owner
+from server.api.routes.renders import render_size
+from server.api.schemas import ImportResult
+from server.api.security import new_document_id
+from server.api.uploads import read_file
+from server.storage.bundle import BundleError, read_bundle, write_bundle
+
+router = APIRouter(prefix="/documents", tags=["transfer"])
+BUNDLE = body("application/zip", "the .mock3d bundle")
+HTML = body("text/html", "one HTML file that makes no network request")
+
+
+def _attachment(name: str, suffix: str) -> dict[str, str]:
+    safe = "".join(c for c in name if c.isalnum() or c in "-_") or "document"
+    return {"Content-Disposition": f'attachment; filename="{safe}{suffix}"'}
+
+
+@router.get(
+    "/{document_id}/export.mock3d", response_class=Response, responses={**BUNDLE, **READ_ERRORS}
+)
+def export_bundle(record: ReadableDep, store: StoreDep) -> Response:
+    """The document as a ``.mock3d`` bundle (import it here or open it with the CLI)."""
+    document = record.document
+    buffer = io.BytesIO()
+    write_bundle(buffer, document, store.images(document))
+    headers = _attachment(document.id, ".mock3d")
+    return Response(buffer.getvalue(), media_type="application/zip", headers=headers)
+
+
+@router.get(
+    "/{document_id}/export.html",
+    response_class=Response,
+    responses={**HTML, **READ_ERRORS, **problems(503)},
+)
+def export_page(
+    record: ReadableDep, store: StoreDep, renderer: RendererDep, settings: SettingsDep
+) -> Response:
+    """The document as one offline HTML file: the server's render and the document data."""
+    document = record.document
+    images = store.images(document)
+    size = render_size(document, None, settings.max_render_px)
+    png = renderer.render_png(
+        (document.id, document.version, size, None), document, images, None, size
+    )
+    page = export_html(document, png, {key: store.image_bytes(key) for key in images})
+    return Response(page, media_type="text/html", headers=_attachment(document.id, ".html"))
+
+
+@router.post(
+    "/import",
+    status_code=status.HTTP_201_CREATED,
+    dependencies=[Depends(check_api_key)],
+    responses=problems(401, 403, 413, 422),
+)
+def import_bundle(
+    file: Annotated[UploadFile, File(description="a .mock3d bundle")],
+    store: StoreDep,
+    settings: SettingsDep,
+    response: Response,
+    token: Annotated[str | None, Depends(optional_owner)],
+) -> ImportResult:
+    """Create a document from a ``.mock3d`` bundle (a new id; a new token unless sent)."""
+    data = read_file(file, "form.file", settings.max_import_bytes)
+    try:
+        document, images = read_bundle(data, max_pixels=settings.max_pixels)
+    except BundleError as error:
+        raise ApiProblem(422, "invalid-bundle", str(error), field="form.file") from error
+    mapping = store.put_images(images)
+    fresh = document.rekeyed(mapping).model_copy(update={"id": new_document_id()})
+    created = issue(store, fresh, "unlisted", token, response)
+    return ImportResult(**created.model_dump())

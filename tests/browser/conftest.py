@@ -53,6 +53,7 @@ def gl_frame() -> Iterator[Frame]:
         ctx = create_context()
     except GLUnavailableError as error:
         _missing("headless OpenGL", str(error))
-    ctx.gc_mode = "auto"
+    # no gc_mode "auto": objects collected after ctx.release() would delete the GL names
+    # they had in whichever context is current by then (tests/render's)
     yield Frame(ctx)
     ctx.release()

@@ -5,7 +5,8 @@ Commands (``mock3d COMMAND --help`` for each)::
     mock3d render DOC.mock3d [--light SPEC]... --out OUT.png [--backend auto|gl|numpy]
     mock3d heights SHAPE.png --light SPEC --out OUT.npz [material and ray options]
     mock3d demo --out DEMO.mock3d [--size 128]
-    mock3d start [--data-dir ./data] [--size 256]
+    mock3d serve [--host 127.0.0.1] [--port 8000] [--data-dir PATH] [--demo-size 256]
+    mock3d start …    (the same as serve)
 
 A light ``SPEC`` is ``point:X,Y,Z`` or ``dir:WX,WY,WZ`` (``directional:`` too), in scene
 units (DESIGN.md §1, §3). Every user error prints exactly one line
@@ -17,7 +18,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
-import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -54,8 +54,6 @@ EXIT_USAGE = 2
 LIGHT_SYNTAX = "expected point:X,Y,Z or dir:WX,WY,WZ"
 LIGHT_HELP = "point:X,Y,Z or dir:WX,WY,WZ (scene px; dir needs WZ > 0)"
 LIGHT_KINDS = {"point": "point", "dir": "directional", "directional": "directional"}
-DEMO_BUNDLE = "demo.mock3d"
-DEMO_RENDER = "demo.png"
 SHAPE_KEY = "shape"
 T = TypeVar("T")
 #: ``heights`` options by the model field they set, so that errors name what was typed.
@@ -312,25 +310,18 @@ def run_demo(args: argparse.Namespace) -> None:
     print(f"wrote {args.out}")
 
 
-def run_start(args: argparse.Namespace) -> None:
-    """``mock3d start``: make sure the data folder holds the demo, and render it."""
-    folder: Path = args.data_dir
+def run_serve(args: argparse.Namespace) -> None:
+    """``mock3d serve``: the web service, with the demo document made on first start."""
+    # imported here: the other commands need no web stack
+    from server.api.serve import serve
+    from server.api.settings import Settings
+
+    overrides = {"data_dir": args.data_dir, "demo_size": args.demo_size}
+    settings = _validated(lambda: Settings(**{k: v for k, v in overrides.items() if v is not None}))
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        serve(settings, args.host, args.port, lambda line: print(f"{PROG}: {line}", flush=True))
     except OSError as exc:
-        raise CliError(f"cannot create {folder}: {_reason(exc)}") from exc
-    bundle, picture = folder / DEMO_BUNDLE, folder / DEMO_RENDER
-    # An existing bundle is user data: it is rendered, never replaced (lexists: a
-    # dangling link counts as existing too).
-    created = not os.path.lexists(bundle)
-    if created:
-        write_demo(bundle, args.size)
-    document, images = load_bundle(bundle)
-    canvas = document.canvas
-    print(f"document {bundle} ({'created' if created else 'existing, kept'})")
-    print(f"rendering {canvas.width}×{canvas.height}…", flush=True)
-    seconds, used = render_png(document, images, picture, None, bundle, "auto")
-    print(_render_line(picture, document, used, seconds))
+        raise CliError(f"cannot serve on {args.host}:{args.port}: {_reason(exc)}") from exc
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -419,30 +410,37 @@ def _add_heights(commands: argparse._SubParsersAction[argparse.ArgumentParser]) 
     parser.set_defaults(handler=run_heights)
 
 
-def _add_demo_and_start(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def _add_demo(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     demo = _command(commands, "demo", "write the demo document")
     demo.add_argument("--out", type=Path, required=True, metavar="DEMO.mock3d", help="bundle")
     demo.add_argument("--size", type=int, default=128, help="canvas side in pixels")
     demo.set_defaults(handler=run_demo)
-    start = _command(
-        commands, "start", "put the demo in the data folder (never replacing it) and render it"
+
+
+def _add_serve(
+    commands: argparse._SubParsersAction[argparse.ArgumentParser], name: str, summary: str
+) -> None:
+    serve = _command(commands, name, summary)
+    serve.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    serve.add_argument("--port", type=int, default=8000, help="TCP port (0: any free port)")
+    serve.add_argument(
+        "--data-dir", type=Path, help="database and images (default: $MOCK3D_DATA_DIR or ./data)"
     )
-    start.add_argument(
-        "--data-dir", type=Path, default=Path("data"), help="folder for demo.mock3d and demo.png"
-    )
-    start.add_argument("--size", type=int, default=256, help="canvas side of a new demo")
-    start.set_defaults(handler=run_start)
+    serve.add_argument("--demo-size", type=int, help="canvas side of the demo made on first start")
+    serve.set_defaults(handler=run_serve)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with its four subcommands."""
+    """The argument parser with its subcommands."""
     parser = argparse.ArgumentParser(
-        prog=PROG, description="Mock-3D documents: render, heights, demo, start."
+        prog=PROG, description="Mock-3D documents: render, heights, demo, serve."
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_render(commands)
     _add_heights(commands)
-    _add_demo_and_start(commands)
+    _add_demo(commands)
+    _add_serve(commands, "serve", "run the web service (the demo document on first start)")
+    _add_serve(commands, "start", "the same as serve (what run.sh starts)")
     return parser
 
 

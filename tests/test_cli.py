@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from server.cli import main
+from server.cli import build_parser, main, run_serve
 from server.scene.fields import dome_shape
 from server.scene.model import Canvas, Document, Layer, PointLight, RenderSettings
 from server.storage.bundle import write_bundle
@@ -160,24 +160,27 @@ def test_demo_then_render_round_trip(tmp_path: Path) -> None:
     assert read_image_file(out).shape == (32, 32, 4)
 
 
-def test_start_keeps_existing_demo_and_renders(
+def test_start_is_serve() -> None:
+    """start parses to the serve command with the same options (what run.sh used to start)."""
+    parser = build_parser()
+    options = ["--port", "0", "--data-dir", "d", "--demo-size", "32"]
+    serve, start = parser.parse_args(["serve", *options]), parser.parse_args(["start", *options])
+    assert start.handler is serve.handler is run_serve
+    assert (start.port, start.data_dir, start.demo_size) == (0, Path("d"), 32)
+
+
+def test_serve_bad_demo_size_is_one_error_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """start creates the folder and demo once; a second start leaves the bundle alone."""
-    folder = tmp_path / "data" / "nested"
-    assert main(["start", "--data-dir", str(folder), "--size", "32"]) == 0
-    bundle, picture = folder / "demo.mock3d", folder / "demo.png"
-    before = (bundle.read_bytes(), bundle.stat().st_mtime_ns)
-    picture.unlink()
-    assert main(["start", "--data-dir", str(folder), "--size", "64"]) == 0
-    assert (bundle.read_bytes(), bundle.stat().st_mtime_ns) == before
-    assert read_image_file(picture).shape == (32, 32, 4)
-    out = capsys.readouterr().out
-    assert str(bundle) in out and str(picture) in out
+    """serve refuses a demo size out of range before binding or writing anything."""
+    folder = tmp_path / "data"
+    assert main(["serve", "--data-dir", str(folder), "--demo-size", "8", "--port", "0"]) == 2
+    assert "demo_size" in _error_line(capsys)
+    assert not folder.exists()
 
 
 def test_module_help_runs_as_a_subprocess() -> None:
-    """`python -m server.cli --help` exits 0 and lists the four commands."""
+    """`python -m server.cli --help` exits 0 and lists the commands."""
     result = subprocess.run(
         [sys.executable, "-m", "server.cli", "--help"],
         capture_output=True,
@@ -186,7 +189,7 @@ def test_module_help_runs_as_a_subprocess() -> None:
         check=False,
     )
     assert result.returncode == 0, result.stderr
-    for command in ("render", "heights", "demo", "start"):
+    for command in ("render", "heights", "demo", "serve", "start"):
         assert command in result.stdout
 
 

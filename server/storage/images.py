@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from server.storage.blobs import blob_key
 from server.storage.codecs import MAX_PIXELS, decode_image, encode_png
 
 MAX_UPLOAD_BYTES = 32 << 20
@@ -32,6 +33,11 @@ class Upload:
 
     array: np.ndarray
     png: bytes
+
+    @property
+    def key(self) -> str:
+        """The blob key the PNG is stored under."""
+        return blob_key(self.png)
 
     @property
     def size(self) -> tuple[int, int]:

@@ -12,7 +12,7 @@ import os
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -85,11 +85,11 @@ class DocumentStore:
         """Whether an edit token with this digest was issued here."""
         return self.metadata.owner_exists(owner)
 
-    def put_upload(self, upload: Upload) -> str:
-        """Store an upload's canonical PNG; return its key."""
-        key = self.blobs.put(upload.png)
-        self._cache.put(key, upload.array)
-        return key
+    def put_uploads(self, uploads: Iterable[Upload]) -> None:
+        """Store uploads' canonical PNGs (each under its :attr:`Upload.key`)."""
+        for upload in uploads:
+            self.blobs.put(upload.png)
+            self._cache.put(upload.key, upload.array)
 
     def put_images(self, images: Mapping[str, np.ndarray]) -> dict[str, str]:
         """Store arrays as canonical PNGs; return the old key → blob key mapping."""

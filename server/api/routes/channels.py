@@ -41,8 +41,9 @@ def upload_channels(
     if not files:
         raise ApiProblem(422, "no-channels", "send at least one channel file", field="form")
     uploads = read_channels(files, settings, _sizes(store, layer))
-    keys = {kind: store.put_upload(upload) for kind, upload in uploads.items()}
-    document = set_channels(record.document, layer_id, keys)
+    keys = {kind: upload.key for kind, upload in uploads.items()}
+    document = set_channels(record.document, layer_id, keys)  # validated before storing
+    store.put_uploads(uploads.values())
     return find_layer(commit(store, record, document, response).document, layer_id)
 
 

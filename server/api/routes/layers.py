@@ -49,9 +49,10 @@ def create_layer(
     if "shape" not in files:
         raise ApiProblem(422, "missing-shape", "a new layer needs a shape map", field="form.shape")
     uploads = read_channels(files, settings, {})
-    keys = {kind: store.put_upload(upload) for kind, upload in uploads.items()}
     new_id = layer_id or new_document_id()
-    document = add_layer(record.document, new_id, name, keys)
+    keys = {kind: upload.key for kind, upload in uploads.items()}
+    document = add_layer(record.document, new_id, name, keys)  # validated before storing
+    store.put_uploads(uploads.values())
     stored = commit(store, record, document, response)
     response.headers["Location"] = f"/api/v1/documents/{stored.document.id}/layers/{new_id}"
     return find_layer(stored.document, new_id)

@@ -39,7 +39,9 @@ def bomb_png(width: int = 30_000, height: int = 30_000) -> bytes:
     header = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)
     # one zlib stream of zeros: a few hundred bytes that inflate to gigabytes
     idat = zlib.compress(b"\x00" * (1 << 20), 9)
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", idat) + chunk(b"IEND", b"")
+    return (
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", idat) + chunk(b"IEND", b"")
+    )
 
 
 def auth(token: str, version: int | None = None) -> dict[str, str]:

@@ -1,33 +1,39 @@
 """Benchmarks of the renderers, with baselines measured in the same run (DESIGN.md §9).
 
-    python bench/run.py [--sizes 256 512] [--backends gl gl-scan numpy-scan numpy]
-                        [--lights inside outside directional] [--scene relight|demo]
-                        [--json OUT.json]
+    python bench/run.py [--json OUT.json] [--sizes 512 1024] [--lights inside outside
+                        directional] [--backends numpy numpy-scan gl gl-scan gl-rt browser
+                        browser-scan browser-rt] [--frames 30] [--reference numpy|gl-walk]
+                        [--scene relight|demo]
 
-    python bench/run.py --backends gl browser   # also headless Chromium (SwiftShader)
+Scenes: ``relight`` is a full relight frame of one non-conservative layer (a twisted ring
+drawn onto flat ground) under one light, shadows and AO on (the figure of the "real time"
+issue); ``demo`` is the demo document. Back ends: ``numpy`` (the exact per-pixel walk, the
+reference) and ``numpy-scan``; on moderngl (llvmpipe here) ``gl`` (the renderer issue's
+per-pixel walk), ``gl-scan`` (scans along rays at full quality) and ``gl-rt`` (one row per
+real-time quality level of server/render/quality.py); ``browser*``: the same GL work
+recorded (server/render/record.py) and replayed in headless Chromium (SwiftShader WebGL2,
+bench/browser.py), timed in the page.
 
-Scenes: ``relight`` is a full relight frame of one non-conservative layer under one light,
-shadows and AO on (the figure of the "real time" issue); ``demo`` is the demo document.
-Per back end, size and light it prints the baseline pass B (one dependent full-canvas
-texel copy of that back end: a ping-pong chain of copy passes ending in a finish on GL, a
-bilinear copy in numpy), the frame time T, ρ = T/B, the passes' times, and ``err``, the
-mean absolute difference in 8-bit units against the numpy reference (``numpy``: the exact
-per-pixel walk) of the same frame. Never a test: the numbers belong to the machine.
-
-``browser`` / ``browser-scan`` record the frames of the ``gl`` / ``gl-scan`` rows (a warm-up
-and a timed render) and the baseline chain in one plan (server/render/record.py) and replay
-it in headless Chromium (bench/browser.py), timed in the page; ``err`` is that of the image
-the page read back.
+Per row: the baseline pass B of that back end (one dependent full-canvas texel copy: a
+ping-pong chain of copies ending in a finish on GL and in the page, a bilinear copy in
+numpy), the frame time T (GL and browser: a document set up once, then the median of
+``--frames`` relight frames with the light moving every frame, one frame for the walk, three
+for full-quality scans; numpy: one render), ρ = T/B, the last frame's passes and ``err``, the
+mean absolute 8-bit difference of the frame at the document's light against the reference.
+Never a test: the numbers belong to the machine.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import statistics
 import tempfile
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +41,9 @@ import numpy as np
 
 from server.render.context import create_context, renderer_string
 from server.render.frame import Frame
+from server.render.quality import FULL, LEVELS, Quality
 from server.render.record import RecordingFrame
+from server.render.relight import Relighter
 from server.scene.compose import unpremultiply
 from server.scene.demo import build_demo
 from server.scene.fields import constant_shape, ring_shape
@@ -51,8 +59,17 @@ from server.scene.render import render_document
 from server.scene.sampling import bilinear
 
 CHAIN = 16
-BROWSER_METHODS = {"browser": "walk", "browser-scan": "scan"}
-BACKENDS = ["gl", "gl-scan", "numpy-scan", "numpy", *BROWSER_METHODS]
+BACKENDS = [
+    "numpy",
+    "numpy-scan",
+    "gl",
+    "gl-scan",
+    "gl-rt",
+    "browser",
+    "browser-scan",
+    "browser-rt",
+]
+Case = tuple[Document, dict[str, np.ndarray], int, str]
 
 
 def relight_scene(size: int, light: str) -> tuple[Document, dict[str, np.ndarray]]:
@@ -97,24 +114,6 @@ def numpy_baseline_s(size: int) -> float:
     return _best_of(3, chain) / CHAIN
 
 
-def gl_baseline_s(frame: Frame, size: int) -> float:
-    """One full-screen texel-copy pass: a ping-pong chain of copies ending in a finish."""
-    textures_a, fbo_a = frame.target(size, size)
-    textures_b, fbo_b = frame.target(size, size)
-
-    def chain() -> None:
-        source, target = textures_a[0], fbo_b
-        for k in range(CHAIN):
-            frame.draw("copy", target, (0, 0, size, size), {}, {"u_source": source})
-            source, target = (textures_b[0], fbo_a) if k % 2 == 0 else (textures_a[0], fbo_b)
-        frame.finish()
-
-    chain()  # warm up
-    seconds = _best_of(3, chain) / CHAIN
-    frame.release(fbo_a, fbo_b, *textures_a, *textures_b)
-    return seconds
-
-
 def _error(rgba: np.ndarray, reference: np.ndarray) -> float:
     ours = np.rint(np.clip(rgba, 0.0, 1.0) * 255.0)
     theirs = np.rint(np.clip(reference, 0.0, 1.0) * 255.0)
@@ -129,8 +128,11 @@ def _row(
     t: float,
     passes: dict[str, float],
     err: float | None,
+    image: np.ndarray | None = None,
 ) -> dict[str, Any]:
+    """One table row (``image``: the frame, for a later err; not printed or saved)."""
     return {
+        "image": image,
         "backend": backend,
         "size": size,
         "light": light,
@@ -151,40 +153,111 @@ def _laps(finishes_ms: list[float], names: list[str]) -> dict[str, float]:
     return {name: (edges[k + 1] - edges[k]) / 1000 for k, name in enumerate(names)}
 
 
+@dataclass(frozen=True)
+class Config:
+    """One row's renderer: heights method, quality level, timed frames."""
+
+    label: str
+    method: str
+    quality: Quality
+    frames: int
+
+
+def configs(kind: str, frames: int) -> list[Config]:
+    """The rows of a GL or browser back end: ``walk`` (the renderer issue's per-pixel walk,
+    one frame: it takes seconds), ``scan`` (the default fast path at full quality) or ``rt``
+    (each real-time quality level, ``frames`` frames)."""
+    if kind.endswith("rt"):
+        return [Config(level.name, "scan", level, frames) for level in LEVELS if level.scale < 1]
+    if kind.endswith("scan"):
+        return [Config("scan", "scan", FULL, max(1, min(frames, 3)))]
+    return [Config("walk", "walk", FULL, 1)]
+
+
+def moved(lights: list[Light], step: int) -> list[Light]:
+    """The lights of frame ``step`` of a moving-light run: point lights slide by (0.7, 0.4)
+    px per frame, directional ones turn by 0.5° about the vertical."""
+    out: list[Light] = []
+    for light in lights:
+        if isinstance(light, PointLight):
+            x, y, z = light.position
+            out.append(light.model_copy(update={"position": (x + 0.7 * step, y + 0.4 * step, z)}))
+        else:
+            dx, dy, dz = light.direction
+            angle = math.radians(0.5 * step)
+            c, s = math.cos(angle), math.sin(angle)
+            out.append(
+                light.model_copy(update={"direction": (c * dx - s * dy, s * dx + c * dy, dz)})
+            )
+    return out
+
+
+def gl_rows(
+    frame: Frame, case: Case, kinds: list[str], frames: int, reference: np.ndarray | None
+) -> list[dict[str, Any]]:
+    """Per config: set the document up, one frame at the document's light (its image gives
+    ``err``), then ``frames`` frames with the light moving; T is their median."""
+    document, images, size, light = case
+    b = frame.baseline_s(size, size, chain=CHAIN)
+    renderer = "gl-" + renderer_string(frame.ctx).split(" ")[0]
+    rows = []
+    for config in (c for kind in kinds for c in configs(kind, frames)):
+        quality, method = config.quality, config.method
+        with Relighter(frame, document, images, heights=method, quality=quality) as relighter:
+            relighter.relight()
+            rgba = relighter.read()
+            times, laps = [], {}
+            for step in range(1, config.frames + 1):
+                start = time.perf_counter()
+                laps = relighter.relight(moved(list(document.lights), step))
+                times.append(time.perf_counter() - start)
+        err = None if reference is None else _error(rgba, reference)
+        name = f"{renderer.split('-')[0]}-{config.label}-{renderer.split('-', 1)[1]}"
+        rows.append(_row(name, size, light, b, statistics.median(times), laps, err, rgba))
+    return rows
+
+
 def browser_rows(
     chromium: Any,
     frame: Frame,
-    case: tuple[Document, dict[str, np.ndarray], int, str],
+    case: Case,
     kinds: list[str],
-    reference: np.ndarray,
+    frames: int,
+    reference: np.ndarray | None,
 ) -> list[dict[str, Any]]:
-    """The rows of ``kinds`` (browser, browser-scan) for one ``(document, images, size,
-    light)``: the gl rows' frames (a warm-up and a timed render) and the baseline chain,
-    recorded in one plan (``frame`` answers the frame's mid-frame read) and replayed in
-    ``chromium`` (a bench/browser.py ``Chromium``)."""
+    """The rows of ``gl_rows`` recorded in one plan with the baseline chain (``frame``
+    answers a mid-frame read) and replayed in ``chromium`` (a bench/browser.py
+    ``Chromium``), timed in the page."""
     from browser import record_baseline, renderer_word  # bench/browser.py, beside this file
 
     document, images, size, light = case
     recording = RecordingFrame(live=frame)
     record_baseline(recording, size, chain=CHAIN)
-    laps = {}
-    for kind in kinds:
-        method = BROWSER_METHODS[kind]
-        recording.mark(f"warmup-{method}")
-        recording.render(document, images, heights=method)
-        recording.mark(f"frame-{method}")
-        laps[kind] = list(recording.render(document, images, heights=method).timings_s)
+    chosen = [c for kind in kinds for c in configs(kind, frames)]
+    laps: dict[str, list[str]] = {}
+    for config in chosen:
+        recording.mark(f"setup-{config.label}")
+        quality, method = config.quality, config.method
+        with Relighter(recording, document, images, heights=method, quality=quality) as relighter:
+            recording.mark(f"first-{config.label}")
+            relighter.relight()
+            relighter.read()
+            for step in range(1, config.frames + 1):
+                recording.mark(f"frame-{config.label}")
+                laps[config.label] = list(relighter.relight(moved(list(document.lights), step)))
     with tempfile.TemporaryDirectory(prefix="mock3d-plan-") as temp:
-        result = chromium.replay(recording.write_plan(Path(temp)), timeout_s=600.0)
+        result = chromium.replay(recording.write_plan(Path(temp)), timeout_s=1800.0)
     b = result.times_ms()["baseline"] / 1000 / CHAIN
+    word = renderer_word(result.renderer)
     rows = []
-    for kind in kinds:
-        segment = f"frame-{BROWSER_METHODS[kind]}"
-        timed = [s for s in result.segments if s.name == segment][-1]
-        rgba = unpremultiply(result.image(segment).astype(np.float64))
-        name = f"browser-{BROWSER_METHODS[kind]}-{renderer_word(result.renderer)}"
-        passes = _laps(timed.finishes_ms, laps[kind])
-        rows.append(_row(name, size, light, b, timed.ms / 1000, passes, _error(rgba, reference)))
+    for config in chosen:
+        segment = f"frame-{config.label}"
+        timed = [s for s in result.segments if s.name == segment]
+        rgba = unpremultiply(result.image(f"first-{config.label}").astype(np.float64))
+        passes = _laps(timed[-1].finishes_ms, laps[config.label])
+        t = statistics.median(s.ms for s in timed) / 1000
+        err = None if reference is None else _error(rgba, reference)
+        rows.append(_row(f"browser-{config.label}-{word}", size, light, b, t, passes, err, rgba))
     return rows
 
 
@@ -195,99 +268,114 @@ def bench_case(
     backends: list[str],
     frame: Frame | None,
     chromium: Any = None,
+    *,
+    frames: int = 30,
+    reference_kind: str = "numpy",
 ) -> list[dict[str, Any]]:
-    """The rows of one scene, size and light; the exact reference is rendered once for err."""
+    """The rows of one scene, size and light. ``err`` is against the numpy walk (the exact
+    reference) or, with ``reference_kind="gl-walk"``, against the GL walk (the renderer
+    issue's per-pixel walk, itself within 0.01/255 of numpy on the renderer's tests)."""
     document, images = build_demo(size) if scene == "demo" else relight_scene(size, light)
-    start = time.perf_counter()
-    reference = render_document(document, images)
-    reference_s = time.perf_counter() - start
+    case = (document, images, size, light)
     rows: list[dict[str, Any]] = []
-    b_numpy = numpy_baseline_s(size) if any(b.startswith("numpy") for b in backends) else 1.0
-    if "numpy" in backends:
-        rows.append(_row("numpy-walk", size, light, b_numpy, reference_s, reference.timings_s, 0.0))
+    reference = None
+    if reference_kind == "numpy" or "numpy" in backends:
+        start = time.perf_counter()
+        exact = render_document(document, images)
+        reference = exact.rgba
+        if "numpy" in backends:
+            b = numpy_baseline_s(size)
+            t = time.perf_counter() - start
+            rows.append(_row("numpy-walk", size, light, b, t, exact.timings_s, 0.0, reference))
     if "numpy-scan" in backends:
         start = time.perf_counter()
         scanned = render_document(document, images, method="scan")
         t = time.perf_counter() - start
+        err = None if reference is None else _error(scanned.rgba, reference)
         rows.append(
-            _row(
-                "numpy-scan",
-                size,
-                light,
-                b_numpy,
-                t,
-                scanned.timings_s,
-                _error(scanned.rgba, reference.rgba),
-            )
+            _row("numpy-scan", size, light, numpy_baseline_s(size), t, scanned.timings_s, err)
         )
     gl_kinds = [b for b in backends if b.startswith("gl")]
+    if reference_kind == "gl-walk" and frame is not None:
+        gl_kinds = ["gl", *[k for k in gl_kinds if k != "gl"]]
     if gl_kinds and frame is not None:
-        b = gl_baseline_s(frame, size)
-        for kind in gl_kinds:
-            method = "scan" if kind == "gl-scan" else "walk"
-            frame.render(document, images, heights=method)  # warm up (first use of programs)
-            start = time.perf_counter()
-            result = frame.render(document, images, heights=method)
-            t = time.perf_counter() - start
-            name = f"gl-{method}-" + frame.ctx.info["GL_RENDERER"].split(" ")[0]
-            err = _error(result.rgba, reference.rgba)
-            rows.append(_row(name, size, light, b, t, result.timings_s, err))
-    browser_kinds = [b for b in backends if b in BROWSER_METHODS]
+        gl = gl_rows(frame, case, gl_kinds, frames, reference)
+        if reference is None:
+            reference = gl[0]["image"]
+            for row in gl:
+                row["err"] = _error(row["image"], reference)
+        rows += gl
+    browser_kinds = [b for b in backends if b.startswith("browser")]
     if browser_kinds and frame is not None and chromium is not None:
-        case = (document, images, size, light)
-        rows += browser_rows(chromium, frame, case, browser_kinds, reference.rgba)
+        rows += browser_rows(chromium, frame, case, browser_kinds, frames, reference)
     return rows
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--scene", choices=["relight", "demo"], default="relight")
-    parser.add_argument("--sizes", type=int, nargs="+", default=[256, 512])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[512, 1024])
     parser.add_argument(
         "--lights",
         nargs="+",
         default=["inside", "outside", "directional"],
         choices=["inside", "outside", "directional"],
     )
-    parser.add_argument(
-        "--backends",
-        nargs="+",
-        default=["gl", "gl-scan", "numpy-scan", "numpy"],
-        choices=BACKENDS,
-    )
+    parser.add_argument("--backends", nargs="+", default=BACKENDS, choices=BACKENDS)
+    parser.add_argument("--frames", type=int, default=30, help="moving-light frames per rt row")
+    parser.add_argument("--reference", choices=["numpy", "gl-walk"], default="numpy")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    browsers = any(b in BROWSER_METHODS for b in args.backends)
+    browsers = any(b.startswith("browser") for b in args.backends)
     # the browser rows record the GL frame: their plan needs a live frame (record.py)
-    needs_gl = browsers or any(b.startswith("gl") for b in args.backends)
+    needs_gl = (
+        browsers or args.reference == "gl-walk" or any(b.startswith("gl") for b in args.backends)
+    )
     frame = Frame(create_context()) if needs_gl else None
     if frame is not None:
         print(f"GL: {renderer_string(frame.ctx)}")
     lights = ["demo"] if args.scene == "demo" else args.lights
+    rows: list[dict[str, Any]] = []
     with ExitStack() as stack:
         chromium = None
         if browsers:
             from browser import Chromium  # bench/browser.py, beside this file
 
             chromium = stack.enter_context(Chromium())
-        rows = [
-            row
-            for size in args.sizes
-            for light in lights
-            for row in bench_case(args.scene, size, light, args.backends, frame, chromium)
-        ]
-    print(
-        f"{'backend':24} {'size':>5} {'light':12} {'B ms':>8} {'T ms':>10} {'rho':>8} "
-        f"{'err':>6}  passes (ms)"
-    )
+        for size in args.sizes:
+            for light in lights:
+                rows += bench_case(
+                    args.scene,
+                    size,
+                    light,
+                    args.backends,
+                    frame,
+                    chromium,
+                    frames=args.frames,
+                    reference_kind=args.reference,
+                )
+                _print(rows[-1:], header=len(rows) == 1)
+    print(f"\nerr against the {args.reference} reference")
+    _print(rows, header=True)
+    if args.json:
+        records = [{k: v for k, v in row.items() if k != "image"} for row in rows]
+        args.json.write_text(json.dumps(records, indent=2) + "\n", encoding="utf-8")
+
+
+def _print(rows: list[dict[str, Any]], *, header: bool) -> None:
+    if header:
+        print(
+            f"{'backend':40} {'size':>5} {'light':12} {'B ms':>8} {'T ms':>10} {'rho':>8} "
+            f"{'err':>6}  passes (ms)"
+        )
     for row in rows:
         passes = " ".join(f"{k}={v:.0f}" for k, v in row["passes"].items())
+        err = "-" if row["err"] is None else f"{row['err']:.3f}"
         print(
-            f"{row['backend']:24} {row['size']:>5} {row['light']:12} {row['B_ms']:8.2f} "
-            f"{row['T_ms']:10.0f} {row['rho']:8.0f} {row['err']:6.3f}  {passes}"
+            f"{row['backend']:40} {row['size']:>5} {row['light']:12} {row['B_ms']:8.2f} "
+            f"{row['T_ms']:10.0f} {row['rho']:8.0f} {err:>6}  {passes}",
+            flush=True,
         )
-    if args.json:
-        args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@
 // angular diameter (in the vertical plane through the receiver and the light) that pass.
 #include "lib/solids.glsl"
 #include "lib/lights.glsl"
+#include "lib/march.glsl"
 
 const int MAX_LIGHTS = 4;
 const int MAX_RAYS = 32;
@@ -25,28 +26,6 @@ uniform int u_light_skip[MAX_LIGHTS];      // 1: this light's shadows come from 
 
 out vec4 o_color;
 
-float exitDistance(vec2 p, vec2 e) {
-    float tx = e.x > 0.0 ? (float(u_canvas.x) - p.x) / e.x : (e.x < 0.0 ? -p.x / e.x : BIG);
-    float ty = e.y > 0.0 ? (float(u_canvas.y) - p.y) / e.y : (e.y < 0.0 ? -p.y / e.y : BIG);
-    return min(tx, ty);
-}
-
-bool pieceHits(bool inA, float bottomA, float topA, bool inB, float bottomB, float topB,
-               float za, float zb) {
-    float ua = za - bottomA;
-    float wa = topA - za;
-    float ub = zb - bottomB;
-    float wb = topB - zb;
-    bool hitA = inA && ua >= 0.0 && wa >= 0.0;
-    bool hitB = inB && ub >= 0.0 && wb >= 0.0;
-    float da = ua - wa;
-    float db = ub - wb;
-    bool crosses = inA && inB && da * db < 0.0;
-    float lambda = crosses ? da / (da - db) : 0.0;
-    bool hitMid = crosses && ua + lambda * (ub - ua) >= 0.0;
-    return hitA || hitB || hitMid;
-}
-
 float lightVisibility(int light, vec2 p, float z) {
     int kind = u_light_kinds[light];
     vec3 l = u_lights[light];
@@ -59,7 +38,7 @@ float lightVisibility(int light, vec2 p, float z) {
         float horizontal = length(l.xy);
         bool vertical = horizontal < 1e-6;
         e = vertical ? vec2(0.0) : l.xy / horizontal;
-        reach = vertical ? 0.0 : exitDistance(p, e);
+        reach = vertical ? 0.0 : exitDistance(p, e, u_canvas);
         beta = atan(l.z, horizontal);
         alpha = u_light_radii[light];
         zTop = BIG;
@@ -67,7 +46,7 @@ float lightVisibility(int light, vec2 p, float z) {
         vec2 o = l.xy - p;
         float tLight = length(o);
         e = tLight > 1e-9 ? o / tLight : vec2(0.0);
-        reach = min(tLight, exitDistance(p, e));
+        reach = min(tLight, exitDistance(p, e, u_canvas));
         beta = atan(l.z - z, tLight);
         float distance = sqrt(tLight * tLight + (l.z - z) * (l.z - z));
         alpha = asin(clamp(u_light_radii[light] / max(distance, 1e-9), 0.0, 1.0));

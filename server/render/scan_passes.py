@@ -4,7 +4,8 @@ The same method as ``server/scene/scan.py``: the layer is resampled on polar ray
 point light's foot (or on parallel lines for a directional light), each row is scanned
 with a segmented Hillis–Steele scan (whole-texel offsets: exact), and each pixel reads its
 height back between the nearest rays, with the exact walk where the rays disagree.
-Layers with a depth channel keep the walk (G1 is not scanned on the GPU yet).
+``G1`` (n = 0) is ``K1 = G1 − Z``, level along a segment: minus ``Z`` where the segment
+starts, plus the pixel's own ``Z``; quantised depth (n > 0) takes the walk.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from server.render.uniforms import LayerInputs
 from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Document, Light
 from server.scene.scan import (
+    DEPTH_SPREAD_PX,
     START_SPREAD_PX,
     ParallelLayout,
     PolarLayout,
@@ -73,8 +75,9 @@ def scan_heights_into(
     oversample: float | None = None,
 ) -> bool:
     """Draw one layer's heights for one light into ``rect`` by scans; False (nothing drawn)
-    where the scan does not apply (a depth channel, or rays beyond the texture size)."""
-    if "depth" in inputs.images:
+    where the scan does not apply (quantised depth, or rays beyond the texture size)."""
+    if "depth" in inputs.images and inputs.layer.material.n > 0:
+        # q_n makes K1 = G1 − Z vary along a segment; the GPU scan keeps no per-sample G1
         return False
     rate = OVERSAMPLE if oversample is None else oversample
     lay, family = _layout(document, inputs, light, rate)
@@ -84,6 +87,7 @@ def scan_heights_into(
         **uniforms,
         **family,
         "u_oversample": rate * START_SPREAD_PX,
+        "u_depth_spread": DEPTH_SPREAD_PX,
         "u_rays": lay.count,
         "u_samples": lay.samples,
     }

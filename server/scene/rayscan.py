@@ -20,6 +20,14 @@ from server.scene.model import Light, Material
 #: Samples of one chunk of rays (memory bound of the vectorised scan).
 _CHUNK_SAMPLES = 2_000_000
 _BISECTIONS = 16
+#: A sample that is the lowest alpha of three inside samples and below 0.5 + this is
+#: searched for a dip between its neighbours (a ray nearly tangent to an edge).
+GRAZE_PREFILTER = 0.25
+#: A ray whose alpha comes within this of 0.5 between samples grazes the edge: whether the
+#: walk leaves the domain there depends on where its own steps fall (and on rounding), so
+#: the pixels after it on the segment take the walk.
+GRAZE_MARGIN = 1e-3
+_GOLDEN_STEPS = 16
 
 
 def layer_corners(geometry: LayerGeometry) -> np.ndarray:
@@ -57,6 +65,17 @@ def _segment_sums(
     base = total[rows, last_start] - contribution[rows, last_start]
     start_at = (last_start - 1 + t[rows, last_start]).astype(np.float64)
     return np.where(inside, total - base, 0.0), np.where(inside, start_at, np.nan)
+
+
+def _since_start(flags: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """Inside samples whose segment has a flagged sample at or before them (axis 1)."""
+    before = np.zeros_like(inside)
+    before[:, 1:] = inside[:, :-1]
+    index = np.arange(inside.shape[1])[None, :]
+    last_start = np.maximum.accumulate(np.where(inside & ~before, index, 0), axis=1)
+    count = np.cumsum(flags, axis=1)
+    rows = np.arange(inside.shape[0])[:, None]
+    return inside & (count > count[rows, last_start])
 
 
 def _extend(values: np.ndarray, inside: np.ndarray, slope: np.ndarray, h: float) -> np.ndarray:
@@ -142,6 +161,49 @@ class Rays:
         inward[:, :-1] = quantise((z[:, :-1] - z[:, 1:]) / h, n) * h
         return {"k1": np.where(inside, g1 - z, 0.0), "g1_inward": np.cumsum(inward, axis=1)}
 
+    def _grazes(
+        self,
+        geometry: LayerGeometry,
+        o: np.ndarray,
+        e: np.ndarray,
+        s: np.ndarray,
+        alpha: np.ndarray,
+        inside: np.ndarray,
+    ) -> np.ndarray:
+        """Inside samples where the ray grazes an edge unseen: the lowest alpha of three inside
+        samples, whose minimum over the two steps around it (golden-section search) comes
+        within ``GRAZE_MARGIN`` of 0.5. Between samples 0.5 px apart a ray nearly tangent to
+        an edge (a hole) can leave the domain and come back; the walk's own steps then decide."""
+        grazes = np.zeros_like(inside)
+        middle = inside[:, 1:-1] & inside[:, :-2] & inside[:, 2:]
+        middle &= (alpha[:, 1:-1] <= alpha[:, :-2]) & (alpha[:, 1:-1] <= alpha[:, 2:])
+        middle &= alpha[:, 1:-1] < INSIDE + GRAZE_PREFILTER
+        rays, js = np.nonzero(middle)
+        if rays.size == 0:
+            return grazes
+        js = js + 1
+        oo, ee = o[rays], e[rays]
+
+        def at(t: np.ndarray) -> np.ndarray:
+            return geometry.alpha(oo[:, 0] + t * ee[:, 0], oo[:, 1] + t * ee[:, 1])
+
+        lo, hi = s[js - 1], s[js + 1]
+        ratio = (math.sqrt(5.0) - 1.0) / 2.0
+        c, d = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+        fc, fd = at(c), at(d)
+        lowest = np.minimum(alpha[rays, js], np.minimum(fc, fd))
+        for _ in range(_GOLDEN_STEPS):
+            left = fc < fd  # the minimum lies in [lo, d]
+            hi, lo = np.where(left, d, hi), np.where(left, lo, c)
+            kept, f_kept = np.where(left, c, d), np.where(left, fc, fd)
+            new = np.where(left, hi - ratio * (hi - lo), lo + ratio * (hi - lo))
+            f_new = at(new)
+            c, fc = np.where(left, new, kept), np.where(left, f_new, f_kept)
+            d, fd = np.where(left, kept, new), np.where(left, f_kept, f_new)
+            lowest = np.minimum(lowest, f_new)
+        grazes[rays, js] = lowest < INSIDE + GRAZE_MARGIN
+        return grazes
+
     def _scan_chunk(self, geometry: LayerGeometry, n: int, rays: slice) -> dict[str, np.ndarray]:
         s = self.s0 + self.h * np.arange(self.samples)
         o, e = self.origins[rays], self.dirs[rays]
@@ -155,7 +217,15 @@ class Rays:
         inc[:, 1:] = 0.5 * h * (g[:, :-1] + g[:, 1:])
         crossing, partial, boundary = self._starts(geometry, o, e, s, inside, g)
         g0, start = _segment_sums(inc, inside, crossing, partial)
-        out = {"alpha": alpha, "inside": inside, "g": g, "g0": g0, "start": start}
+        grazed = _since_start(self._grazes(geometry, o, e, s, alpha, inside), inside)
+        out = {
+            "alpha": alpha,
+            "inside": inside,
+            "g": g,
+            "g0": g0,
+            "start": start,
+            "grazed": grazed,
+        }
         z = geometry.depth_px(x, y)
         if z is not None:
             out.update(self._depth_scan(geometry, n, o, e, z, inside, crossing, boundary))
@@ -230,16 +300,19 @@ def finish_tables(
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Extend the finished prefix tables one sample past each segment end (bilinear lookups
     near a boundary then stay on the segment's line); the segment starts likewise (NaN
-    elsewhere outside)."""
+    elsewhere outside, and on segments that grazed an edge before the sample, so that
+    lookups there take the walk)."""
     inside = scanned["inside"]
     g0 = _extend(g0, inside, scanned["g"], h)
     if g1 is not None:
         g1 = _extend(g1, inside, np.zeros_like(g1), h)
-    start = _extend(np.nan_to_num(scanned["start"]), inside, np.zeros_like(g0), 0.0)
+    zeros = np.zeros_like(g0)
+    start = _extend(np.nan_to_num(scanned["start"]), inside, zeros, 0.0)
+    grazed = _extend(scanned["grazed"].astype(np.float64), inside, zeros, 0.0) > 0.5
     edge = inside.copy()
     edge[:, 1:] |= inside[:, :-1]
     edge[:, :-1] |= inside[:, 1:]
-    return g0, g1, np.where(edge, start, np.nan)
+    return g0, g1, np.where(edge & ~grazed, start, np.nan)
 
 
 def corner_spread(start: np.ndarray, a: np.ndarray, j: np.ndarray, wrap: bool) -> np.ndarray:

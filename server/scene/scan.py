@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from server.scene.geometry import LayerGeometry
-from server.scene.heights import Heights, heights_on_canvas
+from server.scene.heights import Heights, depth_step, heights_on_canvas
 from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Light, Material
 from server.scene.rayscan import (
@@ -132,15 +132,24 @@ def _point_light_tables(
         alive = np.logical_and.accumulate(scanned["inside"], axis=1)
         exit_integral, exit_at = first_exit_integral(scanned, geometry, rays)
         g0 = g0 - alive * exit_integral[opposite][:, None]
-        # the segment of an alive sample starts at the opposite ray's exit, "behind" the foot
+        # the segment of an alive sample starts at the opposite ray's exit, "behind" the foot,
+        # and it grazed an edge if the opposite ray did on its way to that exit
+        last = np.maximum(alive.sum(axis=1) - 1, 0)
+        grazed_out = scanned["grazed"][np.arange(count), last] & scanned["inside"][:, 0]
         scanned = {
             **scanned,
             "start": np.where(alive, -exit_at[opposite][:, None], scanned["start"]),
+            "grazed": scanned["grazed"] | (alive & grazed_out[opposite][:, None]),
         }
         if g1 is not None:
-            last = np.maximum(alive.sum(axis=1) - 1, 0)
+            # G1 walked back from the first exit to the foot: the ray's own steps, and the
+            # piece from the exit to the last sample before it
             inward = scanned["g1_inward"][np.arange(count), np.maximum(last - 1, 0)]
             inward = np.where(last > 0, inward, 0.0)
+            ends = foot + (s0 + h * np.stack([last, exit_at], axis=1))[..., None] * dirs[:, None]
+            z_ends = geometry.depth_px(ends[..., 0], ends[..., 1])
+            assert z_ends is not None
+            inward = inward + depth_step(z_ends[:, 0], z_ends[:, 1], (exit_at - last) * h, n)
             g1 = g1 + alive * np.where(scanned["inside"][:, 0], inward, 0.0)[opposite][:, None]
     index = {"theta0": theta0, "dtheta": dtheta, "s0": s0, "h": h, "full": float(full)}
     return finish_tables(scanned, g0, g1, h), index

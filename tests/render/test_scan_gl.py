@@ -14,6 +14,8 @@ from server.scene.model import (
     Document,
     Layer,
     Light,
+    Material,
+    Placement,
     PointLight,
     RenderSettings,
 )
@@ -34,25 +36,94 @@ LIGHTS: dict[str, Light] = {
 }
 
 
+def _heights(
+    frame: Frame, layer: Layer, images: dict[str, np.ndarray], light: Light
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """GPU scanned F0, the numpy walk's F0 and the domain of one layer for one light."""
+    document = Document(
+        id="scan",
+        canvas=Canvas(width=N, height=N),
+        lights=[light],
+        render=RenderSettings(shadows=False, ao="off"),
+        layers=[layer],
+    )
+    result = frame.render(document, images, passes=True, heights="scan")
+    exact = render_document(document, images).heights[0][0]
+    assert result.passes is not None
+    return result.passes.heights[0, 0][..., 0], exact.f0, exact.domain
+
+
 @pytest.mark.parametrize("light", LIGHTS, ids=str)
 @pytest.mark.parametrize("shape", SHAPES, ids=str)
 def test_gl_scan_heights_match_the_walk(gl_frame: Frame, shape: str, light: str) -> None:
     """Relative RMS ≤ 1e-3 of the largest height and max ≤ 0.5 px against the numpy walk."""
+    layer = Layer(id="a", channels={"shape": "s"})
+    scanned, exact, domain = _heights(gl_frame, layer, {"s": SHAPES[shape]}, LIGHTS[light])
+    error = (scanned - exact)[domain]
+    largest = float(np.abs(exact[domain]).max())
+    assert np.sqrt(np.mean(error**2)) / largest <= 1e-3
+    assert np.abs(error).max() <= 0.5
+
+
+@pytest.mark.parametrize("foot", [(53.7, 33.7), (57.4, 14.675), (56.3903, 33.3212)], ids=str)
+def test_gl_scan_of_rays_grazing_the_hole(gl_frame: Frame, foot: tuple[float, float]) -> None:
+    """Feet whose rays pass the ring's hole between two samples (the first two), or whose
+    walk's decisive step lies 1e-4 px from the edge (the third, which float32 sums of steps
+    put on the wrong side): the relative RMS stays ≤ 1e-3."""
+    layer = Layer(id="a", channels={"shape": "s"})
+    light = PointLight(position=(*foot, 40.0))
+    scanned, exact, domain = _heights(gl_frame, layer, {"s": SHAPES["ring"]}, light)
+    error = (scanned - exact)[domain]
+    assert np.sqrt(np.mean(error**2)) / np.abs(exact[domain]).max() <= 1e-3
+
+
+def _depth_layer(n: int) -> tuple[Layer, dict[str, np.ndarray]]:
+    """A placed dome whose depth channel is a ramp with two steps (as tests/scene/test_scan)."""
+    x = np.broadcast_to((np.arange(60) + 0.5)[None, :], (50, 60))
+    layer = Layer(
+        id="a",
+        channels={"shape": "s", "depth": "z"},
+        placement=Placement(x=20.0, y=18.0, rotation_deg=35.0, scale=0.9, flip_y=True),
+        material=Material(n=n),
+    )
+    depth = 0.2 * x / 60.0 + 0.1 * (x > 20) + 0.1 * (x > 40)
+    return layer, {"s": dome_shape(50, 60, 22.0), "z": depth}
+
+
+DEPTH_LIGHTS: dict[str, Light] = {
+    "outside": PointLight(position=(-30.0, 20.0, 50.0)),
+    "on the layer": PointLight(position=(52.0, 45.0, 30.0)),
+    "directional": DirectionalLight(direction=(0.6, -0.3, 0.5)),
+}
+
+
+@pytest.mark.parametrize("light", DEPTH_LIGHTS, ids=str)
+def test_gl_scan_of_a_layer_with_depth(gl_frame: Frame, light: str) -> None:
+    """G1 is scanned as K1 = G1 − Z (depth steps stay sharp): relative RMS ≤ 1e-3, max ≤ 0.5
+    px against the numpy walk, with the foot off the layer, on it (the carry past the foot)
+    and for parallel rays."""
+    layer, images = _depth_layer(0)
+    scanned, exact, domain = _heights(gl_frame, layer, images, DEPTH_LIGHTS[light])
+    error = (scanned - exact)[domain]
+    assert np.sqrt(np.mean(error**2)) / np.abs(exact[domain]).max() <= 1e-3
+    assert np.abs(error).max() <= 0.5
+
+
+def test_gl_scan_walks_quantised_depth(gl_frame: Frame) -> None:
+    """With q_n (n > 0) K1 = G1 − Z varies along a segment and the GPU scan keeps no
+    per-sample G1: such a layer takes the walk (heights equal to heights='walk')."""
+    layer, images = _depth_layer(2)
     document = Document(
         id="scan",
         canvas=Canvas(width=N, height=N),
-        lights=[LIGHTS[light]],
+        lights=[DEPTH_LIGHTS["on the layer"]],
         render=RenderSettings(shadows=False, ao="off"),
-        layers=[Layer(id="a", channels={"shape": "s"})],
+        layers=[layer],
     )
-    images = {"s": SHAPES[shape]}
-    result = gl_frame.render(document, images, passes=True, heights="scan")
-    exact = render_document(document, images).heights[0][0]
-    assert result.passes is not None
-    error = (result.passes.heights[0, 0][..., 0] - exact.f0)[exact.domain]
-    largest = float(np.abs(exact.f0[exact.domain]).max())
-    assert np.sqrt(np.mean(error**2)) / largest <= 1e-3
-    assert np.abs(error).max() <= 0.5
+    scanned = gl_frame.render(document, images, passes=True, heights="scan").passes
+    walked = gl_frame.render(document, images, passes=True, heights="walk").passes
+    assert scanned is not None and walked is not None
+    np.testing.assert_array_equal(scanned.heights, walked.heights)
 
 
 def test_gl_scan_frame_of_the_demo(gl_frame: Frame) -> None:

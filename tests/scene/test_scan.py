@@ -59,10 +59,26 @@ def _depth_layer(n: int) -> tuple[Layer, dict[str, np.ndarray]]:
     return layer, {"s": dome_shape(50, 60, 22.0), "z": depth}
 
 
-def test_scan_of_a_placed_layer_with_depth() -> None:
-    """Rotation, scale, flips and a depth channel (a ramp and two steps) go through the scan."""
+@pytest.mark.parametrize(
+    "light",
+    [LIGHTS["outside"], PointLight(position=(52.0, 45.0, 30.0)), LIGHTS["directional"]],
+    ids=["outside", "on the layer", "directional"],
+)
+def test_scan_of_a_placed_layer_with_depth(light: Light) -> None:
+    """Rotation, scale, flips and a depth channel (a ramp and two steps) go through the scan,
+    with the foot off the layer, on it (G1 carried past the foot from the opposite ray's exit)
+    and for parallel rays."""
     layer, images = _depth_layer(0)
-    rms, worst = _compare(layer, images, LIGHTS["outside"])
+    rms, worst = _compare(layer, images, light)
+    assert rms <= 1e-3 and worst <= 0.5
+
+
+@pytest.mark.parametrize("foot", [(53.7, 33.7), (57.4, 14.675)], ids=str)
+def test_scan_of_rays_grazing_the_hole(foot: tuple[float, float]) -> None:
+    """Feet whose rays pass the ring's hole between two samples: the segments after such a
+    graze take the walk, so the pixels behind it keep their own side of the hole."""
+    layer = Layer(id="a", channels={"shape": "s"})
+    rms, worst = _compare(layer, {"s": SHAPES["ring"]}, PointLight(position=(*foot, 40.0)))
     assert rms <= 1e-3 and worst <= 0.5
 
 
@@ -108,3 +124,13 @@ def test_scan_refuses_silly_oversampling() -> None:
     )
     with pytest.raises(ValueError, match="oversample"):
         scan_heights(geometry, Material(), LIGHTS["centre"], 8, 8, oversample=0.0)
+
+
+def test_a_graze_marks_the_rest_of_its_segment_only() -> None:
+    """A graze flags the inside samples after it up to the segment's end, not the next one."""
+    from server.scene.rayscan import _since_start
+
+    inside = np.array([[True, True, True, True, False, True, True]])
+    grazes = np.array([[False, False, True, False, False, False, False]])
+    expected = np.array([[False, False, True, True, False, False, False]])
+    np.testing.assert_array_equal(_since_start(grazes, inside), expected)

@@ -2,29 +2,39 @@
 // scan_heights): bilinear between the two nearest rays and samples, plus, for a polar
 // family with the foot on the layer, the carry past the foot (minus the opposite ray's
 // integral to its first exit). Where the four corners' segments start far apart (rays
-// grazing an edge, restarts) the pixel takes the exact walk instead.
+// meeting an edge at a slant, restarts), or a corner's segment grazed an edge between
+// samples (scan_warp.frag), the pixel takes the exact walk instead.
+// G1 (a depth channel, n = 0): K1 = G1 - Z is level along a segment, minus Z where the
+// segment starts (the opposite ray's first exit, past the foot), so each corner's K1 is
+// read there; the pixel adds its own Z, and takes the walk where the corners' K1 differ by
+// more than u_depth_spread. (Quantised depth, n > 0, is walked: scan_passes.py.)
 // Output (F0, F1, alpha, domain), into the heights atlas.
 #include "lib/walk.glsl"
 #include "lib/rays.glsl"
 
 uniform vec2 u_origin;
-uniform sampler2D u_scanned;  // (sum, started, start, alive) per sample
-uniform sampler2D u_warp;     // (contribution, starts, start, inside) per sample
+uniform sampler2D u_scanned;  // (sum, event, position, alive) per sample
+uniform sampler2D u_warp;     // (contribution, event, position, inside) per sample
 uniform sampler2D u_field;    // (g, alpha) per sample
-uniform sampler2D u_carry;    // polar: (integral to the first exit, exit position) per ray
+uniform sampler2D u_carry;    // polar: (integral to the first exit, exit position, grazed) per ray
 uniform int u_full;           // polar with the foot on the layer: angles wrap, carry applies
 uniform float u_oversample;   // largest spread of the corners' segment starts (samples)
+uniform float u_depth_spread; // largest spread of the corners' K1 = G1 - Z (px)
 uniform int u_rays;
 uniform int u_samples;
 
 out vec4 o_color;
 
 const float PI2 = 6.28318530717959;
+const float GRAZED = -1e6;  // scan_warp.frag
 
-// G0 and the segment start of sample (j, a), extended one sample past a segment's ends.
-bool cornerValue(int a, int j, out float value, out float start) {
+// G0 and the segment start of sample (j, a) (in samples; and as ray and sample, `origin`),
+// extended one sample past a segment's ends; false where no segment serves it, or its
+// segment grazed an edge before it.
+bool cornerValue(int a, int j, out float value, out float start, out vec2 origin) {
     value = 0.0;
     start = 0.0;
+    origin = vec2(0.0);
     if (j < 0 || j >= u_samples) {
         return false;
     }
@@ -42,16 +52,27 @@ bool cornerValue(int a, int j, out float value, out float start) {
         }
     }
     vec4 s = texelFetch(u_scanned, ivec2(ja, a), 0);
+    if (s.z < 0.5 * GRAZED) {
+        return false;
+    }
     value = s.x + shift;
     start = s.z;
+    origin = vec2(float(a), s.z);
     if (u_full == 1 && s.w > 0.5) {
-        vec4 carry = texelFetch(u_carry, ivec2(0, (a + u_rays / 2) % u_rays), 0);
+        int opposite = (a + u_rays / 2) % u_rays;
+        vec4 carry = texelFetch(u_carry, ivec2(0, opposite), 0);
+        if (carry.z > 0.5) {
+            return false;
+        }
         value -= carry.x;
         start = -carry.y;
+        origin = vec2(float(opposite), carry.y);
     }
     return true;
 }
 
+// F0 at p (inside the domain), bilinear between the corners of the two nearest rays and
+// samples, or by the walk where they disagree.
 float scannedHeight(vec2 p, vec2 field) {
     float af;
     float jf;
@@ -83,22 +104,38 @@ float scannedHeight(vec2 p, vec2 field) {
         a0 = clamp(a0, 0, u_rays - 1);
         a1 = clamp(a1, 0, u_rays - 1);
     }
-    float v00;
-    float v01;
-    float v10;
-    float v11;
-    float s00;
-    float s01;
-    float s10;
-    float s11;
-    bool ok = cornerValue(a0, j0, v00, s00) && cornerValue(a0, j0 + 1, v01, s01)
-        && cornerValue(a1, j0, v10, s10) && cornerValue(a1, j0 + 1, v11, s11);
-    float spread = max(max(s00, s01), max(s10, s11)) - min(min(s00, s01), min(s10, s11));
-    if (!ok || !(spread <= u_oversample)) {
-        return walkHeight(p, field);
+    vec4 v;  // G0 at the corners (a0, j0), (a0, j0 + 1), (a1, j0), (a1, j0 + 1)
+    vec4 s;  // their segment starts (samples)
+    vec2 o[4];  // and where (ray, sample)
+    bool ok = cornerValue(a0, j0, v.x, s.x, o[0]) && cornerValue(a0, j0 + 1, v.y, s.y, o[1])
+        && cornerValue(a1, j0, v.z, s.z, o[2]) && cornerValue(a1, j0 + 1, v.w, s.w, o[3]);
+    float spread = max(max(s.x, s.y), max(s.z, s.w)) - min(min(s.x, s.y), min(s.z, s.w));
+    bool exact = !ok || !(spread <= u_oversample);
+    vec4 w = vec4((1.0 - fa) * (1.0 - fj), (1.0 - fa) * fj, fa * (1.0 - fj), fa * fj);
+    float height = -u_s0 * dot(w, v);
+    // G1: the corners' K1 = G1 - Z is minus Z where their segments start, and the pixel adds
+    // its own Z. One depth lookup per step of a loop whose length the compiler cannot know:
+    // llvmpipe runs the code of branches whether or not a pixel takes them (and unrolls
+    // loops of known length), but not loop steps no pixel is in
+    vec4 k = vec4(0.0);
+    float own = 0.0;
+    for (int c = 0; c < 5 * u_has_depth; ++c) {
+        vec2 at = c < 4 ? rayPoint(int(o[c].x), o[c].y) : p;
+        float z = depthAt(at);
+        if (c < 4) {
+            k[c] = -z;
+        } else {
+            own = z;
+        }
     }
-    float g0 = (1.0 - fa) * ((1.0 - fj) * v00 + fj * v01) + fa * ((1.0 - fj) * v10 + fj * v11);
-    return -u_s0 * g0;
+    if (u_has_depth == 1) {
+        // a step between the corners' K1 is a depth step between their segments' starts:
+        // the pixel's own ray decides (quantised depth, n > 0, is walked: scan_passes.py)
+        float depthSpread = max(max(k.x, k.y), max(k.z, k.w)) - min(min(k.x, k.y), min(k.z, k.w));
+        exact = exact || !(depthSpread <= u_depth_spread);
+        height += u_s1 * (dot(w, k) + own);
+    }
+    return exact ? walkHeight(p, field) : height;
 }
 
 void main() {

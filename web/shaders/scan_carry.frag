@@ -1,13 +1,15 @@
-// Per polar ray: the integral of N·e from the foot to the ray's first exit, and where that
-// exit is (server/scene/scan.py: _first_exit_integral). The scanned .w is "every sample so
-// far inside", monotone along the ray, so the last such sample is found by bisection.
+// Per polar ray: the integral of N·e from the foot to the ray's first exit, where that exit
+// is, and whether the ray grazed an edge on the way (server/scene/scan.py,
+// rayscan.first_exit_integral). The scanned .w is "every sample so far inside", monotone
+// along the ray, so the last such sample is found by bisection.
 #include "lib/shape.glsl"
 #include "lib/rays.glsl"
 
 const float INSIDE = 0.5;
 const int BISECTIONS = 16;
+const float GRAZED = -1e6;  // scan_warp.frag
 
-uniform sampler2D u_scanned;   // (sum, started, start, alive) per sample
+uniform sampler2D u_scanned;   // (sum, event, position, alive) per sample
 uniform sampler2D u_field;     // (g, alpha) per sample
 
 out vec4 o_color;
@@ -46,6 +48,8 @@ void main() {
     float t = 0.5 * (tlo + thi);
     float gb = dot(sampleShape(rayPoint(a, float(lo) + t)).field, e);
     float gl = texelFetch(u_field, ivec2(lo, a), 0).x;
-    float total = texelFetch(u_scanned, ivec2(lo, a), 0).x + t * u_h * 0.5 * (gl + gb);
-    o_color = vec4(total, float(lo) + t, 0.0, 1.0);
+    vec4 last = texelFetch(u_scanned, ivec2(lo, a), 0);
+    float total = last.x + t * u_h * 0.5 * (gl + gb);
+    // a graze on the way makes the exit uncertain: the lookups that carry it take the walk
+    o_color = vec4(total, float(lo) + t, last.z < 0.5 * GRAZED ? 1.0 : 0.0, 1.0);
 }

@@ -1,15 +1,81 @@
-// Resample a layer on a ray family (server/scene/scan.py: _Rays._scan_chunk, _starts):
-// per sample the trapezoid of N·e from the previous sample, or where a segment starts the
-// piece from the alpha crossing (bisection, as the walk finds its exit).
-// o_color = (contribution, starts here, start position in samples, inside); o_field = (g, alpha).
+// Resample a layer on a ray family (server/scene/rayscan.py: Rays._scan_chunk, _starts,
+// _grazes): per sample the trapezoid of N·e from the previous sample, or where a segment
+// starts the piece from the alpha crossing (bisection, as the walk finds its exit).
+// o_color = (contribution, event, position, inside): event 2 where a segment starts (at
+// `position`, in samples), 1 where the ray grazes an edge unseen between samples (position
+// GRAZED: lookups after it on the segment take the walk), else 0; o_field = (g, alpha).
 #include "lib/shape.glsl"
 #include "lib/rays.glsl"
 
 const float INSIDE = 0.5;
 const int BISECTIONS = 16;
+const float GRAZE_PREFILTER = 0.25;  // rayscan.GRAZE_PREFILTER
+const float GRAZE_MARGIN = 1e-3;     // rayscan.GRAZE_MARGIN
+const int GOLDEN_STEPS = 16;
+const float GRAZED = -1e6;
 
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out vec4 o_field;
+
+float alphaAt(int a, float j) {
+    return sampleShape(rayPoint(a, j)).alpha;
+}
+
+// Whether sample j, below 0.5 + GRAZE_PREFILTER and no higher than the inside sample before
+// it, is the lowest of three inside samples and has the ray come within GRAZE_MARGIN of 0.5
+// on the two steps around it (golden-section search for the minimum). One alpha per loop
+// step, and no lane enters the loop unless it is a candidate: llvmpipe runs the code of
+// branches no lane takes, but not loop steps no lane is in.
+bool grazes(int a, int j, float here, float before) {
+    bool candidate = before >= INSIDE && here <= before && here < INSIDE + GRAZE_PREFILTER;
+    float ratio = 0.6180339887498949;
+    float lo = float(j - 1);
+    float hi = float(j + 1);
+    float c = hi - ratio * (hi - lo);
+    float d = lo + ratio * (hi - lo);
+    float fc = 1.0;
+    float fd = 1.0;
+    float lowest = here;
+    // step 0: the sample after; 1, 2: the first two points; then one point per step
+    for (int i = 0; i < GOLDEN_STEPS + 3; ++i) {
+        if (!candidate) {
+            break;
+        }
+        bool left = fc < fd;  // the minimum lies in [lo, d]
+        float at = float(j + 1);
+        if (i == 1) {
+            at = c;
+        } else if (i == 2) {
+            at = d;
+        } else if (i > 2) {
+            if (left) {
+                hi = d;
+                d = c;
+                fd = fc;
+                c = hi - ratio * (hi - lo);
+                at = c;
+            } else {
+                lo = c;
+                c = d;
+                fc = fd;
+                d = lo + ratio * (hi - lo);
+                at = d;
+            }
+        }
+        float f = alphaAt(a, at);
+        if (i == 0) {
+            candidate = f >= INSIDE && here <= f;
+        } else {
+            lowest = min(lowest, f);
+            if (i == 1 || (i > 2 && left)) {
+                fc = f;
+            } else {
+                fd = f;
+            }
+        }
+    }
+    return candidate && lowest < INSIDE + GRAZE_MARGIN;
+}
 
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
@@ -21,21 +87,25 @@ void main() {
     bool inside = here.alpha >= INSIDE;
     o_field = vec4(g, here.alpha, 0.0, 0.0);
     float contribution = 0.0;
-    float starts = 0.0;
-    float startAt = 0.0;
+    float event = 0.0;
+    float position = 0.0;
     if (inside) {
         if (j == 0) {
-            starts = 1.0;
+            event = 2.0;
         } else {
             ShapeSample before = sampleShape(rayPoint(a, float(j - 1)));
             if (before.alpha >= INSIDE) {
                 contribution = 0.5 * u_h * (dot(before.field, e) + g);
+                if (grazes(a, j, here.alpha, before.alpha)) {
+                    event = 1.0;
+                    position = GRAZED;
+                }
             } else {
                 float lo = 0.0;
                 float hi = 1.0;
                 for (int i = 0; i < BISECTIONS; ++i) {
                     float mid = 0.5 * (lo + hi);
-                    if (sampleShape(rayPoint(a, float(j - 1) + mid)).alpha >= INSIDE) {
+                    if (alphaAt(a, float(j - 1) + mid) >= INSIDE) {
                         hi = mid;
                     } else {
                         lo = mid;
@@ -44,10 +114,10 @@ void main() {
                 float t = 0.5 * (lo + hi);
                 float gb = dot(sampleShape(rayPoint(a, float(j - 1) + t)).field, e);
                 contribution = (1.0 - t) * u_h * 0.5 * (gb + g);
-                starts = 1.0;
-                startAt = float(j - 1) + t;
+                event = 2.0;
+                position = float(j - 1) + t;
             }
         }
     }
-    o_color = vec4(contribution, starts, startAt, inside ? 1.0 : 0.0);
+    o_color = vec4(contribution, event, position, inside ? 1.0 : 0.0);
 }

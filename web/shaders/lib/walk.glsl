@@ -31,7 +31,11 @@ float depthStep(float zNear, float zFar, float len) {
 }
 
 float depthAt(vec2 p) {
-    return u_has_depth == 1 ? depthAtLocal(toLocal(p)) : 0.0;
+    // an if, not ?: (which may compute both sides): the depth lookup is dear
+    if (u_has_depth == 1) {
+        return depthAtLocal(toLocal(p));
+    }
+    return 0.0;
 }
 
 float along(vec2 p, vec2 d, out float alpha) {
@@ -65,7 +69,9 @@ float walkHeight(vec2 p, vec2 field) {
     float fPrev = dot(field, d);
     float zPrev = depthAt(p);
     for (int i = 0; i < u_max_steps; ++i) {
-        vec2 q = pos - u_step * d;
+        // each step from p itself, not from the last one: float32 sums of 0.25 px steps
+        // drift by ~1e-4 px over a long walk, enough to flip a step that grazes an edge
+        vec2 q = p - float(i + 1) * u_step * d;
         float a;
         float f = along(q, d, a);
         if (a < INSIDE) {

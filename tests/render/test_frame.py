@@ -2,12 +2,16 @@
 
 Bounds: heights within 0.5 px RMS and 1.5 px max away from domain edges; hard-shadow masks
 differ on at most 1% of the pixels farther than 2 px from a shadow boundary; final 8-bit
-images within 2/255 in mean absolute difference.
+images within 2/255 in mean absolute difference. Every frame test runs on both GL height
+methods (``walk`` and ``scan``, with the band-scan shadows that come with it), under the same
+bounds; the numpy reference is rendered once per document.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+from collections.abc import Mapping
 
 import numpy as np
 import pytest
@@ -30,6 +34,8 @@ from server.scene.render import RenderResult, render_document
 from tests.scene.scenes import billboard_document, dome_document, flat_images, ground_layer, shrink
 
 pytestmark = pytest.mark.gl
+
+_REFERENCES: dict[str, RenderResult] = {}
 
 LIGHTS: list[Light] = [
     PointLight(position=(-20.0, 10.0, 40.0)),
@@ -65,19 +71,39 @@ def _compare(gl: FrameResult, ref: RenderResult, *, hard: bool = True) -> None:
     assert np.abs(ours - theirs).mean() <= 2.0
 
 
+@pytest.fixture(params=["walk", "scan"])
+def heights(request: pytest.FixtureRequest) -> str:
+    """The GL height method under test (the band-scan shadows come with ``scan``)."""
+    return str(request.param)
+
+
+def _reference(document: Document, images: Mapping[str, np.ndarray]) -> RenderResult:
+    """The numpy reference of a document, rendered once for both height methods."""
+    digest = hashlib.sha256(document.model_dump_json().encode())
+    for key in sorted(images):
+        image = np.ascontiguousarray(images[key])
+        digest.update(f"{key}{image.shape}{image.dtype}".encode())
+        digest.update(image.tobytes())
+    key = digest.hexdigest()
+    if key not in _REFERENCES:
+        _REFERENCES[key] = render_document(document, images)
+    return _REFERENCES[key]
+
+
 def _both(
-    frame: Frame, document: Document, images: dict[str, np.ndarray]
+    frame: Frame, document: Document, images: dict[str, np.ndarray], heights: str
 ) -> tuple[FrameResult, RenderResult]:
-    return frame.render(document, images, passes=True), render_document(document, images)
+    gl = frame.render(document, images, passes=True, heights=heights)
+    return gl, _reference(document, images)
 
 
-def test_frame_dome_on_ground(gl_frame: Frame) -> None:
+def test_frame_dome_on_ground(gl_frame: Frame, heights: str) -> None:
     """A dome on a ground under a point and a directional light."""
     document, images = dome_document(64, LIGHTS, 20.0)
-    _compare(*_both(gl_frame, document, images))
+    _compare(*_both(gl_frame, document, images, heights))
 
 
-def test_frame_rotational_field(gl_frame: Frame) -> None:
+def test_frame_rotational_field(gl_frame: Frame, heights: str) -> None:
     """The curl field: heights depend on the light, and the GPU agrees with the oracle for both."""
     images = flat_images(64)
     images["swirl"] = rotational_shape(64, 64, 24.0, k=0.7)
@@ -87,10 +113,10 @@ def test_frame_rotational_field(gl_frame: Frame) -> None:
         lights=LIGHTS,
         layers=[ground_layer(), Layer(id="swirl", channels={"shape": "swirl"})],
     )
-    _compare(*_both(gl_frame, document, images))
+    _compare(*_both(gl_frame, document, images, heights))
 
 
-def test_frame_non_convex_domain(gl_frame: Frame) -> None:
+def test_frame_non_convex_domain(gl_frame: Frame, heights: str) -> None:
     """A ring (rays re-enter the domain) with an impossible twist."""
     images = flat_images(72)
     images["ring"] = ring_shape(72, 72, 12.0, 30.0, twist=0.3)
@@ -100,10 +126,10 @@ def test_frame_non_convex_domain(gl_frame: Frame) -> None:
         lights=[PointLight(position=(10.0, 8.0, 50.0))],
         layers=[ground_layer(), Layer(id="ring", channels={"shape": "ring"}, z=6.0)],
     )
-    _compare(*_both(gl_frame, document, images))
+    _compare(*_both(gl_frame, document, images, heights))
 
 
-def test_frame_rotated_scaled_flipped_layer(gl_frame: Frame) -> None:
+def test_frame_rotated_scaled_flipped_layer(gl_frame: Frame, heights: str) -> None:
     """A placed layer: rotated, scaled and flipped, its field turning with it."""
     images = flat_images(80)
     images["dome"] = dome_shape(40, 30, 12.0, centre=(16.0, 15.0))
@@ -118,28 +144,30 @@ def test_frame_rotated_scaled_flipped_layer(gl_frame: Frame) -> None:
         lights=LIGHTS,
         layers=[ground_layer(), layer],
     )
-    _compare(*_both(gl_frame, document, images))
+    _compare(*_both(gl_frame, document, images, heights))
 
 
-def test_frame_cast_shadow_of_a_raised_layer(gl_frame: Frame) -> None:
+def test_frame_cast_shadow_of_a_raised_layer(gl_frame: Frame, heights: str) -> None:
     """Two layers: a raised board shadows the ground, and a low light passes under it."""
     for light in (
         DirectionalLight(direction=(-1.0, 0.0, 1.0)),
         PointLight(position=(-60.0, 40.0, 10.0)),
     ):
         document, images = billboard_document(80, [light], z=20.0, ao="horizon")
-        _compare(*_both(gl_frame, document, images))
+        _compare(*_both(gl_frame, document, images, heights))
 
 
-def test_frame_soft_shadows(gl_frame: Frame) -> None:
+def test_frame_soft_shadows(gl_frame: Frame, heights: str) -> None:
     """Soft shadows agree in mean visibility."""
     lights: list[Light] = [PointLight(position=(-20.0, 10.0, 30.0), radius_px=6.0)]
     document, images = dome_document(64, lights, 20.0)
-    _compare(*_both(gl_frame, document, images), hard=False)
+    _compare(*_both(gl_frame, document, images, heights), hard=False)
 
 
 @pytest.mark.parametrize("mode", ["linear", "snell"])
-def test_frame_glass_layer_refracts_what_is_behind(gl_frame: Frame, mode: str) -> None:
+def test_frame_glass_layer_refracts_what_is_behind(
+    gl_frame: Frame, mode: str, heights: str
+) -> None:
     """A glass dome refracts, reflects and blurs the layers behind it."""
     images = flat_images(64)
     x = (np.arange(64) + 0.5) / 64.0
@@ -161,16 +189,16 @@ def test_frame_glass_layer_refracts_what_is_behind(gl_frame: Frame, mode: str) -
             ),
         ],
     )
-    _compare(*_both(gl_frame, document, images))
+    _compare(*_both(gl_frame, document, images, heights))
 
 
-def test_frame_demo_document(gl_frame: Frame) -> None:
+def test_frame_demo_document(gl_frame: Frame, heights: str) -> None:
     """The demo (impossible ring, glass, two lights, soft shadow) at 64²."""
     document, images = build_demo(64)
-    _compare(*_both(gl_frame, document, images), hard=False)
+    _compare(*_both(gl_frame, document, images, heights), hard=False)
 
 
-def test_frame_divergence_ao_and_depth_order(gl_frame: Frame) -> None:
+def test_frame_divergence_ao_and_depth_order(gl_frame: Frame, heights: str) -> None:
     """Divergence AO and per-pixel depth order (two crossing tilted layers)."""
     images = {
         "flat": constant_shape(32, 64, (0.0, 0.0), thickness=0.0),
@@ -187,7 +215,7 @@ def test_frame_divergence_ao_and_depth_order(gl_frame: Frame) -> None:
             Layer(id="b", channels={"shape": "dome"}, tilt=(-0.5, 0.0)),
         ],
     )
-    _compare(*_both(gl_frame, document, images))
+    _compare(*_both(gl_frame, document, images, heights))
 
 
 def test_frame_refuses_more_than_the_gpu_supports(gl_frame: Frame) -> None:
@@ -221,7 +249,7 @@ def test_mip_layout_fits_every_level() -> None:
         assert x + w <= width and y + h <= height
 
 
-def test_frame_frosted_glass_on_an_odd_canvas(gl_frame: Frame) -> None:
+def test_frame_frosted_glass_on_an_odd_canvas(gl_frame: Frame, heights: str) -> None:
     """Translucency blur samples the GPU mip chain of the buffer; on a 50×45 canvas its
     levels overflow level 0's height, and the frame still matches the reference."""
     images = {"flat": constant_shape(45, 50, (0.0, 0.0), thickness=0.0)}
@@ -242,4 +270,4 @@ def test_frame_frosted_glass_on_an_odd_canvas(gl_frame: Frame) -> None:
             ),
         ],
     )
-    _compare(*_both(gl_frame, document, images))
+    _compare(*_both(gl_frame, document, images, heights))

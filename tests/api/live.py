@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import re
-import select
 import signal
 import subprocess
 import sys
@@ -25,9 +24,11 @@ class LiveServer:
         self.data_dir = data_dir
         self.launcher = launcher
         self.demo = demo
-        self.process: subprocess.Popen[str] | None = None
+        self.process: subprocess.Popen[bytes] | None = None
         self.url = ""
-        self.lines: list[str] = []
+        # a file, not a pipe: nobody drains a pipe once the server runs, and a full pipe
+        # would block the server's access log
+        self.log = data_dir.parent / f"server-{os.getpid()}-{time.monotonic_ns()}.log"
 
     def start(self) -> LiveServer:
         entry = [str(self.launcher)] if self.launcher else ["-m", "server.cli"]
@@ -37,37 +38,32 @@ class LiveServer:
             "MOCK3D_RENDER_BACKEND": "numpy",
             "MOCK3D_DEMO": "true" if self.demo else "false",
             "MOCK3D_DEMO_SIZE": "32",
+            "MOCK3D_MAX_RENDER_PX": "64",  # numpy renders stay in milliseconds
             "PYTHONUNBUFFERED": "1",
         }
-        self.process = subprocess.Popen(
-            [*command, "--data-dir", str(self.data_dir)],
-            cwd=ROOT,
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
+        self.log.parent.mkdir(parents=True, exist_ok=True)
+        with self.log.open("wb") as output:
+            self.process = subprocess.Popen(
+                [*command, "--data-dir", str(self.data_dir)],
+                cwd=ROOT,
+                env=env,
+                stdout=output,
+                stderr=subprocess.STDOUT,
+            )
         self.url = self._wait_for_url()
         self._wait_healthy()
         return self
 
-    def _readline(self, deadline: float) -> str:
-        assert self.process is not None and self.process.stdout is not None
-        ready, _, _ = select.select([self.process.stdout], [], [], max(0.0, deadline - time.time()))
-        line = self.process.stdout.readline() if ready else ""
-        self.lines.append(line)
-        return line
-
     def _wait_for_url(self) -> str:
         deadline = time.time() + STARTUP_S
-        while time.time() < deadline:
-            match = re.search(r"serving (http://127\.0\.0\.1:\d+)/api/v1", self._readline(deadline))
+        assert self.process is not None
+        while time.time() < deadline and self.process.poll() is None:
+            text = self.log.read_text(encoding="utf-8", errors="replace")
+            match = re.search(r"serving (http://127\.0\.0\.1:\d+)/api/v1", text)
             if match:
                 return match.group(1)
-            assert self.process is not None
-            if self.process.poll() is not None:
-                break
-        raise AssertionError(f"server did not start: {''.join(self.lines)}")
+            time.sleep(0.02)
+        raise AssertionError(f"server did not start: {self.log.read_text(errors='replace')}")
 
     def _wait_healthy(self) -> None:
         deadline = time.time() + STARTUP_S
@@ -86,9 +82,7 @@ class LiveServer:
     def wait(self, timeout_s: float = 30.0) -> int:
         """Wait for the process to end; its exit status (-9 after SIGKILL)."""
         assert self.process is not None
-        status = self.process.wait(timeout_s)
-        self._close()
-        return status
+        return self.process.wait(timeout_s)
 
     def kill(self) -> None:
         """SIGKILL: no shutdown code runs."""
@@ -96,12 +90,6 @@ class LiveServer:
         if self.process.poll() is None:
             self.process.send_signal(signal.SIGKILL)
         self.process.wait(30)
-        self._close()
-
-    def _close(self) -> None:
-        assert self.process is not None
-        if self.process.stdout is not None:
-            self.process.stdout.close()
 
     def stop(self) -> None:
         """SIGTERM (uvicorn's graceful shutdown), then SIGKILL if it lingers."""
@@ -112,7 +100,6 @@ class LiveServer:
                 self.process.wait(15)
             except subprocess.TimeoutExpired:
                 self.kill()
-        self._close()
 
     def __enter__(self) -> LiveServer:
         return self.start()

@@ -112,3 +112,36 @@ def test_moderngl_context_is_created_in_one_place() -> None:
         if path.name == "context.py":
             continue
         assert "create_standalone_context" not in path.read_text(encoding="utf-8"), path
+
+
+def _server_modules(package: str) -> list[Path]:
+    return sorted((ROOT / "server" / package).rglob("*.py"))
+
+
+def test_only_storage_decodes_images_or_opens_databases() -> None:
+    """Pillow, pypng and sqlite3 are imported only under server/storage (DESIGN.md §11)."""
+    for path in sorted((ROOT / "server").rglob("*.py")):
+        if "storage" in path.relative_to(ROOT / "server").parts:
+            continue
+        assert not _imports(path) & {"PIL", "png", "sqlite3"}, path
+
+
+@pytest.mark.parametrize("package", ["render", "storage"])
+def test_render_and_storage_never_import_the_api(package: str) -> None:
+    """Dependencies point one way: api → storage, render → scene; nothing imports api."""
+    for path in _server_modules(package):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                assert not node.module.startswith("server.api"), (path, node.module)
+
+
+def test_storage_knows_no_http_or_gl() -> None:
+    """server/storage imports no web framework and no GL (it knows scene types and Pillow)."""
+    for path in _server_modules("storage"):
+        assert not _imports(path) & {"fastapi", "starlette", "uvicorn", "moderngl"}, path
+
+
+def test_api_has_modules() -> None:
+    """The API checks above have something to check."""
+    assert len(_server_modules("api")) >= 10

@@ -348,13 +348,13 @@ class Frame:
         lights: Sequence[Light] | None = None,
         *,
         passes: bool = False,
-        heights: str = "walk",
+        heights: str = "scan",
         quality: Quality = FULL,
     ) -> FrameResult:
         """Render ``document``; with ``passes`` also read every intermediate pass back.
 
-        ``heights``: ``walk`` (the per-pixel march of the reference; the default) or
-        ``scan`` (scans along rays: several times faster, within 1e-3 of the walk).
+        ``heights``: ``scan`` (scans along rays, the default: within 1e-3 of the walk and
+        held to the renderer tests' bounds) or ``walk`` (the reference's per-pixel march).
         ``quality``: the resolution of the light-dependent passes (``quality.py``).
         One set-up and one frame of a :class:`~server.render.relight.Relighter`.
         """

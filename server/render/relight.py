@@ -90,7 +90,7 @@ class Relighter:
         document: Document,
         images: Mapping[str, np.ndarray],
         *,
-        heights: str = "walk",
+        heights: str = "scan",
         quality: Quality = FULL,
     ) -> None:
         from server.render.frame import check_limits

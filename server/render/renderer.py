@@ -76,11 +76,12 @@ class GLRenderer:
         lights: Sequence[Light] | None = None,
         size: tuple[int, int] | None = None,
         passes: bool = False,
+        heights: str = "scan",
     ) -> FrameResult:
         """Render ``document`` (straight RGBA float64, row 0 = top) and, if asked, its passes.
 
         ``size = (width, height)`` renders the same scene on a canvas of that size
-        (``scene.resize``), e.g. for thumbnails.
+        (``scene.resize``), e.g. for thumbnails; ``heights`` as in ``Frame.render``.
 
         Raises
         ------
@@ -93,7 +94,9 @@ class GLRenderer:
         """
         if size is not None:
             document, lights = resized(document, images, lights, size)
-        return self._submit(lambda frame: frame.render(document, images, lights, passes=passes))
+        return self._submit(
+            lambda frame: frame.render(document, images, lights, passes=passes, heights=heights)
+        )
 
     def info(self) -> str:
         """The GL renderer and version strings of the worker's context."""

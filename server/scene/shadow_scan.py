@@ -28,9 +28,17 @@ import numpy as np
 from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Light
 from server.scene.rayscan import sector
-from server.scene.shadows import SELF_EXCLUSION_PX, Blocker, _vertical_hits
+from server.scene.shadows import (
+    SELF_EXCLUSION_PX,
+    Blocker,
+    _exit_distance,
+    _piece_hits,
+    _vertical_hits,
+)
 
 STRETCHES = 4
+#: The first this many px of a receiver's segment are marched exactly (band_query.frag).
+NEAR_PX = 2.0
 _BIG = 1e30
 
 
@@ -173,6 +181,7 @@ def _queries(solid: Blocker, family: _Family) -> dict[str, np.ndarray]:
             a = np.rint(rel / family.dtheta).astype(np.int64)
         vertical = dist < 1e-9
         q = (z - family.z) / np.maximum(dist, 1e-9)
+    before = np.ceil((dist - NEAR_PX) / h).astype(np.int64) - 1
     return {
         "rows": rows,
         "cols": cols,
@@ -181,8 +190,10 @@ def _queries(solid: Blocker, family: _Family) -> dict[str, np.ndarray]:
         "z": z,
         "ray": np.clip(a, 0, rays - 1),
         "q": q,
-        "before": np.ceil(dist / h).astype(np.int64) - 1,
-        "before_own": np.ceil((dist - SELF_EXCLUSION_PX) / h).astype(np.int64) - 1,
+        "before": before,
+        "before_own": before,
+        # the march next to the receiver ends exactly at the last band sample used
+        "near": np.where(before >= 0, dist - h * before, np.inf),
         "vertical": vertical,
     }
 
@@ -249,6 +260,7 @@ def scan_visibilities(
         if query is not None:
             hit = blocked[index]
             assert hit is not None
+            hit |= _near_hits(query, index, casting, family, width, height) & ~query["vertical"]
             if np.any(query["vertical"]):
                 v = query["vertical"]
                 top = np.full(int(v.sum()), family.z)
@@ -290,3 +302,45 @@ def _answer(
     for low, high in prefixes:
         hit |= valid & (low[ray, j] <= q) & (q <= high[ray, j])
     blocked[mine] |= hit
+
+
+def _near_hits(
+    query: dict[str, np.ndarray],
+    receiver: int,
+    casting: Sequence[Blocker | None],
+    family: _Family,
+    width: int,
+    height: int,
+    step_px: float = 0.5,
+) -> np.ndarray:
+    """The march of ``shadows.visibility`` over the start of each receiver's own segment, up
+    to ``query["near"]`` (band_query.frag): other layers from t = 0, its own from the
+    self-exclusion. The nearest ray's samples lie up to h/2 to the side and h along, which
+    decides terminators and contacts differently from the march."""
+    x, y, z = query["x"], query["y"], query["z"]
+    if family.kind == "parallel":
+        ex, ey = np.full(x.shape, -family.d[0]), np.full(x.shape, -family.d[1])
+        slope = np.full(x.shape, family.tan)
+        reach = _exit_distance(x, y, ex, ey, width, height)
+    else:
+        ox, oy = family.foot[0] - x, family.foot[1] - y
+        t_light = np.maximum(np.hypot(ox, oy), 1e-9)
+        ex, ey = ox / t_light, oy / t_light
+        slope = (family.z - z) / t_light
+        reach = np.minimum(t_light, _exit_distance(x, y, ex, ey, width, height))
+    end = np.minimum(reach, query["near"])
+    hit = np.zeros(x.shape, dtype=bool)
+    steps = int(math.ceil(float(end.max(initial=0.0)) / step_px))
+    for k, blocker in enumerate(casting):
+        if blocker is None:
+            continue
+        previous = blocker.solid_at(x, y)
+        for s in range(steps):
+            t_a = s * step_px
+            t_b = np.minimum(end, t_a + step_px)
+            now = blocker.solid_at(x + t_b * ex, y + t_b * ey)
+            if k != receiver or t_a >= SELF_EXCLUSION_PX:
+                z_a, z_b = (z + t_a * slope)[:, None], (z + t_b * slope)[:, None]
+                hit |= _piece_hits(previous, now, z_a, z_b)[:, 0] & (t_b > t_a)
+            previous = now
+    return hit

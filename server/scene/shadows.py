@@ -193,8 +193,10 @@ def _piece_hits(
 
     Segment and surfaces are linear over the piece; the piece is inside where
     ``u = z − bottom ≥ 0`` and ``w = top − z ≥ 0``. ``min(u, w)`` is concave, so its
-    maximum is at an end or where ``u = w``. Where the solid covers only one end, that
-    end is tested alone.
+    maximum is at an end or where ``u = w``; there each is half the thickness
+    ``top − bottom``, which is tested (exactly 0 for a sheet with no thickness, where ``u``
+    would be 0 only up to rounding). Where the solid covers only one end, that end is
+    tested alone.
     """
     assert start is not None
     in_a, bottom_a, top_a = (a[:, None] for a in start)
@@ -207,7 +209,8 @@ def _piece_hits(
     crosses = in_a & in_b & (diff_a * diff_b < 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = np.where(crosses, diff_a / (diff_a - diff_b), 0.0)
-    hit_mid = crosses & (u_a + lam * (u_b - u_a) >= 0.0)
+    thick_a, thick_b = top_a - bottom_a, top_b - bottom_b
+    hit_mid = crosses & (thick_a + lam * (thick_b - thick_a) >= 0.0)
     return hit_a | hit_b | hit_mid
 
 

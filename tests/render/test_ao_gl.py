@@ -50,7 +50,8 @@ def test_multiscale_ao_matches_the_reference(gl_frame: Frame) -> None:
         ],
     )
     reference = render_document(document, images)
-    gl = gl_frame.render(document, images, passes=True)
+    # the walk's heights, as the reference's: what is compared is the AO pass itself
+    gl = gl_frame.render(document, images, passes=True, heights="walk")
     assert gl.passes is not None
     for layer, ao in enumerate(reference.ao):
         np.testing.assert_allclose(gl.passes.ao[layer], ao, atol=2e-3, err_msg=str(layer))

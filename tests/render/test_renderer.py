@@ -28,11 +28,13 @@ pytestmark = pytest.mark.gl
 DOME = dome_document(32, [PointLight(position=(0.0, 0.0, 30.0))], 10.0)
 
 
-def test_renderer_renders_on_its_worker_thread(gl_ctx: object) -> None:
-    """render() returns the frame from the worker; it matches the numpy reference."""
+@pytest.mark.parametrize("heights", ["scan", "walk"])
+def test_renderer_renders_on_its_worker_thread(gl_ctx: object, heights: str) -> None:
+    """render() returns the frame from the worker, on either height method (scan is the
+    default); it matches the numpy reference."""
     with GLRenderer() as renderer:
         assert "llvmpipe" in renderer.info() or renderer.info()
-        result = renderer.render(*DOME)
+        result = renderer.render(*DOME, heights=heights)
     reference = render_document(*DOME).rgba
     assert result.rgba.shape == (32, 32, 4)
     assert np.abs(result.rgba - reference).max() < 0.01

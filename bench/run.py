@@ -344,7 +344,7 @@ def main() -> None:
             chromium = stack.enter_context(Chromium())
         for size in args.sizes:
             for light in lights:
-                rows += bench_case(
+                case = bench_case(
                     args.scene,
                     size,
                     light,
@@ -354,7 +354,8 @@ def main() -> None:
                     frames=args.frames,
                     reference_kind=args.reference,
                 )
-                _print(rows[-1:], header=len(rows) == 1)
+                _print(case, header=not rows)
+                rows += case
     print(f"\nerr against the {args.reference} reference")
     _print(rows, header=True)
     if args.json:

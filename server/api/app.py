@@ -8,7 +8,7 @@ nothing stateful exists at import time. Run it with ``mock3d serve`` or
 from __future__ import annotations
 
 from collections.abc import AsyncIterator, Callable
-from contextlib import asynccontextmanager
+from contextlib import AbstractAsyncContextManager, asynccontextmanager
 
 from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
@@ -47,9 +47,8 @@ with it: 428 without, 412 when another write came first.
 """
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """The web service for ``settings`` (default: from the environment)."""
-    settings = settings or get_settings()
+def _lifespan(settings: Settings) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
+    """Open the store (collecting orphans) and the render service; close both at the end."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -65,11 +64,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             renderer.close()
             store.close()
 
+    return lifespan
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The web service for ``settings`` (default: from the environment)."""
+    settings = settings or get_settings()
     app = FastAPI(
         title="mock3d",
         version="0.1.0",
         description=DESCRIPTION,
-        lifespan=lifespan,
+        lifespan=_lifespan(settings),
         openapi_url=f"{API_PREFIX}/openapi.json",
         docs_url=f"{API_PREFIX}/docs",
         redoc_url=None,

@@ -215,3 +215,21 @@ def test_cors_when_configured(tmp_path):
         assert "ETag" in ok.headers["access-control-expose-headers"]
         other = client.get(f"{API}/health", headers={"Origin": "https://evil.example"})
         assert "access-control-allow-origin" not in other.headers
+
+
+def test_import_as_private(client, private):
+    """An export imported with visibility=private is invisible without the new token."""
+    document_id, token = private
+    bundle = client.get(f"{API}/documents/{document_id}/export.mock3d", headers=auth(token))
+    imported = client.post(
+        f"{API}/documents/import",
+        files={"file": ("p.mock3d", bundle.content)},
+        data={"visibility": "private"},
+    )
+    assert imported.status_code == 201 and imported.json()["visibility"] == "private"
+    new_id, new_token = imported.json()["id"], imported.json()["edit_token"]
+    assert_problem(client.get(f"{API}/documents/{new_id}/render.png"), 404)
+    assert (
+        client.get(f"{API}/documents/{new_id}/render.png", headers=auth(new_token)).status_code
+        == 200
+    )

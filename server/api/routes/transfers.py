@@ -5,7 +5,7 @@ from __future__ import annotations
 import io
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, File, Response, UploadFile, status
+from fastapi import APIRouter, Depends, File, Form, Response, UploadFile, status
 
 from server.api.deps import ReadableDep, RendererDep, SettingsDep, StoreDep, check_api_key
 from server.api.errors import READ_ERRORS, ApiProblem, body, problems
@@ -15,6 +15,7 @@ from server.api.routes.renders import render_size
 from server.api.schemas import ImportResult
 from server.api.security import new_document_id
 from server.api.uploads import read_file
+from server.storage.base import Visibility
 from server.storage.bundle import BundleError, read_bundle, write_bundle
 
 router = APIRouter(prefix="/documents", tags=["transfer"])
@@ -70,6 +71,7 @@ def import_bundle(
     settings: SettingsDep,
     response: Response,
     token: Annotated[str | None, Depends(optional_owner)],
+    visibility: Annotated[Visibility, Form(description="of the new document")] = "unlisted",
 ) -> ImportResult:
     """Create a document from a ``.mock3d`` bundle (a new id; a new token unless sent)."""
     data = read_file(file, "form.file", settings.max_import_bytes)
@@ -79,5 +81,5 @@ def import_bundle(
         raise ApiProblem(422, "invalid-bundle", str(error), field="form.file") from error
     mapping = store.put_images(images)
     fresh = document.rekeyed(mapping).model_copy(update={"id": new_document_id()})
-    created = issue(store, fresh, "unlisted", token, response)
+    created = issue(store, fresh, visibility, token, response)
     return ImportResult(**created.model_dump())

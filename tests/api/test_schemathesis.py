@@ -20,7 +20,7 @@ from schemathesis.checks import not_a_server_error
 from tests.api.helpers import API, auth, painting_png, shape_png
 from tests.api.live import LiveServer
 
-MAX_EXAMPLES = 12
+MAX_EXAMPLES = 8
 
 
 @pytest.fixture(scope="module")

@@ -18,6 +18,7 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, ValidationError
 from starlette.exceptions import HTTPException
 
+from server.api.rendering import UnrenderableError
 from server.render.context import GLUnavailableError
 from server.render.frame import GPULimitError
 from server.render.renderer import RendererBusyError
@@ -171,6 +172,7 @@ def install_handlers(app: FastAPI) -> None:
     app.add_exception_handler(RendererBusyError, _on_busy)
     app.add_exception_handler(GLUnavailableError, _on_no_gl)
     app.add_exception_handler(GPULimitError, _on_gpu_limit)
+    app.add_exception_handler(UnrenderableError, _on_unrenderable)
     app.add_exception_handler(Exception, _on_crash)
 
 
@@ -248,6 +250,15 @@ async def _on_gpu_limit(request: Request, exc: Exception) -> JSONResponse:
         422,
         "beyond-gpu-limits",
         f"the document exceeds the GPU renderer: {exc}",
+        instance=request.url.path,
+    )
+
+
+async def _on_unrenderable(request: Request, exc: Exception) -> JSONResponse:
+    return problem_response(
+        422,
+        "unrenderable",
+        f"the document cannot be rendered: {exc}",
         instance=request.url.path,
     )
 

@@ -30,6 +30,10 @@ log = logging.getLogger("mock3d.render")
 Backend = Literal["auto", "gl", "numpy"]
 
 
+class UnrenderableError(ValueError):
+    """A valid document the renderers cannot draw (a degenerate placement, say)."""
+
+
 class RenderService:
     """Renders documents to 8-bit RGBA PNG bytes, bounded and cached."""
 
@@ -56,7 +60,11 @@ class RenderService:
         cached = self._cache.get(key)
         if cached is not None:
             return cached
-        rgba = self._render(document, images, lights, size)
+        try:
+            rgba = self._render(document, images, lights, size)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
+            # valid models can still be degenerate (a placement scale of 1e-320 is > 0)
+            raise UnrenderableError(f"{type(error).__name__}: {error}") from error
         png = encode_png(np.rint(np.clip(rgba, 0.0, 1.0) * 255.0).astype(np.uint8))
         self._cache.put(key, png)
         return png

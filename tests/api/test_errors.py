@@ -364,3 +364,13 @@ def test_unknown_route_is_problem_json(client):
     """Even the router's own 404 and 405 are problem+json."""
     assert_problem(client.get(f"{API}/nowhere"), 404)
     assert_problem(client.put(f"{API}/health"), 405)
+
+
+def test_degenerate_document_render_is_422_not_500(doc):
+    """A valid but degenerate placement (scale 1e-320, found by schemathesis) renders as 422."""
+    response = doc.client.patch(
+        f"{doc.url}/layers/dome", headers=auth(doc.token, 2), json={"placement": {"scale": 1e-320}}
+    )
+    assert response.status_code == 200, response.text
+    body = assert_problem(doc.client.get(f"{doc.url}/render.png"), 422)
+    assert body["type"].endswith("unrenderable")

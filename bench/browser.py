@@ -275,21 +275,16 @@ def _image(text: str, op: dict[str, Any]) -> np.ndarray:
 
 
 def record_baseline(frame: Frame, size: int, *, chain: int = CHAIN, repeats: int = 5) -> None:
-    """Record bench/run.py's baseline (``gl_baseline_s``) on a recording ``frame``: a
+    """Record the baseline of ``Frame.baseline_s`` on a recording ``frame``: a
     ping-pong chain of ``chain`` copies ending in a finish, as segment ``baseline-warmup``
     (which also makes the two targets) and then ``repeats`` segments ``baseline``."""
     frame.mark("baseline-warmup")
-    textures_a, fbo_a = frame.target(size, size)
-    textures_b, fbo_b = frame.target(size, size)
+    pair = [frame.target(size, size) for _ in range(2)]
     for k in range(1 + repeats):
         if k:
             frame.mark("baseline")
-        source, target = textures_a[0], fbo_b
-        for step in range(chain):
-            frame.draw("copy", target, (0, 0, size, size), {}, {"u_source": source})
-            source, target = (textures_b[0], fbo_a) if step % 2 == 0 else (textures_a[0], fbo_b)
-        frame.finish()
-    frame.release(fbo_a, fbo_b, *textures_a, *textures_b)
+        frame.copy_chain(pair, chain)
+    frame.release(*(part for textures, fbo in pair for part in (*textures, fbo)))
 
 
 def main() -> None:

@@ -199,7 +199,7 @@ def gl_rows(
     ``err``), then ``frames`` frames with the light moving; T is their median."""
     document, images, size, light = case
     b = frame.baseline_s(size, size, chain=CHAIN)
-    renderer = "gl-" + renderer_string(frame.ctx).split(" ")[0]
+    word = renderer_string(frame.ctx).split(" ")[0]
     rows = []
     for config in (c for kind in kinds for c in configs(kind, frames)):
         quality, method = config.quality, config.method
@@ -212,7 +212,7 @@ def gl_rows(
                 laps = relighter.relight(moved(list(document.lights), step))
                 times.append(time.perf_counter() - start)
         err = None if reference is None else _error(rgba, reference)
-        name = f"{renderer.split('-')[0]}-{config.label}-{renderer.split('-', 1)[1]}"
+        name = f"gl-{config.label}-{word}"
         rows.append(_row(name, size, light, b, statistics.median(times), laps, err, rgba))
     return rows
 

@@ -322,24 +322,27 @@ class Frame:
         copy, timed as a dependent ping-pong chain of ``chain`` copies ending in a finish
         (llvmpipe batches repeated draws into one target), best of ``runs``, per copy (s)."""
         pair = [self.target(width, height) for _ in range(2)]
-        rect = (0, 0, width, height)
-
-        def run() -> None:
-            for k in range(chain):
-                source, target = pair[k % 2][0][0], pair[1 - k % 2][1]
-                self.draw("copy", target, rect, {}, {"u_source": source})
-            self.finish()
-
         try:
-            run()  # warm up
+            self.copy_chain(pair, chain)  # warm up
             times = []
             for _ in range(runs):
                 start = time.perf_counter()
-                run()
+                self.copy_chain(pair, chain)
                 times.append(time.perf_counter() - start)
             return min(times) / chain
         finally:
             self.release(*(part for textures, fbo in pair for part in (*textures, fbo)))
+
+    def copy_chain(
+        self, pair: Sequence[tuple[list[moderngl.Texture], moderngl.Framebuffer]], chain: int
+    ) -> None:
+        """The baseline's work: ``chain`` texel copies ping-ponging between the two targets
+        of ``pair`` (each copy reads what the one before wrote), then a finish."""
+        width, height = pair[0][1].size
+        for k in range(chain):
+            source, target = pair[k % 2][0][0], pair[1 - k % 2][1]
+            self.draw("copy", target, (0, 0, width, height), {}, {"u_source": source})
+        self.finish()
 
     def render(
         self,

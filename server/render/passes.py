@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import moderngl
 import numpy as np
 
+from server.render.quality import SCAN_OVERSAMPLE
 from server.render.uniforms import LayerInputs, padded
 from server.scene.lights import default_direction
 from server.scene.model import DirectionalLight, Document, Light, PointLight
@@ -118,10 +119,10 @@ def heights_pass(
     height: int,
     *,
     method: str = "walk",
-    oversample: float | None = None,
+    oversample: float = SCAN_OVERSAMPLE,
 ) -> None:
     """Heights of every layer for every light: by the walk, or by scans along rays
-    (``oversample``: ray samples per pixel, along and across; None: the scan's default)."""
+    (``oversample``: ray samples per pixel, along and across)."""
     from server.render.scan_passes import scan_heights_into
 
     for row, light in enumerate(lights):
@@ -182,15 +183,16 @@ def visibility_pass(
     height: int,
     *,
     method: str = "walk",
-    oversample: float | None = None,
+    oversample: float = SCAN_OVERSAMPLE,
 ) -> None:
     """Visibility of every light on every layer: marched, or (``scan``) hard shadows by
     band scans along rays (``shadow_passes``) and the rest marched."""
-    from server.render.shadow_passes import OVERSAMPLE, scan_light_into, scannable
+    from server.render.shadow_passes import scan_light_into, scannable
 
-    rate = OVERSAMPLE if oversample is None else oversample
     use_scan = [
-        method == "scan" and document.render.shadows and scannable(frame, document, light, rate)
+        method == "scan"
+        and document.render.shadows
+        and scannable(frame, document, light, oversample)
         for light in lights
     ]
     marched = not all(use_scan)
@@ -217,7 +219,9 @@ def visibility_pass(
         frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights})
     for row, light in enumerate(lights):
         if use_scan[row]:
-            scan_light_into(frame, layers, light, row, common, heights, fbo, width, height, rate)
+            scan_light_into(
+                frame, layers, light, row, common, heights, fbo, width, height, oversample
+            )
 
 
 def ao_pass(

@@ -21,6 +21,9 @@ from typing import Literal
 
 from server.scene.model import Document
 
+#: ray samples per pixel, along and across, of the scans at full quality
+SCAN_OVERSAMPLE = 2.0
+
 
 @dataclass(frozen=True)
 class Quality:
@@ -28,8 +31,8 @@ class Quality:
 
     scale : float in (0, 1]
         Fraction of the canvas size at which heights, shadows and AO are computed.
-    oversample : float or None
-        Ray samples per pixel (along and across) of the scans; None: their default (2).
+    oversample : float
+        Ray samples per pixel (along and across) of the scans and band scans.
     ao_directions, ao_samples : int or None
         Caps on the horizon AO's directions and samples per direction (None: the
         document's own settings).
@@ -39,7 +42,7 @@ class Quality:
     """
 
     scale: float = 1.0
-    oversample: float | None = None
+    oversample: float = SCAN_OVERSAMPLE
     ao_directions: int | None = None
     ao_samples: int | None = None
     ao: Literal["multiscale"] | None = None
@@ -48,7 +51,7 @@ class Quality:
     def __post_init__(self) -> None:
         if not 0.0 < self.scale <= 1.0:
             raise ValueError(f"scale: expected a fraction in (0, 1], got {self.scale}")
-        if self.oversample is not None and not 0.5 <= self.oversample <= 4.0:
+        if not 0.5 <= self.oversample <= 4.0:
             raise ValueError(
                 f"oversample: expected 0.5 to 4 samples per pixel, got {self.oversample}"
             )

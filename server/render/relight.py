@@ -48,7 +48,8 @@ Target = tuple[list[moderngl.Texture], moderngl.Framebuffer]
 
 
 class _Canvas:
-    """One resolution of a set-up document: its layers and prepared atlas."""
+    """One resolution of a set-up document: its layers and prepared atlas, and the document
+    (with the quality level's AO settings) that its heights, shadows and AO are computed for."""
 
     def __init__(
         self,
@@ -115,7 +116,8 @@ class Relighter:
 
     def _set_up(self, images: Mapping[str, np.ndarray]) -> None:
         frame, document = self.frame, self.document
-        self.full = _Canvas(frame, document, images, self._setup)
+        geometry_doc = self.quality.apply(document)  # paint keeps the document's own settings
+        self.full = _Canvas(frame, geometry_doc, images, self._setup)
         self.uploads = [{k: frame.upload(v) for k, v in i.images.items()} for i in self.full.layers]
         self._setup.extend(t for u in self.uploads for t in u.values())
         self.full.prepare(frame, self.uploads)
@@ -136,7 +138,6 @@ class Relighter:
         # onto the composite with "over" blending (no paint atlas, no compositing steps)
         self.over = not transmits(full.layers) and layer_order(document, full.layers) == "list"
         self.small = self.full
-        geometry_doc = self.quality.apply(document)
         if self.quality.scale < 1.0:
             width, height = self.full.width, self.full.height
             size = (
@@ -146,8 +147,6 @@ class Relighter:
             small_doc, _ = resized(geometry_doc, images, None, size)
             self.small = _Canvas(frame, small_doc, images, self._setup)
             self.small.prepare(frame, self.uploads)
-        elif geometry_doc is not document:
-            self.full.document = geometry_doc  # paint keeps the document's own settings
         self.k = self.small.width / self.full.width
         pyramid = environment_pyramid(document, images)
         env, levels = frame.mip_atlas_of(pyramid)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import moderngl
 import numpy as np
 
+from server.render.quality import SCAN_OVERSAMPLE
 from server.render.uniforms import LayerInputs
 from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Document, Light
@@ -30,8 +31,6 @@ from server.scene.scan import (
 
 if TYPE_CHECKING:
     from server.render.frame import Frame
-
-OVERSAMPLE = 2.0
 
 
 def _layout(
@@ -72,21 +71,20 @@ def scan_heights_into(
     samplers: Mapping[str, moderngl.Texture],
     fbo: moderngl.Framebuffer,
     rect: tuple[int, int, int, int],
-    oversample: float | None = None,
+    oversample: float = SCAN_OVERSAMPLE,
 ) -> bool:
     """Draw one layer's heights for one light into ``rect`` by scans; False (nothing drawn)
     where the scan does not apply (quantised depth, or rays beyond the texture size)."""
     if "depth" in inputs.images and inputs.layer.material.n > 0:
         # q_n makes K1 = G1 − Z vary along a segment; the GPU scan keeps no per-sample G1
         return False
-    rate = OVERSAMPLE if oversample is None else oversample
-    lay, family = _layout(document, inputs, light, rate)
+    lay, family = _layout(document, inputs, light, oversample)
     if max(lay.count, lay.samples) > frame.max_texture:
         return False
     common = {
         **uniforms,
         **family,
-        "u_oversample": rate * START_SPREAD_PX,
+        "u_oversample": oversample * START_SPREAD_PX,
         "u_depth_spread": DEPTH_SPREAD_PX,
         "u_rays": lay.count,
         "u_samples": lay.samples,

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import moderngl
 
+from server.render.quality import SCAN_OVERSAMPLE
 from server.render.uniforms import LayerInputs
 from server.scene.model import Document, Light, PointLight
 from server.scene.shadow_scan import ray_family
@@ -23,11 +24,9 @@ from server.scene.shadow_scan import ray_family
 if TYPE_CHECKING:
     from server.render.frame import Frame
 
-OVERSAMPLE = 2.0
-
 
 def scannable(
-    frame: Frame, document: Document, light: Light, oversample: float = OVERSAMPLE
+    frame: Frame, document: Document, light: Light, oversample: float = SCAN_OVERSAMPLE
 ) -> bool:
     """Whether this light's shadows should come from the band scan: hard directional lights
     (not overhead) and hard point lights off the canvas (a sector of rays). Point lights over
@@ -108,7 +107,7 @@ def scan_light_into(
     vis_fbo: moderngl.Framebuffer,
     width: int,
     height: int,
-    oversample: float = OVERSAMPLE,
+    oversample: float = SCAN_OVERSAMPLE,
 ) -> None:
     """Write light ``row``'s hard-shadow visibility of every receiving layer into its
     channel of the visibility atlas (for a light that is :func:`scannable`)."""

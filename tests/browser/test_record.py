@@ -135,7 +135,7 @@ def test_record_non_finite_uniform() -> None:
 
 
 # Frame methods built only from the others (so a recording records them through those)
-DERIVED = {"mip_atlas", "mip_atlas_of", "render", "baseline_s"}
+DERIVED = {"mip_atlas", "mip_atlas_of", "render", "baseline_s", "copy_chain"}
 
 
 def test_record_overrides_every_gl_method() -> None:

@@ -60,6 +60,9 @@ PROGRAMS = (
     "compose_opaque",
     "surface",
     "paint_one_light",
+    "paint_over",
+    "paint_over_merged",
+    "merge",
     "ao_envelope",
     "ao_multiscale",
 )

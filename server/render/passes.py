@@ -385,13 +385,15 @@ def paint_pass(
     width: int,
     height: int,
     *,
-    over: bool = False,
+    over: moderngl.Texture | None = None,
     extra: Mapping[str, Any] | None = None,
+    merged: bool = False,
 ) -> None:
-    """Shade every layer into the paint atlas (``extra``: more uniforms); with ``over``
-    (nothing transmits, list order) draw each layer premultiplied straight onto ``fbo``,
-    the presented background (rows flipped as ``present`` flips them), back to front, under
-    "over" blending: that is the whole compositing of such documents."""
+    """Shade every layer into the paint atlas (``extra``: more uniforms). With ``over``, the
+    premultiplied background (nothing transmits, list order), draw the layers straight onto
+    ``fbo`` in the rows ``present`` would give, back to front: the bottom layer over the
+    background unblended, the others under "over" blending. That is the whole compositing
+    of such documents. ``merged``: one light, geometry from the merged small atlas."""
     from server.scene.lights import OVERHEAD, light_vectors
 
     toward, _ = light_vectors(
@@ -400,7 +402,7 @@ def paint_pass(
     common = {
         **light_arrays(document, lights),
         "u_opaque_document": int(not transmits(layers)),
-        "u_over": int(over),
+        "u_over": int(over is not None),
         "u_canvas": (width, height),
         "u_ambient": document.ambient,
         "u_toward": tuple(float(v) for v in toward),
@@ -409,16 +411,29 @@ def paint_pass(
         "u_reduced": 0,
         **(extra or {}),
     }
+    if over is None:
+        program = "paint_one_light" if len(lights) <= 1 else "paint"
+    elif len(lights) <= 1:
+        program = "paint_over_merged" if merged else "paint_over"
+    else:
+        program = "paint"
+    samplers = {**atlases, "u_env": env[0]}
+    if over is not None:
+        samplers["u_background"] = over
     for index, inputs in enumerate(layers):
-        rect = (0, 0, width, height) if over else (index * width, 0, width, height)
+        rect = (0, 0, width, height) if over is not None else (index * width, 0, width, height)
         uniforms = {
             **common,
             **_material_uniforms(document, inputs),
             "u_origin": rect[:2],
             "u_layer": index,
+            "u_under": int(over is not None and index == 0),
         }
-        program = "paint_one_light" if len(lights) <= 1 else "paint"
-        frame.draw(program, fbo, rect, uniforms, {**atlases, "u_env": env[0]})
+        if over is not None and index > 0:
+            with frame.blend_over():
+                frame.draw(program, fbo, rect, uniforms, samplers)
+        else:
+            frame.draw(program, fbo, rect, uniforms, samplers)
 
 
 def layer_order(document: Document, layers: Sequence[LayerInputs]) -> str:

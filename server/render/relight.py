@@ -284,6 +284,14 @@ class Relighter:
             "ao": ([textures[2]], fbo),
         }
 
+    def _merge(self, small: Mapping[str, moderngl.Texture]) -> moderngl.Texture:
+        """Light 0's small heights, visibility and AO in one texture (merge.frag)."""
+        low = self.small
+        textures, fbo = self._target(low)
+        samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis", "ao")}
+        self.frame.draw("merge", fbo, (0, 0, low.columns * low.width, low.height), {}, samplers)
+        return textures[0]
+
     def _shade(self, lamps: list[Light], small: dict[str, moderngl.Texture] | None) -> None:
         frame, full = self.frame, self.full
         width, height = full.width, full.height
@@ -295,10 +303,14 @@ class Relighter:
             "u_k": self.k,
         }
         geometry = small or {key: atlases[key] for key in ("heights", "vis", "ao")}
+        merged = small is not None and len(lamps) <= 1
+        if merged:
+            geometry["merged"] = self._merge(geometry)
         shading = {
             "u_small_heights": geometry["heights"],
             "u_small_vis": geometry["vis"],
             "u_small_ao": geometry["ao"],
+            **({"u_small_merged": geometry["merged"]} if merged else {}),
             "u_prepared": atlases["prepared"],
             "u_heights": atlases["heights"],
             "u_vis": atlases["vis"],
@@ -312,24 +324,26 @@ class Relighter:
         self._last.extend([*out[0], out[1]])
         self._atlases["presented"] = out
         rect = (0, 0, width, height)
+        if self.over and full.layers:
+            # each layer painted over the background in the rows the present pass would
+            # give (no composite target, no present of it)
+            paint_pass(
+                frame,
+                self.document,
+                full.layers,
+                lamps,
+                shading,
+                self.env,
+                out[1],
+                width,
+                height,
+                over=self.background,
+                extra=reduced,
+                merged=merged,
+            )
+            return
         if self.over:
-            # the background is presented, then each layer painted over it, rows flipped
-            # as the present pass flips them (no composite target, no present of it)
             frame.draw("present", out[1], rect, {}, {"u_source": self.background})
-            with frame.blend_over():
-                paint_pass(
-                    frame,
-                    self.document,
-                    full.layers,
-                    lamps,
-                    shading,
-                    self.env,
-                    out[1],
-                    width,
-                    height,
-                    over=True,
-                    extra=reduced,
-                )
             return
         paint = self._target(full, attachments=3)
         self._atlases["paint"] = paint

@@ -14,7 +14,17 @@ const int MAX_LIGHTS = 4;
 // documents with at most one light (a loop with a constant bound of one costs CPU
 // rasterisers such as llvmpipe far less than one bounded by a uniform).
 #ifndef LIGHT_LOOP
-#define LIGHT_LOOP MAX_LIGHTS
+#define LIGHT_LOOP 4  // MAX_LIGHTS (a macro: #if compares it)
+#endif
+// The real-time variants (registry: paint_over, paint_over_merged) compile only what they
+// use, since llvmpipe runs both sides of every branch. PAINT_OVER 1: only the "over"
+// output (u_over is 1). GEOMETRY: where heights, visibility and AO come from: 0 u_reduced
+// decides, 1 the canvas-size atlases, 2 the merged small atlas (upsampleMerged; light 0).
+#ifndef PAINT_OVER
+#define PAINT_OVER 0
+#endif
+#ifndef GEOMETRY
+#define GEOMETRY 0
 #endif
 const int LIGHT_POINT = 0;
 
@@ -40,6 +50,8 @@ uniform sampler2D u_surface_normal;    // (n.xyz, base)
 uniform sampler2D u_surface_specular;  // (ks.rgb, 0)
 uniform int u_over;
 uniform int u_reduced;          // 1: heights, vis and AO from the small atlases (lib/upsample.glsl)
+uniform int u_under;            // over: 1 for the bottom layer, drawn unblended over u_background
+uniform sampler2D u_background; // premultiplied, texel row i = scene row i
 
 uniform float u_s;
 uniform vec2 u_ramp;
@@ -67,12 +79,19 @@ uniform ivec2 u_env_size;
 uniform int u_env_levels;
 
 layout(location = 0) out vec4 o_color;     // (FI, opacity)
+#if PAINT_OVER == 0
 layout(location = 1) out vec4 o_reflect;   // (EI(R), Fresnel f)
 layout(location = 2) out vec4 o_refract;   // (T(p), blur LOD, coverage)
+#endif
+
+// The over output: the layer premultiplied, and the bottom layer over the background.
+vec4 overColor(vec4 layer, float coverage, ivec2 texel) {
+    return u_under == 1 ? layer + (1.0 - coverage) * texelFetch(u_background, texel, 0) : layer;
+}
 
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
-    if (u_over == 1) {
+    if (PAINT_OVER == 1 || u_over == 1) {
         // drawn over the presented background: framebuffer row r shows scene row H-1-r
         p.y = float(u_canvas.y) - p.y;
     }
@@ -81,9 +100,11 @@ void main() {
     vec4 lightCoverage = texelFetch(u_surface_light, column + texel, 0);
     float coverage = lightCoverage.a;
     if (coverage <= 0.0) {
-        o_color = vec4(0.0);
+        o_color = PAINT_OVER == 1 || u_over == 1 ? overColor(vec4(0.0), 0.0, texel) : vec4(0.0);
+#if PAINT_OVER == 0
         o_reflect = vec4(0.0);
         o_refract = vec4(0.0);
+#endif
         return;
     }
     vec3 light = lightCoverage.rgb;
@@ -93,10 +114,16 @@ void main() {
     vec3 n = normalBase.xyz;
     float base = normalBase.w;
     vec3 ks = texelFetch(u_surface_specular, column + texel, 0).rgb;
+#if GEOMETRY == 2
+    Upsampled g = upsampleMerged(p, u_layer);
+    vec4 vis = g.vis;
+    float ao = g.ao;
+    float firstHeight = g.heights.x;
+#else
     vec4 vis;
     float ao;
     float firstHeight;
-    if (u_reduced == 1) {
+    if (GEOMETRY == 0 && u_reduced == 1) {
         Upsampled g = upsampleAt(p, u_layer, 0, true);
         vis = g.vis;
         ao = g.ao;
@@ -106,6 +133,7 @@ void main() {
         ao = texelFetch(u_ao, column + texel, 0).r;
         firstHeight = texelFetch(u_heights, column + texel, 0).x;
     }
+#endif
     float maxSide = float(max(u_canvas.x, u_canvas.y));
     vec3 total = vec3(u_ambient);
     vec3 spec = vec3(0.0);
@@ -114,10 +142,12 @@ void main() {
             break;
         }
         float f0 = firstHeight;
+#if LIGHT_LOOP > 1
         if (i > 0) {
-            f0 = u_reduced == 1 ? upsampleAt(p, u_layer, i, false).heights.x
+            f0 = GEOMETRY == 0 && u_reduced == 1 ? upsampleAt(p, u_layer, i, false).heights.x
                 : texelFetch(u_heights, ivec2(u_layer * u_canvas.x, i * u_canvas.y) + texel, 0).x;
         }
+#endif
         vec3 point = vec3(p, base + f0);
         vec3 l;
         float atten = 1.0;
@@ -140,9 +170,13 @@ void main() {
     }
     vec3 w = clamp(total, 0.0, 1.0) * ao;
     vec3 fi = dark + (light - dark) * w + spec;
+#if PAINT_OVER == 1
+    o_color = overColor(coverage * vec4(fi, 1.0), coverage, texel);
+}
+#else
     float opacity = darkOpacity.a;
     if (u_over == 1) {
-        o_color = coverage * vec4(fi, 1.0);
+        o_color = overColor(coverage * vec4(fi, 1.0), coverage, texel);
         o_reflect = vec4(0.0);
         o_refract = vec4(0.0);
         return;
@@ -175,3 +209,4 @@ void main() {
     o_reflect = vec4(reflected, f);
     o_refract = vec4(p + offset, blur, coverage);
 }
+#endif

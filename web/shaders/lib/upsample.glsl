@@ -11,6 +11,7 @@
 uniform sampler2D u_small_heights;  // small heights atlas: (F0, F1, alpha, domain)
 uniform sampler2D u_small_vis;
 uniform sampler2D u_small_ao;
+uniform sampler2D u_small_merged;   // (F0 of light 0, vis of light 0, AO, domain): merge.frag
 uniform ivec2 u_small_size;         // the small canvas
 uniform float u_k;                  // small canvas / full canvas
 
@@ -20,6 +21,12 @@ struct Upsampled {
     float ao;
     bool inside;    // some small texel of the layer is near
 };
+
+// The bilinear weight of corner k (offset (k & 1, k >> 1)) at fraction f.
+float cornerWeight(int k, vec2 f) {
+    ivec2 offset = ivec2(k & 1, k >> 1);
+    return (offset.x == 1 ? f.x : 1.0 - f.x) * (offset.y == 1 ? f.y : 1.0 - f.y);
+}
 
 // Layer `layer`, light row `light` (vis and AO exist for the layer only: light row 0).
 Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
@@ -36,7 +43,7 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
     for (int k = 0; k < 4; ++k) {
         ivec2 offset = ivec2(k & 1, k >> 1);
         ivec2 texel = clamp(corner + offset, ivec2(0), u_small_size - 1);
-        float w = (offset.x == 1 ? f.x : 1.0 - f.x) * (offset.y == 1 ? f.y : 1.0 - f.y);
+        float w = cornerWeight(k, f);
         vec4 value = texelFetch(u_small_heights, heightsOrigin + texel, 0);
         float inside = w * step(0.5, value.w);
         heights += inside * value.xy;
@@ -53,6 +60,33 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
     result.heights = (result.inside ? heights / total : plain) / u_k;
     result.vis = result.inside ? vis / total : vec4(1.0);
     result.ao = result.inside ? ao / total : 1.0;
+    return result;
+}
+
+// upsampleAt(p, layer, 0, true) from the merged atlas: four fetches of one texture in
+// place of twelve of three (the real-time paint variants, which have one light).
+Upsampled upsampleMerged(vec2 p, int layer) {
+    ivec2 corner;
+    vec2 f;
+    bilinearSetup(p * u_k, corner, f);
+    ivec2 origin = ivec2(layer * u_small_size.x, 0);
+    vec3 sum = vec3(0.0);
+    float plain = 0.0;
+    float total = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        ivec2 texel = clamp(corner + ivec2(k & 1, k >> 1), ivec2(0), u_small_size - 1);
+        float w = cornerWeight(k, f);
+        vec4 value = texelFetch(u_small_merged, origin + texel, 0);
+        float inside = w * step(0.5, value.w);
+        sum += inside * value.xyz;
+        plain += w * value.x;
+        total += inside;
+    }
+    Upsampled result;
+    result.inside = total > 1e-6;
+    result.heights = vec2(result.inside ? sum.x / total : plain, 0.0) / u_k;
+    result.vis = vec4(result.inside ? sum.y / total : 1.0, 1.0, 1.0, 1.0);
+    result.ao = result.inside ? sum.z / total : 1.0;
     return result;
 }
 

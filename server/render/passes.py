@@ -120,9 +120,10 @@ def heights_pass(
     *,
     method: str = "walk",
     oversample: float = SCAN_OVERSAMPLE,
+    edges: str = "walk",
 ) -> None:
     """Heights of every layer for every light: by the walk, or by scans along rays
-    (``oversample``: ray samples per pixel, along and across)."""
+    (``oversample``: ray samples per pixel, along and across; ``edges``: Quality.edges)."""
     from server.render.scan_passes import scan_heights_into
 
     for row, light in enumerate(lights):
@@ -135,7 +136,7 @@ def heights_pass(
             }
             rect = (*origin, width, height)
             if method == "scan" and scan_heights_into(
-                frame, document, inputs, light, uniforms, samplers, fbo, rect, oversample
+                frame, document, inputs, light, uniforms, samplers, fbo, rect, oversample, edges
             ):
                 continue
             frame.draw("heights", fbo, rect, uniforms, samplers)

@@ -39,6 +39,9 @@ class Quality:
     ao : "multiscale" or None
         Replaces the document's horizon AO (server/scene/ao.py: multiscale_ao, O(1) per
         pixel whatever the radius); None keeps the document's AO.
+    edges : "walk" or "blend"
+        Heights where a lookup's corner lies on no ray segment (the domain's rim, the
+        canvas border): the exact walk, or the other corners' blend (server/scene/scan.py).
     """
 
     scale: float = 1.0
@@ -46,6 +49,7 @@ class Quality:
     ao_directions: int | None = None
     ao_samples: int | None = None
     ao: Literal["multiscale"] | None = None
+    edges: Literal["walk", "blend"] = "walk"
     name: str = "full"
 
     def __post_init__(self) -> None:
@@ -79,9 +83,13 @@ FULL = Quality()
 #: best first; ``choose`` walks down this list
 LEVELS: tuple[Quality, ...] = (
     FULL,
-    Quality(scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, name="half"),
-    Quality(scale=0.5, oversample=1.0, ao="multiscale", name="half-multiscale-ao"),
-    Quality(scale=0.25, oversample=1.0, ao="multiscale", name="quarter"),
+    Quality(
+        scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, edges="blend", name="half"
+    ),
+    Quality(
+        scale=0.5, oversample=1.0, ao="multiscale", edges="blend", name="half-multiscale-ao"
+    ),
+    Quality(scale=0.25, oversample=1.0, ao="multiscale", edges="blend", name="quarter"),
 )
 
 

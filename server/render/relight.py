@@ -224,6 +224,7 @@ class Relighter:
             height,
             method=self.method,
             oversample=self.quality.oversample,
+            edges=self.quality.edges,
         )
         clock.lap("heights")
         heights = out["heights"][0][0]

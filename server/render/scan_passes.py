@@ -72,6 +72,7 @@ def scan_heights_into(
     fbo: moderngl.Framebuffer,
     rect: tuple[int, int, int, int],
     oversample: float = SCAN_OVERSAMPLE,
+    edges: str = "walk",
 ) -> bool:
     """Draw one layer's heights for one light into ``rect`` by scans; False (nothing drawn)
     where the scan does not apply (quantised depth, or rays beyond the texture size)."""
@@ -86,6 +87,7 @@ def scan_heights_into(
         **family,
         "u_oversample": oversample * START_SPREAD_PX,
         "u_depth_spread": DEPTH_SPREAD_PX,
+        "u_blend_edges": int(edges == "blend"),
         "u_rays": lay.count,
         "u_samples": lay.samples,
     }

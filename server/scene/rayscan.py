@@ -272,9 +272,12 @@ def first_exit_integral(
     return np.where(inside[:, 0], total, 0.0), last + t
 
 
-def interpolate(table: np.ndarray, a: np.ndarray, j: np.ndarray, wrap: bool) -> np.ndarray:
-    """Bilinear lookup of ``table[ray, sample]`` at fractional indices (rays wrap if asked)."""
-    rays, samples = table.shape
+def _corners(
+    shape: tuple[int, ...], a: np.ndarray, j: np.ndarray, wrap: bool
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[np.ndarray]]:
+    """The four table corners (ray, sample) of each lookup at fractional indices, and their
+    bilinear weights (rays wrap if asked)."""
+    rays, samples = shape
     a0 = np.floor(a)
     fa = a - a0
     j = np.clip(j, 0.0, samples - 1.0)
@@ -290,9 +293,36 @@ def interpolate(table: np.ndarray, a: np.ndarray, j: np.ndarray, wrap: bool) -> 
     else:
         a0, a1 = np.clip(a0, 0, rays - 1), np.clip(a0 + 1, 0, rays - 1)
     j1 = np.minimum(j0 + 1, samples - 1)
-    return (1 - fa) * ((1 - fj) * table[a0, j0] + fj * table[a0, j1]) + fa * (
-        (1 - fj) * table[a1, j0] + fj * table[a1, j1]
-    )
+    corners = [(a0, j0), (a0, j1), (a1, j0), (a1, j1)]
+    weights = [(1 - fa) * (1 - fj), (1 - fa) * fj, fa * (1 - fj), fa * fj]
+    return corners, weights
+
+
+#: Weight every valid corner keeps where some corner is not, so that a lookup exactly at an
+#: invalid corner still blends the others (:func:`interpolate` with ``valid``).
+_FLOOR_WEIGHT = 1e-4
+
+
+def interpolate(
+    table: np.ndarray,
+    a: np.ndarray,
+    j: np.ndarray,
+    wrap: bool,
+    valid: np.ndarray | None = None,
+) -> np.ndarray:
+    """Bilinear lookup of ``table[ray, sample]`` at fractional indices (rays wrap if asked).
+    With ``valid`` (a boolean table), corners where it is false are left out and the other
+    weights renormalised (NaN where no corner is valid)."""
+    corners, weights = _corners(table.shape, a, j, wrap)
+    if valid is None:
+        return sum(w * table[c] for c, w in zip(corners, weights, strict=True))
+    ons = [valid[c] for c in corners]
+    floor = np.where(ons[0] & ons[1] & ons[2] & ons[3], 0.0, _FLOOR_WEIGHT)
+    kept = [on * (w + floor) for on, w in zip(ons, weights, strict=True)]
+    total = sum(kept)
+    value = sum(k * np.where(on, table[c], 0.0) for c, k, on in zip(corners, kept, ons, strict=True))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(total > 0.0, value / total, np.nan)
 
 
 def finish_tables(
@@ -300,8 +330,8 @@ def finish_tables(
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Extend the finished prefix tables one sample past each segment end (bilinear lookups
     near a boundary then stay on the segment's line); the segment starts likewise (NaN
-    elsewhere outside, and on segments that grazed an edge before the sample, so that
-    lookups there take the walk)."""
+    elsewhere outside: lookups leave such corners out; +inf on segments that grazed an
+    edge before the sample, so that lookups there take the walk)."""
     inside = scanned["inside"]
     g0 = _extend(g0, inside, scanned["g"], h)
     if g1 is not None:
@@ -312,22 +342,26 @@ def finish_tables(
     edge = inside.copy()
     edge[:, 1:] |= inside[:, :-1]
     edge[:, :-1] |= inside[:, 1:]
-    return g0, g1, np.where(edge & ~grazed, start, np.nan)
+    return g0, g1, np.where(edge, np.where(grazed, np.inf, start), np.nan)
 
 
-def corner_spread(start: np.ndarray, a: np.ndarray, j: np.ndarray, wrap: bool) -> np.ndarray:
-    """Max − min of the segment starts at the four table corners of each lookup (NaN if any
-    corner lies on no segment)."""
-    rays, samples = start.shape
-    a0 = np.floor(a).astype(np.int64)
-    jj = np.clip(np.floor(np.clip(j, 0.0, samples - 1.0)).astype(np.int64), 0, samples - 2)
-    a1 = a0 + 1
-    if wrap:
-        a0, a1 = a0 % rays, a1 % rays
-    else:
-        a0, a1 = np.clip(a0, 0, rays - 1), np.clip(a1, 0, rays - 1)
-    corners = np.stack([start[a0, jj], start[a0, jj + 1], start[a1, jj], start[a1, jj + 1]])
-    return corners.max(axis=0) - corners.min(axis=0)
+def every_corner(valid: np.ndarray, a: np.ndarray, j: np.ndarray, wrap: bool) -> np.ndarray:
+    """Whether all four corners of each lookup are ``valid``."""
+    corners, _ = _corners(valid.shape, a, j, wrap)
+    return np.logical_and.reduce([valid[c] for c in corners])
+
+
+def corner_spread(
+    table: np.ndarray, a: np.ndarray, j: np.ndarray, wrap: bool, valid: np.ndarray
+) -> np.ndarray:
+    """Max − min of ``table`` over the four corners of each lookup that are ``valid`` (NaN
+    where none is)."""
+    corners, _ = _corners(table.shape, a, j, wrap)
+    values = np.stack([np.where(valid[c], table[c], np.nan) for c in corners])
+    with np.errstate(invalid="ignore"):
+        low = np.where(np.isnan(values), np.inf, values).min(axis=0)
+        high = np.where(np.isnan(values), -np.inf, values).max(axis=0)
+        return np.where(np.isfinite(low), high - low, np.nan)
 
 
 def walk_heights(

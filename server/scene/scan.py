@@ -31,6 +31,7 @@ from server.scene.model import DirectionalLight, Light, Material
 from server.scene.rayscan import (
     Rays,
     corner_spread,
+    every_corner,
     finish_tables,
     first_exit_integral,
     interpolate,
@@ -178,13 +179,18 @@ def scan_heights(
     default_ray_angle_deg: float = 90.0,
     oversample: float = 2.0,
     step_px: float = 0.25,
+    edges: str = "walk",
 ) -> Heights:
     """Front and back heights of one layer for one light by scans along rays.
 
     Same contract as :func:`server.scene.heights.layer_heights`; ``oversample`` is the ray
     samples per pixel, along and across rays; ``step_px`` is the step of the exact walk
-    that serves the pixels where neighbouring rays disagree.
+    that serves the pixels where neighbouring rays disagree. ``edges``: where a lookup's
+    corner lies on no segment (the domain's rim, the canvas border), ``walk`` takes the
+    exact walk and ``blend`` the other corners' blend (cheaper: the real-time levels).
     """
+    if edges not in ("walk", "blend"):
+        raise ValueError(f"edges: expected 'walk' or 'blend', got {edges!r}")
     if not 0.25 <= oversample <= 16.0:
         raise ValueError(f"oversample: expected 0.25 to 16 samples per pixel, got {oversample!r}")
 
@@ -207,21 +213,26 @@ def scan_heights(
                 a = np.angle(np.exp(1j * (theta - k["theta0"]))) / k["dtheta"]
             j = (r - k["s0"]) / k["h"]
             wrap = bool(k["full"])
-        value = -material.s0 * interpolate(g0, a, j, wrap)
+        # corners on no segment (rays that miss the domain there) walk, or are left out of
+        # the blend
+        valid = ~np.isnan(start)
+        value = -material.s0 * interpolate(g0, a, j, wrap, valid)
         if g1 is not None:
             # the table holds K1 = G1 − Z: add the pixel's own depth back
             own = geometry.depth_px(px, py)
             assert own is not None
-            value = value + material.s1 * (interpolate(g1, a, j, wrap) + own)
-        spread = corner_spread(start, a, j, wrap)
+            value = value + material.s1 * (interpolate(g1, a, j, wrap, valid) + own)
+        spread = corner_spread(start, a, j, wrap, valid)
         # where neighbouring rays start their segments far apart (rays grazing an edge,
         # restarts in a non-convex domain) interpolation between rays is not the pixel's
-        # own ray: those pixels take the exact walk
+        # own ray: those pixels take the exact walk, as do those no corner serves
         exact = ~(spread <= START_SPREAD_PX * oversample)
+        if edges == "walk":
+            exact |= ~every_corner(valid, a, j, wrap)
         if g1 is not None:
             # K1 = G1 − Z is smooth between rays unless their segments start on two sides of
             # a depth step: then, too, the pixel's own ray decides
-            exact |= ~(corner_spread(g1, a, j, wrap) <= DEPTH_SPREAD_PX)
+            exact |= ~(corner_spread(g1, a, j, wrap, valid) <= DEPTH_SPREAD_PX)
         if np.any(exact):
             value[exact] = walk_heights(
                 geometry, material, light, px[exact], py[exact], default_ray_angle_deg, step_px

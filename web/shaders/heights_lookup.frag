@@ -20,6 +20,7 @@ uniform sampler2D u_carry;    // polar: (integral to the first exit, exit positi
 uniform int u_full;           // polar with the foot on the layer: angles wrap, carry applies
 uniform float u_oversample;   // largest spread of the corners' segment starts (samples)
 uniform float u_depth_spread; // largest spread of the corners' K1 = G1 - Z (px)
+uniform int u_blend_edges;    // 1: corners on no segment are left out of the blend, 0: walk
 uniform int u_rays;
 uniform int u_samples;
 
@@ -27,16 +28,21 @@ out vec4 o_color;
 
 const float PI2 = 6.28318530717959;
 const float GRAZED = -1e6;  // scan_warp.frag
+const float FLOOR_WEIGHT = 1e-4;  // rayscan.py: _FLOOR_WEIGHT
+
+const int ON_SEGMENT = 0;
+const int NO_SEGMENT = 1;  // left out of the blend
+const int GRAZED_SEGMENT = 2;  // the pixel takes the walk
 
 // G0 and the segment start of sample (j, a) (in samples; and as ray and sample, `origin`),
-// extended one sample past a segment's ends; false where no segment serves it, or its
-// segment grazed an edge before it.
-bool cornerValue(int a, int j, out float value, out float start, out vec2 origin) {
+// extended one sample past a segment's ends; NO_SEGMENT where no segment serves it,
+// GRAZED_SEGMENT where its segment grazed an edge before it.
+int cornerValue(int a, int j, out float value, out float start, out vec2 origin) {
     value = 0.0;
     start = 0.0;
     origin = vec2(0.0);
     if (j < 0 || j >= u_samples) {
-        return false;
+        return NO_SEGMENT;
     }
     int ja = j;
     float shift = 0.0;
@@ -48,12 +54,12 @@ bool cornerValue(int a, int j, out float value, out float start, out vec2 origin
             ja = j + 1;
             shift = -u_h * texelFetch(u_field, ivec2(j + 1, a), 0).x;
         } else {
-            return false;
+            return NO_SEGMENT;
         }
     }
     vec4 s = texelFetch(u_scanned, ivec2(ja, a), 0);
     if (s.z < 0.5 * GRAZED) {
-        return false;
+        return GRAZED_SEGMENT;
     }
     value = s.x + shift;
     start = s.z;
@@ -62,13 +68,20 @@ bool cornerValue(int a, int j, out float value, out float start, out vec2 origin
         int opposite = (a + u_rays / 2) % u_rays;
         vec4 carry = texelFetch(u_carry, ivec2(0, opposite), 0);
         if (carry.z > 0.5) {
-            return false;
+            return GRAZED_SEGMENT;
         }
         value -= carry.x;
         start = -carry.y;
         origin = vec2(float(opposite), carry.y);
     }
-    return true;
+    return ON_SEGMENT;
+}
+
+// Largest minus smallest of the components of v where `on` is 1 (-1 where none is).
+float spreadOn(vec4 v, vec4 on) {
+    vec4 high = mix(vec4(-1e30), v, on);
+    vec4 low = mix(vec4(1e30), v, on);
+    return max(max(high.x, high.y), max(high.z, high.w)) - min(min(low.x, low.y), min(low.z, low.w));
 }
 
 // F0 at p (inside the domain), bilinear between the corners of the two nearest rays and
@@ -107,11 +120,22 @@ float scannedHeight(vec2 p, vec2 field) {
     vec4 v;  // G0 at the corners (a0, j0), (a0, j0 + 1), (a1, j0), (a1, j0 + 1)
     vec4 s;  // their segment starts (samples)
     vec2 o[4];  // and where (ray, sample)
-    bool ok = cornerValue(a0, j0, v.x, s.x, o[0]) && cornerValue(a0, j0 + 1, v.y, s.y, o[1])
-        && cornerValue(a1, j0, v.z, s.z, o[2]) && cornerValue(a1, j0 + 1, v.w, s.w, o[3]);
-    float spread = max(max(s.x, s.y), max(s.z, s.w)) - min(min(s.x, s.y), min(s.z, s.w));
-    bool exact = !ok || !(spread <= u_oversample);
-    vec4 w = vec4((1.0 - fa) * (1.0 - fj), (1.0 - fa) * fj, fa * (1.0 - fj), fa * fj);
+    ivec4 code = ivec4(
+        cornerValue(a0, j0, v.x, s.x, o[0]), cornerValue(a0, j0 + 1, v.y, s.y, o[1]),
+        cornerValue(a1, j0, v.z, s.z, o[2]), cornerValue(a1, j0 + 1, v.w, s.w, o[3])
+    );
+    // corners on no segment (rays that miss the domain there) take the walk, or with
+    // u_blend_edges are left out of the blend; a grazed segment, or no corner on one, takes
+    // the walk (scan.py: edges)
+    vec4 on = vec4(equal(code, ivec4(ON_SEGMENT)));
+    float count = dot(on, on);
+    bool walk = any(equal(code, ivec4(GRAZED_SEGMENT))) || count == 0.0
+        || (u_blend_edges == 0 && count < 4.0);
+    bool exact = walk || !(spreadOn(s, on) <= u_oversample);
+    float floorWeight = count < 4.0 ? FLOOR_WEIGHT : 0.0;
+    vec4 w = on * (vec4((1.0 - fa) * (1.0 - fj), (1.0 - fa) * fj, fa * (1.0 - fj), fa * fj)
+        + floorWeight);
+    w /= max(dot(w, vec4(1.0)), 1e-30);
     float height = -u_s0 * dot(w, v);
     // G1: the corners' K1 = G1 - Z is minus Z where their segments start, and the pixel adds
     // its own Z. One depth lookup per step of a loop whose length the compiler cannot know:
@@ -131,8 +155,7 @@ float scannedHeight(vec2 p, vec2 field) {
     if (u_has_depth == 1) {
         // a step between the corners' K1 is a depth step between their segments' starts:
         // the pixel's own ray decides (quantised depth, n > 0, is walked: scan_passes.py)
-        float depthSpread = max(max(k.x, k.y), max(k.z, k.w)) - min(min(k.x, k.y), min(k.z, k.w));
-        exact = exact || !(depthSpread <= u_depth_spread);
+        exact = exact || !(spreadOn(k, on) <= u_depth_spread);
         height += u_s1 * (dot(w, k) + own);
     }
     return exact ? walkHeight(p, field) : height;

@@ -1,11 +1,11 @@
 """Hard shadows on the GPU by band scans along rays (web/shaders/band_*.frag).
 
 The method of ``server/scene/shadow_scan.py``: per casting layer, its solid on the light's
-ray family as bands of segment values, the stretch starts counted along each ray, the
-prefix min/max of each of the first four stretches scanned (Hillis–Steele, whole-texel
-offsets), and each receiver tested against the bands between it and the light; the flags
-of all casting layers are combined with MAX blending. Soft lights and a light straight
-overhead keep the march.
+ray family as bands of segment values, a segmented scan of the latest stretch's band
+along each ray (Hillis–Steele, whole-texel offsets), and each receiver tested against the
+bands of the four stretches nearest it on its way to the light (and the rest as a height
+field); the flags of all casting layers are combined with MAX blending. Soft lights and a
+light straight overhead keep the march.
 """
 
 from __future__ import annotations
@@ -75,26 +75,21 @@ def _family_uniforms(
 
 
 def _scan(
-    frame: Frame,
-    source: moderngl.Texture,
-    rect: tuple[int, int, int, int],
-    mode: int,
-    owned: list[Any],
-    second: moderngl.Texture | None = None,
-) -> tuple[moderngl.Texture, moderngl.Texture | None]:
-    """Hillis–Steele steps of ``band_step`` mode ``mode`` over the rows of ``source``,
-    ping-ponging between two targets made once."""
+    frame: Frame, warp: moderngl.Texture, rect: tuple[int, int, int, int], owned: list[Any]
+) -> moderngl.Texture:
+    """The segmented band scan (``band_step``) over the rows of band_warp's ``warp``: Hillis–
+    Steele steps ping-ponging between two targets made once (the first step reads ``warp``)."""
     samples, rays = rect[2], rect[3]
-    pair = [frame.target(samples, rays, attachments=2) for _ in range(2)]
+    pair = [frame.target(samples, rays) for _ in range(2)]
     owned += [obj for textures, fbo in pair for obj in (*textures, fbo)]
-    offset, turn = 1, 0
-    while offset < samples:
+    source, offset, turn = warp, 1, 0
+    while True:
         textures, fbo = pair[turn]
-        samplers = {"u_source": source, "u_second": second if second is not None else source}
-        frame.draw("band_step", fbo, rect, {"u_mode": mode, "u_offset": offset}, samplers)
-        source, second = textures[0], (textures[1] if second is not None else None)
-        offset, turn = offset * 2, 1 - turn
-    return source, second
+        uniforms = {"u_offset": offset, "u_first": int(source is warp)}
+        frame.draw("band_step", fbo, rect, uniforms, {"u_source": source})
+        source, offset, turn = textures[0], offset * 2, 1 - turn
+        if offset >= samples:
+            return source
 
 
 def scan_light_into(
@@ -130,22 +125,11 @@ def scan_light_into(
             frame.draw(
                 "band_warp", warp_fbo, rect, {**uniforms, "u_layer": k}, {"u_heights": heights}
             )
-            counted, _ = _scan(frame, warp[0], rect, 0, owned)
-            init, init_fbo = frame.target(samples, rays, attachments=2)
-            owned += [*init, init_fbo]
-            frame.draw(
-                "band_step",
-                init_fbo,
-                rect,
-                {"u_mode": 1, "u_offset": 0},
-                {"u_source": counted, "u_second": counted},
-            )
-            bands, bands2 = _scan(frame, init[0], rect, 2, owned, second=init[1])
-            assert bands2 is not None
+            bands = _scan(frame, warp[0], rect, owned)
             with frame.blend_max():
                 for r, (_, fbo) in blocked.items():
                     query = {**uniforms, "u_layer": k, "u_receiver": r}
-                    samplers = {"u_heights": heights, "u_bands": bands, "u_bands2": bands2}
+                    samplers = {"u_heights": heights, "u_bands": bands}
                     frame.draw("band_query", fbo, (0, 0, width, height), query, samplers)
         with frame.color_mask(vis_fbo, (row == 0, row == 1, row == 2, row == 3)):
             for r, (texture, _) in blocked.items():

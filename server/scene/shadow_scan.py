@@ -12,9 +12,13 @@ the prefix maximum of the performance notes.
 
 Along one ray, the bands of one stretch of one layer (consecutive inside samples) form one
 interval, its prefix minimum of low ends to its prefix maximum of high ends, because the
-solid varies continuously. Each layer keeps its first ``STRETCHES`` stretches apart on
-every ray (later ones merge into the last), so a ray that crosses a layer, leaves it and
-crosses it again does not shadow what lies between.
+solid varies continuously. A segmented scan keeps, at every sample, the band of the latest
+stretch so far and where that stretch starts; a receiver tests the band at the sample
+before it, then jumps to the sample before that stretch's start for the previous stretch's
+band, ``STRETCHES`` stretches in all, so a ray that crosses a layer, leaves it and crosses
+it again does not shadow what lies between. Stretches beyond those, nearer the light, are
+taken as a height field: the receiver is shadowed if its value is below their highest
+high end (the scan's unsegmented prefix maximum).
 """
 
 from __future__ import annotations
@@ -135,22 +139,28 @@ def _bands(
     return inside, (bottom - z_light) / t, (top - z_light) / t
 
 
-def _stretch_prefixes(
-    inside: np.ndarray, lo: np.ndarray, hi: np.ndarray
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Prefix min of ``lo`` and max of ``hi`` per stretch (1 .. STRETCHES) along axis 1."""
-    start = inside.copy()
-    start[:, 1:] &= ~inside[:, :-1]
-    stretch = np.minimum(np.cumsum(start, axis=1), STRETCHES)
-    out = []
-    for q in range(1, STRETCHES + 1):
-        mine = inside & (stretch == q)
-        if not np.any(mine):
-            break
-        low = np.minimum.accumulate(np.where(mine, lo, _BIG), axis=1)
-        high = np.maximum.accumulate(np.where(mine, hi, -_BIG), axis=1)
-        out.append((low, high))
-    return out
+def _stretch_scan(inside: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> dict[str, np.ndarray]:
+    """The segmented scan along axis 1 (band_step.frag): per sample, the prefix min of
+    ``lo`` and max of ``hi`` over the latest stretch so far (``_BIG`` / ``-_BIG`` before any),
+    the sample where that stretch starts (-1 before any) and the unsegmented prefix max of
+    ``hi`` (``older``)."""
+    starts = inside.copy()
+    starts[:, 1:] &= ~inside[:, :-1]
+    index = np.broadcast_to(np.arange(inside.shape[1]), inside.shape)
+    start = np.maximum.accumulate(np.where(starts, index, -1), axis=1)
+    low = np.where(inside, lo, _BIG)
+    high = np.where(inside, hi, -_BIG)
+    older = np.maximum.accumulate(high, axis=1)
+    # the running min / max restart at each stretch start: per column, carry or restart
+    seg_low, seg_high = np.empty_like(low), np.empty_like(high)
+    run_low, run_high = low[:, 0].copy(), high[:, 0].copy()
+    seg_low[:, 0], seg_high[:, 0] = run_low, run_high
+    for j in range(1, inside.shape[1]):
+        restart = starts[:, j]
+        run_low = np.where(restart, low[:, j], np.minimum(run_low, low[:, j]))
+        run_high = np.where(restart, high[:, j], np.maximum(run_high, high[:, j]))
+        seg_low[:, j], seg_high[:, j] = run_low, run_high
+    return {"low": seg_low, "high": seg_high, "start": start, "older": older}
 
 
 def _queries(solid: Blocker, family: _Family) -> dict[str, np.ndarray]:
@@ -248,12 +258,12 @@ def scan_visibilities(
         for k, blocker in enumerate(casting):
             if blocker is None:
                 continue
-            prefixes = _stretch_prefixes(*_bands(blocker, family, x, y, s, width, height))
+            scanned = _stretch_scan(*_bands(blocker, family, x, y, s, width, height))
             for r, query in enumerate(queries):
                 hits = blocked[r]
                 if query is None or hits is None:
                     continue
-                _answer(query, hits, prefixes, begin, end, own=(k == r), samples=samples)
+                _answer(query, hits, scanned, begin, end, own=(k == r), samples=samples)
     out = []
     for index, query in enumerate(queries):
         vis = np.ones((height, width))
@@ -282,25 +292,30 @@ def scan_visibilities(
 def _answer(
     query: dict[str, np.ndarray],
     blocked: np.ndarray,
-    prefixes: list[tuple[np.ndarray, np.ndarray]],
+    scanned: dict[str, np.ndarray],
     begin: int,
     end: int,
     *,
     own: bool,
     samples: int,
 ) -> None:
-    """Mark the receivers on rays ``begin .. end`` whose value lies in a band before them."""
+    """Mark the receivers on rays ``begin .. end`` whose value lies in a band before them:
+    the latest ``STRETCHES`` stretches' bands, each found from the one after it by a jump to
+    the sample before its start, and below the highest band of the stretches before those."""
     mine = (query["ray"] >= begin) & (query["ray"] < end) & ~query["vertical"]
-    if not np.any(mine) or not prefixes:
+    if not np.any(mine):
         return
-    before = query["before_own" if own else "before"][mine]
-    valid = before >= 0
     ray = query["ray"][mine] - begin
-    j = np.clip(before, 0, samples - 1)
     q = query["q"][mine]
+    j = np.clip(query["before_own" if own else "before"][mine], -1, samples - 1)
     hit = np.zeros(q.shape, dtype=bool)
-    for low, high in prefixes:
-        hit |= valid & (low[ray, j] <= q) & (q <= high[ray, j])
+    for _ in range(STRETCHES):
+        valid = j >= 0
+        at = (ray, np.maximum(j, 0))
+        hit |= valid & (scanned["low"][at] <= q) & (q <= scanned["high"][at])
+        j = np.where(valid, scanned["start"][at] - 1, -1)
+    valid = j >= 0
+    hit |= valid & (q <= scanned["older"][ray, np.maximum(j, 0)])
     blocked[mine] |= hit
 
 

@@ -19,8 +19,7 @@ uniform int u_rays;
 uniform int u_samples;
 uniform int u_wrap;          // polar: 1 for a full circle of rays, 0 for a sector from u_theta0
 uniform float u_shadow_step; // the march's step (px)
-uniform sampler2D u_bands;   // (lo1, hi1, lo2, hi2) prefixes
-uniform sampler2D u_bands2;  // (lo3, hi3, lo4, hi4) prefixes
+uniform sampler2D u_bands;   // band_step.frag: (low, high, start, older) per sample
 
 out vec4 o_color;
 
@@ -28,6 +27,7 @@ const float PI2 = 6.28318530717959;
 const float SELF_EXCLUSION_PX = 1.0;
 const float NEAR_PX = 2.0;
 const int MAX_NEAR_STEPS = 64;
+const int STRETCHES = 4;  // shadow_scan.STRETCHES
 
 // The march of visibility.frag over [0, end] of the segment from (p, z) along e, rising by
 // `slope` per px, against the casting layer.
@@ -103,11 +103,17 @@ void main() {
     int j = min(int(ceil((dist - NEAR_PX) / u_h)) - 1, u_samples - 1);
     float end = j >= 0 ? min(reach, dist - float(j) * u_h) : reach;
     bool hit = nearHits(p, z, e, slope, end);
-    if (!hit && j >= 0) {
-        vec4 b1 = texelFetch(u_bands, ivec2(j, a), 0);
-        vec4 b2 = texelFetch(u_bands2, ivec2(j, a), 0);
-        hit = (b1.x <= q && q <= b1.y) || (b1.z <= q && q <= b1.w)
-            || (b2.x <= q && q <= b2.y) || (b2.z <= q && q <= b2.w);
+    // the latest STRETCHES stretches' bands, each from the sample before the next one's
+    // start, then below the highest band of the stretches before them (shadow_scan._answer)
+    for (int k = 0; k < STRETCHES; ++k) {
+        if (j >= 0) {
+            vec4 b = texelFetch(u_bands, ivec2(j, a), 0);
+            hit = hit || (b.x <= q && q <= b.y);
+            j = int(b.z) - 1;
+        }
+    }
+    if (j >= 0) {
+        hit = hit || q <= texelFetch(u_bands, ivec2(j, a), 0).w;
     }
     o_color = vec4(hit ? 1.0 : 0.0);
 }

@@ -1,55 +1,37 @@
-// Scans along rows for the band test (server/scene/shadow_scan.py: _stretch_prefixes).
-// u_mode 0: prefix count of stretch starts in .w (other channels pass through);
-// u_mode 1: from (low, high, inside, stretch) make the per-stretch bands (stretches 1-4,
-//           later ones merged into 4) into two outputs, (lo1, hi1, lo2, hi2), (lo3, hi3, lo4, hi4);
-// u_mode 2: one Hillis-Steele step of the prefix min (lo) / max (hi) over both outputs.
+// One Hillis-Steele step of the segmented band scan along rows (server/scene/shadow_scan.py:
+// _stretch_scan; texel (j, a) = sample j of ray a). State per sample: (low, high) of the
+// latest stretch so far, the sample where it starts (-1 before any), and the unsegmented
+// prefix max of high. out(j) = in(j - offset) (+) in(j): exact, whole-texel offsets.
+// u_first 1: the source is band_warp's (low, high, inside, starts here), made state first.
 uniform sampler2D u_source;
-uniform sampler2D u_second;
-uniform int u_mode;
 uniform int u_offset;
+uniform int u_first;
 
-layout(location = 0) out vec4 o_color;
-layout(location = 1) out vec4 o_second;
+out vec4 o_color;
 
 const float BIG = 1e30;
 
-vec4 pairsFor(vec4 s, int first) {
-    vec4 out4 = vec4(BIG, -BIG, BIG, -BIG);
-    if (s.z > 0.5) {
-        int q = min(int(s.w + 0.5), 4);
-        if (q == first) {
-            out4.xy = s.xy;
-        } else if (q == first + 1) {
-            out4.zw = s.xy;
-        }
+vec4 stateAt(ivec2 texel) {
+    vec4 s = texelFetch(u_source, texel, 0);
+    if (u_first == 0) {
+        return s;
     }
-    return out4;
-}
-
-vec4 combine(vec4 l, vec4 r) {
-    return vec4(min(l.x, r.x), max(l.y, r.y), min(l.z, r.z), max(l.w, r.w));
+    bool inside = s.z > 0.5;
+    return inside ? vec4(s.x, s.y, s.w > 0.5 ? float(texel.x) : -1.0, s.y)
+        : vec4(BIG, -BIG, -1.0, -BIG);
 }
 
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
-    vec4 right = texelFetch(u_source, texel, 0);
-    if (u_mode == 0) {
-        if (texel.x >= u_offset) {
-            right.w += texelFetch(u_source, texel - ivec2(u_offset, 0), 0).w;
-        }
-        o_color = right;
-        o_second = vec4(0.0);
-    } else if (u_mode == 1) {
-        o_color = pairsFor(right, 1);
-        o_second = pairsFor(right, 3);
-    } else {
-        vec4 right2 = texelFetch(u_second, texel, 0);
-        if (texel.x >= u_offset) {
-            ivec2 left = texel - ivec2(u_offset, 0);
-            right = combine(texelFetch(u_source, left, 0), right);
-            right2 = combine(texelFetch(u_second, left, 0), right2);
-        }
-        o_color = right;
-        o_second = right2;
+    vec4 right = stateAt(texel);
+    if (texel.x >= u_offset) {
+        vec4 left = stateAt(texel - ivec2(u_offset, 0));
+        bool restart = right.z >= 0.0;
+        right = vec4(
+            restart ? right.xy : vec2(min(left.x, right.x), max(left.y, right.y)),
+            restart ? right.z : left.z,
+            max(left.w, right.w)
+        );
     }
+    o_color = right;
 }

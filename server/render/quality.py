@@ -83,12 +83,8 @@ FULL = Quality()
 #: best first; ``choose`` walks down this list
 LEVELS: tuple[Quality, ...] = (
     FULL,
-    Quality(
-        scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, edges="blend", name="half"
-    ),
-    Quality(
-        scale=0.5, oversample=1.0, ao="multiscale", edges="blend", name="half-multiscale-ao"
-    ),
+    Quality(scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, edges="blend", name="half"),
+    Quality(scale=0.5, oversample=1.0, ao="multiscale", edges="blend", name="half-multiscale-ao"),
     Quality(scale=0.25, oversample=1.0, ao="multiscale", edges="blend", name="quarter"),
 )
 

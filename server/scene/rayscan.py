@@ -320,7 +320,9 @@ def interpolate(
     floor = np.where(ons[0] & ons[1] & ons[2] & ons[3], 0.0, _FLOOR_WEIGHT)
     kept = [on * (w + floor) for on, w in zip(ons, weights, strict=True)]
     total = sum(kept)
-    value = sum(k * np.where(on, table[c], 0.0) for c, k, on in zip(corners, kept, ons, strict=True))
+    value = sum(
+        k * np.where(on, table[c], 0.0) for c, k, on in zip(corners, kept, ons, strict=True)
+    )
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(total > 0.0, value / total, np.nan)
 

@@ -352,8 +352,11 @@ def surface_pass(
     fbo: moderngl.Framebuffer,
     width: int,
     height: int,
+    *,
+    packed: bool = False,
 ) -> None:
-    """What no light changes of each layer's shading (surface.frag), into a 4-output atlas."""
+    """What no light changes of each layer's shading (surface.frag), into a 4-output atlas
+    (``packed``: surface_packed, one output)."""
     for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
         rect = (index * width, 0, width, height)
         uniforms = {
@@ -372,7 +375,7 @@ def surface_pass(
             "u_specular_image": textures.get("specular", shape),
             "u_transparency_image": textures.get("transparency", shape),
         }
-        frame.draw("surface", fbo, rect, uniforms, samplers)
+        frame.draw("surface_packed" if packed else "surface", fbo, rect, uniforms, samplers)
 
 
 def paint_pass(
@@ -389,12 +392,15 @@ def paint_pass(
     over: moderngl.Texture | None = None,
     extra: Mapping[str, Any] | None = None,
     merged: bool = False,
+    plain_background: tuple[float, float, float, float] | None = None,
 ) -> None:
     """Shade every layer into the paint atlas (``extra``: more uniforms). With ``over``, the
     premultiplied background (nothing transmits, list order), draw the layers straight onto
     ``fbo`` in the rows ``present`` would give, back to front: the bottom layer over the
     background unblended, the others under "over" blending. That is the whole compositing
-    of such documents. ``merged``: one light, geometry from the merged small atlas."""
+    of such documents. ``merged``: one light, geometry from the merged small atlas (and
+    the packed surface, ``u_surface_packed`` in ``atlases``, for layers without a specular
+    image); ``plain_background``: the premultiplied colour ``over`` is made of, if it is."""
     from server.scene.lights import OVERHEAD, light_vectors
 
     toward, _ = light_vectors(
@@ -412,15 +418,11 @@ def paint_pass(
         "u_reduced": 0,
         **(extra or {}),
     }
-    if over is None:
-        program = "paint_one_light" if len(lights) <= 1 else "paint"
-    elif len(lights) <= 1:
-        program = "paint_over_merged" if merged else "paint_over"
-    else:
-        program = "paint"
     samplers = {**atlases, "u_env": env[0]}
     if over is not None:
         samplers["u_background"] = over
+    if plain_background is not None:
+        common["u_background_color"] = plain_background
     for index, inputs in enumerate(layers):
         rect = (0, 0, width, height) if over is not None else (index * width, 0, width, height)
         uniforms = {
@@ -430,11 +432,28 @@ def paint_pass(
             "u_layer": index,
             "u_under": int(over is not None and index == 0),
         }
+        packed = "u_surface_packed" in atlases and "specular" not in inputs.images
+        program = _paint_program(
+            len(lights), over is not None, merged, packed, plain_background is not None
+        )
         if over is not None and index > 0:
             with frame.blend_over():
                 frame.draw(program, fbo, rect, uniforms, samplers)
         else:
             frame.draw(program, fbo, rect, uniforms, samplers)
+
+
+def _paint_program(lights: int, over: bool, merged: bool, packed: bool, plain: bool) -> str:
+    """The paint variant (programs.json) that compiles only what a layer's paint uses."""
+    if not over:
+        return "paint_one_light" if lights <= 1 else "paint"
+    if lights > 1:
+        return "paint"
+    if not merged:
+        return "paint_over"
+    if not packed:
+        return "paint_over_merged"
+    return "paint_over_packed_plain" if plain else "paint_over_packed"
 
 
 def layer_order(document: Document, layers: Sequence[LayerInputs]) -> str:

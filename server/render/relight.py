@@ -137,6 +137,22 @@ class Relighter:
         # nothing transmits and the order is the list's: each layer is painted straight
         # onto the composite with "over" blending (no paint atlas, no compositing steps)
         self.over = not transmits(full.layers) and layer_order(document, full.layers) == "list"
+        self.packed: Target | None = None
+        if self.over and self.quality.scale < 1.0:
+            # the real-time paint's surface in one texel per pixel (surface_packed)
+            self.packed = frame.target(full.columns * full.width, full.height)
+            self._setup.extend([*self.packed[0], self.packed[1]])
+            surface_pass(
+                frame,
+                document,
+                full.layers,
+                self.uploads,
+                full.prepared[0][0],
+                self.packed[1],
+                full.width,
+                full.height,
+                packed=True,
+            )
         self.small = self.full
         if self.quality.scale < 1.0:
             width, height = self.full.width, self.full.height
@@ -152,8 +168,19 @@ class Relighter:
         env, levels = frame.mip_atlas_of(pyramid)
         self._setup.append(env)
         self.env = (env, levels, (pyramid[0].shape[1], pyramid[0].shape[0]))
-        self.background = frame.upload(background_plane(document, images))
+        plane = background_plane(document, images)
+        self.background = frame.upload(plane)
         self._setup.append(self.background)
+        self.plain_background = (
+            (
+                float(plane[0, 0, 0]),
+                float(plane[0, 0, 1]),
+                float(plane[0, 0, 2]),
+                float(plane[0, 0, 3]),
+            )
+            if document.background.image is None
+            else None
+        )
 
     def close(self) -> None:
         """Release every GL object of the document (the relighter is unusable after)."""
@@ -290,6 +317,7 @@ class Relighter:
         low = self.small
         textures, fbo = self._target(low)
         samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis", "ao")}
+        samplers["u_small_prepared"] = low.prepared[0][0]
         self.frame.draw("merge", fbo, (0, 0, low.columns * low.width, low.height), {}, samplers)
         return textures[0]
 
@@ -312,6 +340,7 @@ class Relighter:
             "u_small_vis": geometry["vis"],
             "u_small_ao": geometry["ao"],
             **({"u_small_merged": geometry["merged"]} if merged else {}),
+            **({"u_surface_packed": self.packed[0][0]} if merged and self.packed else {}),
             "u_prepared": atlases["prepared"],
             "u_heights": atlases["heights"],
             "u_vis": atlases["vis"],
@@ -341,6 +370,7 @@ class Relighter:
                 over=self.background,
                 extra=reduced,
                 merged=merged,
+                plain_background=self.plain_background,
             )
             return
         if self.over:

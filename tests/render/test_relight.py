@@ -89,6 +89,51 @@ def test_painting_from_the_small_atlases_equals_upsampling_them_first(gl_frame: 
         np.testing.assert_allclose(direct, relighter.read(), atol=1e-5)
 
 
+@pytest.mark.parametrize(
+    ("case", "program"),
+    [
+        ("plain background", "paint_over_packed_plain"),
+        ("background image", "paint_over_packed"),
+        ("specular image", "paint_over_merged"),
+    ],
+)
+def test_the_one_light_paint_variants_match_the_upsampled_frame(
+    gl_frame: Frame, monkeypatch: pytest.MonkeyPatch, case: str, program: str
+) -> None:
+    """With one light a reduced frame paints from the merged small atlas, and from the packed
+    surface (8-bit colours, 12-bit normals) where the layer has no specular image; over a
+    plain background without fetching it. Each matches the frame that upsamples first and
+    paints from the canvas-size atlases, within the packing's rounding (1.5/255; the ground
+    layer is packed in every case)."""
+    document, images = dome_document(64, B, radius=20.0, soft_shadows=False)
+    rows = np.linspace(0.0, 1.0, 64)
+    if case == "background image":
+        images["bg"] = np.stack(np.broadcast_arrays(rows[:, None], rows[None, :], 0.3), -1)
+        document = document.model_copy(
+            update={"background": document.background.model_copy(update={"image": "bg"})}
+        )
+    if case == "specular image":
+        images["spec"] = np.broadcast_to(rows[None, :, None], (64, 64, 3)).copy()
+        dome = document.layers[1]
+        dome = dome.model_copy(
+            update={
+                "channels": {**dome.channels, "specular": "spec"},
+                "material": dome.material.model_copy(update={"specular": 0.8}),
+            }
+        )
+        document = document.model_copy(update={"layers": [document.layers[0], dome]})
+    level = Quality(scale=0.5, oversample=1.0, edges="blend", name="half")
+    drawn: list[str] = []
+    draw = gl_frame.draw
+    monkeypatch.setattr(gl_frame, "draw", lambda name, *a: (drawn.append(name), draw(name, *a)))
+    with Relighter(gl_frame, document, images, heights="scan", quality=level) as relighter:
+        relighter.relight()
+        direct = relighter.read()
+        assert program in drawn
+        relighter.relight(full_passes=True)
+        np.testing.assert_allclose(direct, relighter.read(), atol=1.5 / 255)
+
+
 def test_the_upsample_does_not_leak_across_the_rim(gl_frame: Frame) -> None:
     """At a quarter of the size, the dome's heights next to its rim come from samples inside
     the dome only: never pulled toward the zero of the texels outside it (a plain bilinear

@@ -6,6 +6,7 @@
 // (so in the present pass's flipped rows).
 // What no light changes comes from the surface atlas (surface.frag, once per document).
 #include "lib/mips.glsl"
+#include "lib/pack.glsl"
 #include "lib/shading.glsl"
 #include "lib/upsample.glsl"
 
@@ -25,6 +26,15 @@ const int MAX_LIGHTS = 4;
 #endif
 #ifndef GEOMETRY
 #define GEOMETRY 0
+#endif
+// SURFACE_PACKED 1 (with GEOMETRY 2): the surface from surface_packed's one texel (8-bit
+// colours, 12-bit normals; layers without a specular image). BACKGROUND 1: the background
+// is the colour u_background_color (no texture fetch).
+#ifndef SURFACE_PACKED
+#define SURFACE_PACKED 0
+#endif
+#ifndef BACKGROUND
+#define BACKGROUND 0
 #endif
 const int LIGHT_POINT = 0;
 
@@ -52,6 +62,8 @@ uniform int u_over;
 uniform int u_reduced;          // 1: heights, vis and AO from the small atlases (lib/upsample.glsl)
 uniform int u_under;            // over: 1 for the bottom layer, drawn unblended over u_background
 uniform sampler2D u_background; // premultiplied, texel row i = scene row i
+uniform vec4 u_background_color;  // BACKGROUND 1: the premultiplied background colour
+uniform sampler2D u_surface_packed;  // SURFACE_PACKED 1: (light, dark, n packed, coverage)
 
 uniform float u_s;
 uniform vec2 u_ramp;
@@ -86,7 +98,12 @@ layout(location = 2) out vec4 o_refract;   // (T(p), blur LOD, coverage)
 
 // The over output: the layer premultiplied, and the bottom layer over the background.
 vec4 overColor(vec4 layer, float coverage, ivec2 texel) {
-    return u_under == 1 ? layer + (1.0 - coverage) * texelFetch(u_background, texel, 0) : layer;
+#if BACKGROUND == 1
+    vec4 background = u_background_color;
+#else
+    vec4 background = texelFetch(u_background, texel, 0);
+#endif
+    return u_under == 1 ? layer + (1.0 - coverage) * background : layer;
 }
 
 void main() {
@@ -97,8 +114,13 @@ void main() {
     }
     ivec2 texel = ivec2(p);
     ivec2 column = ivec2(u_layer * u_canvas.x, 0);
+#if SURFACE_PACKED == 1
+    vec4 surface = texelFetch(u_surface_packed, column + texel, 0);
+    float coverage = surface.w;
+#else
     vec4 lightCoverage = texelFetch(u_surface_light, column + texel, 0);
     float coverage = lightCoverage.a;
+#endif
     if (coverage <= 0.0) {
         o_color = PAINT_OVER == 1 || u_over == 1 ? overColor(vec4(0.0), 0.0, texel) : vec4(0.0);
 #if PAINT_OVER == 0
@@ -107,19 +129,27 @@ void main() {
 #endif
         return;
     }
+#if SURFACE_PACKED == 1
+    vec3 light = unpackColor(surface.x);
+    vec3 dark = unpackColor(surface.y);
+    vec3 n = unpackNormal(surface.z);
+    vec3 ks = vec3(u_specular);
+#else
     vec3 light = lightCoverage.rgb;
     vec4 darkOpacity = texelFetch(u_surface_dark, column + texel, 0);
     vec3 dark = darkOpacity.rgb;
     vec4 normalBase = texelFetch(u_surface_normal, column + texel, 0);
     vec3 n = normalBase.xyz;
-    float base = normalBase.w;
     vec3 ks = texelFetch(u_surface_specular, column + texel, 0).rgb;
+#endif
 #if GEOMETRY == 2
+    float base = 0.0;  // the merged height is base + F0
     Upsampled g = upsampleMerged(p, u_layer);
     vec4 vis = g.vis;
     float ao = g.ao;
     float firstHeight = g.heights.x;
 #else
+    float base = normalBase.w;
     vec4 vis;
     float ao;
     float firstHeight;

@@ -2,6 +2,12 @@
 // document: the dark and light paintings on the canvas grid, opacity, the shading normal,
 // the specular strength. paint.frag reads it every frame.
 // o_colors  = (dark.rgb, opacity), (light.rgb, coverage), (n.xyz, base), (ks.rgb, 0).
+// SURFACE_PACKED 1 (registry: surface_packed, for paint_over_packed): one output,
+// (light, dark, n) packed (lib/pack.glsl) and coverage, for layers without a specular image.
+#ifndef SURFACE_PACKED
+#define SURFACE_PACKED 0
+#endif
+#include "lib/pack.glsl"
 #include "lib/shape.glsl"
 #include "lib/sampling.glsl"
 #include "lib/shading.glsl"
@@ -25,10 +31,14 @@ uniform float u_specular;       // 0 when specular is off
 uniform float u_opacity;
 uniform vec3 u_material_opacity;
 
+#if SURFACE_PACKED == 1
+layout(location = 0) out vec4 o_packed;
+#else
 layout(location = 0) out vec4 o_dark;
 layout(location = 1) out vec4 o_light;
 layout(location = 2) out vec4 o_normal;
 layout(location = 3) out vec4 o_specular;
+#endif
 
 vec3 paintingAt(sampler2D image, vec2 uv) {
     ivec2 size = textureSize(image, 0);
@@ -39,10 +49,14 @@ void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
     vec4 prepared = texelFetch(u_prepared, ivec2(u_layer * u_canvas.x, 0) + ivec2(p), 0);
     if (prepared.z <= 0.0) {
+#if SURFACE_PACKED == 1
+        o_packed = vec4(0.0);
+#else
         o_dark = vec4(0.0);
         o_light = vec4(0.0);
         o_normal = vec4(0.0);
         o_specular = vec4(0.0);
+#endif
         return;
     }
     vec2 uv = toLocal(p) / vec2(textureSize(u_shape, 0));
@@ -66,8 +80,14 @@ void main() {
         vec3 factors = 1.0 - m + u_material_opacity * m;
         opacity *= factors.r * factors.g * factors.b;
     }
+    float coverage = clamp(prepared.z, 0.0, 1.0);
+    vec3 n = shadingNormal(prepared.xy, u_s);
+#if SURFACE_PACKED == 1
+    o_packed = vec4(packColor(light), packColor(dark), packNormal(n), coverage);
+#else
     o_dark = vec4(dark, opacity);
-    o_light = vec4(light, clamp(prepared.z, 0.0, 1.0));
-    o_normal = vec4(shadingNormal(prepared.xy, u_s), prepared.w);
+    o_light = vec4(light, coverage);
+    o_normal = vec4(n, prepared.w);
     o_specular = vec4(ks, 0.0);
+#endif
 }

@@ -11,7 +11,7 @@
 uniform sampler2D u_small_heights;  // small heights atlas: (F0, F1, alpha, domain)
 uniform sampler2D u_small_vis;
 uniform sampler2D u_small_ao;
-uniform sampler2D u_small_merged;   // (F0 of light 0, vis of light 0, AO, domain): merge.frag
+uniform sampler2D u_small_merged;   // (base + F0 of light 0, vis, AO, domain): merge.frag
 uniform ivec2 u_small_size;         // the small canvas
 uniform float u_k;                  // small canvas / full canvas
 
@@ -63,8 +63,9 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
     return result;
 }
 
-// upsampleAt(p, layer, 0, true) from the merged atlas: four fetches of one texture in
-// place of twelve of three (the real-time paint variants, which have one light).
+// upsampleAt(p, layer, 0, true) from the merged atlas, but heights.x is base + F0 (the
+// front's height): four fetches of one texture in place of twelve of three (the real-time
+// paint variants, which have one light).
 Upsampled upsampleMerged(vec2 p, int layer) {
     ivec2 corner;
     vec2 f;

@@ -120,14 +120,15 @@ def scan_heights_into(
                 common,
                 {**shape, "u_scanned": source, "u_field": warp[1]},
             )
-        lookup = {
-            **samplers,
-            "u_scanned": source,
-            "u_warp": warp[0],
-            "u_field": warp[1],
-            "u_carry": carry[0],
-        }
-        frame.draw("heights_lookup", fbo, rect, common, lookup)
+        corners, corners_fbo = frame.target(lay.samples, lay.count)
+        owned += [*corners, corners_fbo]
+        tables = {"u_scanned": source, "u_warp": warp[0], "u_field": warp[1], "u_carry": carry[0]}
+        frame.draw("scan_corners", corners_fbo, (0, 0, lay.samples, lay.count), common, tables)
+        lookup = {**samplers, "u_corners": corners[0]}
+        depth = "_depth" if "depth" in inputs.images else ""
+        frame.draw(f"heights_lookup{depth}", fbo, rect, common, lookup)
+        # the pixels the lookup cannot serve, walked (the others discarded)
+        frame.draw(f"heights_walk{depth}", fbo, rect, common, lookup)
         return True
     finally:
         frame.release(*owned)

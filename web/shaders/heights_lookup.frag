@@ -9,14 +9,21 @@
 // read there; the pixel adds its own Z, and takes the walk where the corners' K1 differ by
 // more than u_depth_spread. (Quantised depth, n > 0, is walked: scan_passes.py.)
 // Output (F0, F1, alpha, domain), into the heights atlas.
+// llvmpipe runs the code of every branch and at least one step of every loop, taken or not;
+// only a discard of every pixel of a block skips the rest. So the walk is its own variant
+// (registry: heights_walk, drawn after the lookup): it finds the same pixels, discards the
+// others and walks these; and the depth lookups compile only into the _depth variants.
+#ifndef LOOKUP_WALK
+#define LOOKUP_WALK 0
+#endif
+#ifndef LOOKUP_DEPTH
+#define LOOKUP_DEPTH 0
+#endif
 #include "lib/walk.glsl"
 #include "lib/rays.glsl"
 
 uniform vec2 u_origin;
-uniform sampler2D u_scanned;  // (sum, event, position, alive) per sample
-uniform sampler2D u_warp;     // (contribution, event, position, inside) per sample
-uniform sampler2D u_field;    // (g, alpha) per sample
-uniform sampler2D u_carry;    // polar: (integral to the first exit, exit position, grazed) per ray
+uniform sampler2D u_corners;  // scan_corners.frag: (value, start, code, 0) per sample
 uniform int u_full;           // polar with the foot on the layer: angles wrap, carry applies
 uniform float u_oversample;   // largest spread of the corners' segment starts (samples)
 uniform float u_depth_spread; // largest spread of the corners' K1 = G1 - Z (px)
@@ -27,16 +34,15 @@ uniform int u_samples;
 out vec4 o_color;
 
 const float PI2 = 6.28318530717959;
-const float GRAZED = -1e6;  // scan_warp.frag
 const float FLOOR_WEIGHT = 1e-4;  // rayscan.py: _FLOOR_WEIGHT
 
 const int ON_SEGMENT = 0;
 const int NO_SEGMENT = 1;  // left out of the blend
 const int GRAZED_SEGMENT = 2;  // the pixel takes the walk
+const int ON_CARRY = 3;  // on a segment, through the opposite ray's carry
 
-// G0 and the segment start of sample (j, a) (in samples; and as ray and sample, `origin`),
-// extended one sample past a segment's ends; NO_SEGMENT where no segment serves it,
-// GRAZED_SEGMENT where its segment grazed an edge before it.
+// Corner (a, j) from scan_corners.frag: G0 and the segment start (in samples; and as ray
+// and sample, `origin`), and whether a segment serves it.
 int cornerValue(int a, int j, out float value, out float start, out vec2 origin) {
     value = 0.0;
     start = 0.0;
@@ -44,37 +50,13 @@ int cornerValue(int a, int j, out float value, out float start, out vec2 origin)
     if (j < 0 || j >= u_samples) {
         return NO_SEGMENT;
     }
-    int ja = j;
-    float shift = 0.0;
-    if (texelFetch(u_warp, ivec2(j, a), 0).w < 0.5) {
-        if (j > 0 && texelFetch(u_warp, ivec2(j - 1, a), 0).w > 0.5) {
-            ja = j - 1;
-            shift = u_h * texelFetch(u_field, ivec2(j - 1, a), 0).x;
-        } else if (j + 1 < u_samples && texelFetch(u_warp, ivec2(j + 1, a), 0).w > 0.5) {
-            ja = j + 1;
-            shift = -u_h * texelFetch(u_field, ivec2(j + 1, a), 0).x;
-        } else {
-            return NO_SEGMENT;
-        }
-    }
-    vec4 s = texelFetch(u_scanned, ivec2(ja, a), 0);
-    if (s.z < 0.5 * GRAZED) {
-        return GRAZED_SEGMENT;
-    }
-    value = s.x + shift;
-    start = s.z;
-    origin = vec2(float(a), s.z);
-    if (u_full == 1 && s.w > 0.5) {
-        int opposite = (a + u_rays / 2) % u_rays;
-        vec4 carry = texelFetch(u_carry, ivec2(0, opposite), 0);
-        if (carry.z > 0.5) {
-            return GRAZED_SEGMENT;
-        }
-        value -= carry.x;
-        start = -carry.y;
-        origin = vec2(float(opposite), carry.y);
-    }
-    return ON_SEGMENT;
+    vec4 corner = texelFetch(u_corners, ivec2(j, a), 0);
+    int code = int(corner.z + 0.5);
+    value = corner.x;
+    start = corner.y;
+    bool carried = code == ON_CARRY;
+    origin = vec2(float(carried ? (a + u_rays / 2) % u_rays : a), abs(start));
+    return carried ? ON_SEGMENT : code;
 }
 
 // Largest minus smallest of the components of v where `on` is 1 (-1 where none is).
@@ -85,8 +67,8 @@ float spreadOn(vec4 v, vec4 on) {
 }
 
 // F0 at p (inside the domain), bilinear between the corners of the two nearest rays and
-// samples, or by the walk where they disagree.
-float scannedHeight(vec2 p, vec2 field) {
+// samples; `exact` where they disagree (the walk's pixels).
+float scannedHeight(vec2 p, out bool exact) {
     float af;
     float jf;
     if (u_parallel == 1) {
@@ -131,44 +113,48 @@ float scannedHeight(vec2 p, vec2 field) {
     float count = dot(on, on);
     bool walk = any(equal(code, ivec4(GRAZED_SEGMENT))) || count == 0.0
         || (u_blend_edges == 0 && count < 4.0);
-    bool exact = walk || !(spreadOn(s, on) <= u_oversample);
+    exact = walk || !(spreadOn(s, on) <= u_oversample);
     float floorWeight = count < 4.0 ? FLOOR_WEIGHT : 0.0;
     vec4 w = on * (vec4((1.0 - fa) * (1.0 - fj), (1.0 - fa) * fj, fa * (1.0 - fj), fa * fj)
         + floorWeight);
     w /= max(dot(w, vec4(1.0)), 1e-30);
     float height = -u_s0 * dot(w, v);
+#if LOOKUP_DEPTH == 1
     // G1: the corners' K1 = G1 - Z is minus Z where their segments start, and the pixel adds
-    // its own Z. One depth lookup per step of a loop whose length the compiler cannot know:
-    // llvmpipe runs the code of branches whether or not a pixel takes them (and unrolls
-    // loops of known length), but not loop steps no pixel is in
-    vec4 k = vec4(0.0);
-    float own = 0.0;
-    for (int c = 0; c < 5 * u_has_depth; ++c) {
-        vec2 at = c < 4 ? rayPoint(int(o[c].x), o[c].y) : p;
-        float z = depthAt(at);
-        if (c < 4) {
-            k[c] = -z;
-        } else {
-            own = z;
-        }
+    // its own Z
+    vec4 k;
+    for (int c = 0; c < 4; ++c) {
+        k[c] = -depthAt(rayPoint(int(o[c].x), o[c].y));
     }
-    if (u_has_depth == 1) {
-        // a step between the corners' K1 is a depth step between their segments' starts:
-        // the pixel's own ray decides (quantised depth, n > 0, is walked: scan_passes.py)
-        exact = exact || !(spreadOn(k, on) <= u_depth_spread);
-        height += u_s1 * (dot(w, k) + own);
-    }
-    return exact ? walkHeight(p, field) : height;
+    // a step between the corners' K1 is a depth step between their segments' starts: the
+    // pixel's own ray decides (quantised depth, n > 0, is walked: scan_passes.py)
+    exact = exact || !(spreadOn(k, on) <= u_depth_spread);
+    height += u_s1 * (dot(w, k) + depthAt(p));
+#endif
+    return height;
 }
 
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
+    bool exact;
+#if LOOKUP_WALK == 1
+    scannedHeight(p, exact);
+    if (!exact) {
+        discard;  // the lookup's value stands (the shape is sampled only past this point)
+    }
     ShapeSample here = sampleShape(p);
+    if (here.alpha < INSIDE) {
+        discard;
+    }
+    float f0 = walkHeight(p, here.field);
+#else
+    ShapeSample here = sampleShape(p);
+    float f0 = here.alpha >= INSIDE ? scannedHeight(p, exact) : 0.0;
+#endif
     if (here.alpha <= 0.0) {
         o_color = vec4(0.0);
         return;
     }
-    float f0 = here.alpha >= INSIDE ? scannedHeight(p, here.field) : 0.0;
     float f1 = f0 - u_s2 * here.thickness * u_size_px;
     o_color = vec4(f0, f1, here.alpha, here.alpha >= INSIDE ? 1.0 : 0.0);
 }

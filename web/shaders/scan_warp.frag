@@ -24,8 +24,8 @@ float alphaAt(int a, float j) {
 // Whether sample j, below 0.5 + GRAZE_PREFILTER and no higher than the inside sample before
 // it, is the lowest of three inside samples and has the ray come within GRAZE_MARGIN of 0.5
 // on the two steps around it (golden-section search for the minimum). One alpha per loop
-// step, and no lane enters the loop unless it is a candidate: llvmpipe runs the code of
-// branches no lane takes, but not loop steps no lane is in.
+// step, and no lane stays in the loop unless it is a candidate (llvmpipe still runs one
+// step: it runs the code of every branch and loop step, taken or not).
 bool grazes(int a, int j, float here, float before) {
     bool candidate = before >= INSIDE && here <= before && here < INSIDE + GRAZE_PREFILTER;
     float ratio = 0.6180339887498949;

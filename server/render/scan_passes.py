@@ -2,8 +2,9 @@
 
 The same method as ``server/scene/scan.py``: the layer is resampled on polar rays about a
 point light's foot (or on parallel lines for a directional light), each row is scanned
-with a segmented Hillis–Steele scan (whole-texel offsets: exact), and each pixel reads its
-height back between the nearest rays, with the exact walk where the rays disagree.
+with a segmented Hillis–Steele scan of radix 4 (whole-texel offsets: exact), and each
+pixel reads its height back between the nearest rays, with the exact walk where the rays
+disagree.
 ``G1`` (n = 0) is ``K1 = G1 − Z``, level along a segment: minus ``Z`` where the segment
 starts, plus the pixel's own ``Z``; quantised depth (n > 0) takes the walk.
 """
@@ -109,7 +110,7 @@ def scan_heights_into(
                 {"u_offset": offset},
                 {"u_source": source},
             )
-            source, turn, offset = textures[0], 1 - turn, offset * 2
+            source, turn, offset = textures[0], 1 - turn, offset * 4
         carry, carry_fbo = frame.target(1, lay.count)
         owned += [*carry, carry_fbo]
         if common["u_full"]:

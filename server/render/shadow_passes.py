@@ -2,7 +2,7 @@
 
 The method of ``server/scene/shadow_scan.py``: per casting layer, its solid on the light's
 ray family as bands of segment values, a segmented scan of the latest stretch's band
-along each ray (Hillis–Steele, whole-texel offsets), and each receiver tested against the
+along each ray (Hillis–Steele of radix 4, whole-texel offsets), and each receiver tested against the
 bands of the four stretches nearest it on its way to the light (and the rest as a height
 field); the flags of all casting layers are combined with MAX blending. Soft lights and a
 light straight overhead keep the march.
@@ -87,7 +87,7 @@ def _scan(
         textures, fbo = pair[turn]
         uniforms = {"u_offset": offset, "u_first": int(source is warp)}
         frame.draw("band_step", fbo, rect, uniforms, {"u_source": source})
-        source, offset, turn = textures[0], offset * 2, 1 - turn
+        source, offset, turn = textures[0], offset * 4, 1 - turn
         if offset >= samples:
             return source
 

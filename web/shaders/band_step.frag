@@ -1,7 +1,7 @@
-// One Hillis-Steele step of the segmented band scan along rows (server/scene/shadow_scan.py:
-// _stretch_scan; texel (j, a) = sample j of ray a). State per sample: (low, high) of the
+// One Hillis-Steele step (radix 4) of the segmented band scan along rows
+// (server/scene/shadow_scan.py: _stretch_scan; texel (j, a) = sample j of ray a). State per sample: (low, high) of the
 // latest stretch so far, the sample where it starts (-1 before any), and the unsegmented
-// prefix max of high. out(j) = in(j - offset) (+) in(j): exact, whole-texel offsets.
+// prefix max of high. out(j) = in(j - 3 offset) (+) .. (+) in(j): exact, whole-texel offsets.
 // u_first 1: the source is band_warp's (low, high, inside, starts here), made state first.
 uniform sampler2D u_source;
 uniform int u_offset;
@@ -21,17 +21,24 @@ vec4 stateAt(ivec2 texel) {
         : vec4(BIG, -BIG, -1.0, -BIG);
 }
 
+vec4 combine(vec4 left, vec4 right) {
+    bool restart = right.z >= 0.0;
+    return vec4(
+        restart ? right.xy : vec2(min(left.x, right.x), max(left.y, right.y)),
+        restart ? right.z : left.z,
+        max(left.w, right.w)
+    );
+}
+
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
     vec4 right = stateAt(texel);
-    if (texel.x >= u_offset) {
-        vec4 left = stateAt(texel - ivec2(u_offset, 0));
-        bool restart = right.z >= 0.0;
-        right = vec4(
-            restart ? right.xy : vec2(min(left.x, right.x), max(left.y, right.y)),
-            restart ? right.z : left.z,
-            max(left.w, right.w)
-        );
+    // radix 4: in(j - 3o) (+) in(j - 2o) (+) in(j - o) (+) in(j), from the right
+    for (int k = 1; k < 4; ++k) {
+        int at = texel.x - k * u_offset;
+        if (at >= 0) {
+            right = combine(stateAt(ivec2(at, texel.y)), right);
+        }
     }
     o_color = right;
 }

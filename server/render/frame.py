@@ -68,6 +68,8 @@ PROGRAMS = (
     "paint_over_merged",
     "paint_over_packed",
     "paint_over_packed_plain",
+    "paint_over_packed_matte",
+    "paint_over_packed_plain_matte",
     "surface_packed",
     "merge",
     "ao_envelope",
@@ -184,10 +186,13 @@ class Frame:
                 part.release()
 
     def target(
-        self, width: int, height: int, attachments: int = 1
+        self, width: int, height: int, attachments: int = 1, *, round_to: int = 1
     ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
         """Float32 RGBA textures (nearest) and a framebuffer drawing into them, cleared to 0.
-        Hand both back with :meth:`release`: targets are reused across frames."""
+        Hand both back with :meth:`release`: targets are reused across frames. ``round_to``:
+        the size is rounded up to a multiple of it (for grids whose size moves with the
+        light, drawn into a rectangle of the target: one pooled target serves them all)."""
+        width, height = _rounded(width, round_to), _rounded(height, round_to)
         key = (width, height, attachments)
         free = self._pool.get(key)
         if free:
@@ -375,6 +380,10 @@ class Frame:
 
         with Relighter(self, document, images, heights=heights, quality=quality) as relighter:
             return relighter.frame_result(lights, passes=passes)
+
+
+def _rounded(size: int, step: int) -> int:
+    return -(-size // step) * step
 
 
 class _Target:

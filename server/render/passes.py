@@ -436,6 +436,8 @@ def paint_pass(
         program = _paint_program(
             len(lights), over is not None, merged, packed, plain_background is not None
         )
+        if program.startswith("paint_over_packed") and uniforms["u_specular"] <= 0.0:
+            program += "_matte"
         if over is not None and index > 0:
             with frame.blend_over():
                 frame.draw(program, fbo, rect, uniforms, samplers)

@@ -176,8 +176,12 @@ class RecordingFrame(Frame):
             raise RecordingError(f"{obj!r} is used after it was released")
         return obj.id
 
-    def target(self, width: int, height: int, attachments: int = 1) -> tuple[list[Any], Any]:
-        """Handles of a float32 RGBA target, cleared to 0 (the replay pools them by size)."""
+    def target(
+        self, width: int, height: int, attachments: int = 1, *, round_to: int = 1
+    ) -> tuple[list[Any], Any]:
+        """Handles of a float32 RGBA target, cleared to 0 (the replay pools them by size);
+        ``round_to`` as :meth:`Frame.target`."""
+        width, height = -(-width // round_to) * round_to, -(-height // round_to) * round_to
         textures = [self._new("texture", (width, height)) for _ in range(attachments)]
         fbo = self._new("framebuffer", (width, height), tuple(textures))
         lease = _Lease([fbo.id, *(t.id for t in textures)])

@@ -33,6 +33,11 @@ from server.scene.scan import (
 if TYPE_CHECKING:
     from server.render.frame import Frame
 
+#: Ray grids change size as the light moves; their targets are rounded up to a multiple of
+#: this, so that the frames of a moving light reuse pooled targets (a new float32 target
+#: cost llvmpipe about 1 ms a frame at 1024², quarter level) and draw into a rectangle.
+GRID_ROUND = 32
+
 
 def _layout(
     document: Document, inputs: LayerInputs, light: Light, oversample: float
@@ -95,10 +100,10 @@ def scan_heights_into(
     shape = {"u_shape": samplers["u_shape"]}
     owned: list[Any] = []
     try:
-        warp, warp_fbo = frame.target(lay.samples, lay.count, attachments=2)
+        warp, warp_fbo = frame.target(lay.samples, lay.count, attachments=2, round_to=GRID_ROUND)
         owned += [*warp, warp_fbo]
         frame.draw("scan_warp", warp_fbo, (0, 0, lay.samples, lay.count), common, shape)
-        pair = [frame.target(lay.samples, lay.count) for _ in range(2)]
+        pair = [frame.target(lay.samples, lay.count, round_to=GRID_ROUND) for _ in range(2)]
         owned += [t for textures, f in pair for t in (*textures, f)]
         source, turn, offset = warp[0], 0, 1
         while offset < lay.samples:
@@ -111,7 +116,7 @@ def scan_heights_into(
                 {"u_source": source},
             )
             source, turn, offset = textures[0], 1 - turn, offset * 4
-        carry, carry_fbo = frame.target(1, lay.count)
+        carry, carry_fbo = frame.target(1, lay.count, round_to=GRID_ROUND)
         owned += [*carry, carry_fbo]
         if common["u_full"]:
             frame.draw(
@@ -121,7 +126,7 @@ def scan_heights_into(
                 common,
                 {**shape, "u_scanned": source, "u_field": warp[1]},
             )
-        corners, corners_fbo = frame.target(lay.samples, lay.count)
+        corners, corners_fbo = frame.target(lay.samples, lay.count, round_to=GRID_ROUND)
         owned += [*corners, corners_fbo]
         tables = {"u_scanned": source, "u_warp": warp[0], "u_field": warp[1], "u_carry": carry[0]}
         frame.draw("scan_corners", corners_fbo, (0, 0, lay.samples, lay.count), common, tables)

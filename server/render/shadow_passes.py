@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import moderngl
 
 from server.render.quality import SCAN_OVERSAMPLE
+from server.render.scan_passes import GRID_ROUND
 from server.render.uniforms import LayerInputs
 from server.scene.model import Document, Light, PointLight
 from server.scene.shadow_scan import ray_family
@@ -80,7 +81,7 @@ def _scan(
     """The segmented band scan (``band_step``) over the rows of band_warp's ``warp``: Hillis–
     Steele steps ping-ponging between two targets made once (the first step reads ``warp``)."""
     samples, rays = rect[2], rect[3]
-    pair = [frame.target(samples, rays) for _ in range(2)]
+    pair = [frame.target(samples, rays, round_to=GRID_ROUND) for _ in range(2)]
     owned += [obj for textures, fbo in pair for obj in (*textures, fbo)]
     source, offset, turn = warp, 1, 0
     while True:
@@ -120,7 +121,7 @@ def scan_light_into(
         for k, inputs in enumerate(layers):
             if not inputs.layer.material.casts_shadows:
                 continue
-            warp, warp_fbo = frame.target(samples, rays)
+            warp, warp_fbo = frame.target(samples, rays, round_to=GRID_ROUND)
             owned += [*warp, warp_fbo]
             frame.draw(
                 "band_warp", warp_fbo, rect, {**uniforms, "u_layer": k}, {"u_heights": heights}

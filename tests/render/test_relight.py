@@ -92,8 +92,9 @@ def test_painting_from_the_small_atlases_equals_upsampling_them_first(gl_frame: 
 @pytest.mark.parametrize(
     ("case", "program"),
     [
-        ("plain background", "paint_over_packed_plain"),
-        ("background image", "paint_over_packed"),
+        ("plain background", "paint_over_packed_plain_matte"),
+        ("background image", "paint_over_packed_matte"),
+        ("specular", "paint_over_packed_plain"),
         ("specular image", "paint_over_merged"),
     ],
 )
@@ -102,7 +103,7 @@ def test_the_one_light_paint_variants_match_the_upsampled_frame(
 ) -> None:
     """With one light a reduced frame paints from the merged small atlas, and from the packed
     surface (8-bit colours, 12-bit normals) where the layer has no specular image; over a
-    plain background without fetching it. Each matches the frame that upsamples first and
+    plain background without fetching it; without the specular term where it is 0. Each matches the frame that upsamples first and
     paints from the canvas-size atlases, within the packing's rounding (1.5/255; the ground
     layer is packed in every case)."""
     document, images = dome_document(64, B, radius=20.0, soft_shadows=False)
@@ -112,12 +113,15 @@ def test_the_one_light_paint_variants_match_the_upsampled_frame(
         document = document.model_copy(
             update={"background": document.background.model_copy(update={"image": "bg"})}
         )
-    if case == "specular image":
-        images["spec"] = np.broadcast_to(rows[None, :, None], (64, 64, 3)).copy()
+    if case.startswith("specular"):
         dome = document.layers[1]
+        channels = dict(dome.channels)
+        if case == "specular image":
+            images["spec"] = np.broadcast_to(rows[None, :, None], (64, 64, 3)).copy()
+            channels["specular"] = "spec"
         dome = dome.model_copy(
             update={
-                "channels": {**dome.channels, "specular": "spec"},
+                "channels": channels,
                 "material": dome.material.model_copy(update={"specular": 0.8}),
             }
         )

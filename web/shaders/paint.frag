@@ -36,6 +36,11 @@ const int MAX_LIGHTS = 4;
 #ifndef BACKGROUND
 #define BACKGROUND 0
 #endif
+// SPECULAR 0: no specular term (layers with specular 0 and no specular image; the pow and
+// the half vector cost llvmpipe a quarter of the packed paint).
+#ifndef SPECULAR
+#define SPECULAR 1
+#endif
 const int LIGHT_POINT = 0;
 
 uniform vec2 u_origin;
@@ -192,11 +197,13 @@ void main() {
         vec3 gain = u_light_colors[i] * atten * vis[i];
         float cosine = dot(n, l);
         total += ramp(cosine, u_ramp) * gain;
+#if SPECULAR == 1
         if (u_specular > 0.0 && cosine > 0.0) {
             vec3 h = l + vec3(0.0, 0.0, 1.0);
             h /= max(length(h), 1e-12);
             spec += ks * pow(clamp(dot(n, h), 0.0, 1.0), u_shininess) * gain;
         }
+#endif
     }
     vec3 w = clamp(total, 0.0, 1.0) * ao;
     vec3 fi = dark + (light - dark) * w + spec;

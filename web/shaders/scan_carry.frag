@@ -11,12 +11,13 @@ const float GRAZED = -1e6;  // scan_warp.frag
 
 uniform sampler2D u_scanned;   // (sum, event, position, alive) per sample
 uniform sampler2D u_field;     // (g, alpha) per sample
+uniform int u_samples;
 
 out vec4 o_color;
 
 void main() {
     int a = int(gl_FragCoord.y);
-    int samples = textureSize(u_scanned, 0).x;
+    int samples = u_samples;
     if (texelFetch(u_scanned, ivec2(0, a), 0).w < 0.5) {
         o_color = vec4(0.0);
         return;

@@ -20,8 +20,9 @@ export function replayError(message, fields = {}) {
  * A WebGL2 context able to draw into float32 targets; throws without EXT_color_buffer_float.
  * @param {HTMLCanvasElement} canvas
  * @param {boolean} blends whether the plan blends into float32 targets (EXT_float_blend)
+ * @param {boolean} filters whether the plan filters float32 targets (OES_texture_float_linear)
  */
-export function createContext(canvas, blends) {
+export function createContext(canvas, blends, filters = false) {
   const gl = canvas.getContext('webgl2', { antialias: false, depth: false, stencil: false });
   if (!gl) throw replayError('WebGL2 is not available in this browser');
   if (!gl.getExtension('EXT_color_buffer_float')) {
@@ -30,6 +31,9 @@ export function createContext(canvas, blends) {
   }
   if (blends && !gl.getExtension('EXT_float_blend')) {
     throw replayError('EXT_float_blend is missing: the plan blends into float32 targets');
+  }
+  if (filters && !gl.getExtension('OES_texture_float_linear')) {
+    throw replayError('OES_texture_float_linear is missing: the plan filters float32 targets');
   }
   const info = gl.getExtension('WEBGL_debug_renderer_info');
   return {

@@ -89,13 +89,14 @@ export function createReplayer(gl, plan, data, maxTexture) {
     }
   }
 
-  /** @param {number} width @param {number} height */
-  function newTexture(width, height) {
+  /** @param {number} width @param {number} height @param {boolean} linear */
+  function newTexture(width, height, linear = false) {
     const texture = /** @type {WebGLTexture} */ (gl.createTexture());
     gl.bindTexture(gl.TEXTURE_2D, texture);
     gl.texStorage2D(gl.TEXTURE_2D, 1, gl.RGBA32F, width, height);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
-    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+    const filter = linear ? gl.LINEAR : gl.NEAREST;
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, filter);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, filter);
     return texture;
   }
 
@@ -106,9 +107,9 @@ export function createReplayer(gl, plan, data, maxTexture) {
     target.textures.forEach((_, i) => gl.clearBufferfv(gl.COLOR, i, [0, 0, 0, 0]));
   }
 
-  /** @param {number[]} size @param {number} attachments @returns {Target} */
-  function lend(size, attachments) {
-    const key = `${size[0]}x${size[1]}x${attachments}`;
+  /** @param {number[]} size @param {number} attachments @param {boolean} linear @returns {Target} */
+  function lend(size, attachments, linear) {
+    const key = `${size[0]}x${size[1]}x${attachments}${linear ? 'l' : ''}`;
     const free = pool.get(key);
     if (free && free.length) {
       const made = /** @type {Target} */ (free.pop());
@@ -118,7 +119,8 @@ export function createReplayer(gl, plan, data, maxTexture) {
       return made;
     }
     checkSize(size, 'target');
-    const textures = Array.from({ length: attachments }, () => newTexture(size[0], size[1]));
+    const textures = Array.from(
+      { length: attachments }, () => newTexture(size[0], size[1], linear));
     const fbo = /** @type {WebGLFramebuffer} */ (gl.createFramebuffer());
     gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
     const buffers = textures.map((texture, i) => {
@@ -271,7 +273,7 @@ export function createReplayer(gl, plan, data, maxTexture) {
   function apply(op, finishes, start) {
     switch (op.op) {
       case 'target': {
-        const target = lend(op.size, op.textures.length);
+        const target = lend(op.size, op.textures.length, Boolean(op.linear));
         const lease = { target, ids: [op.fbo, ...op.textures], outstanding: new Set() };
         lease.ids.forEach((id) => lease.outstanding.add(id));
         objects.set(op.fbo, { target, lease });
@@ -396,7 +398,8 @@ export async function runFromLocation(canvas, status) {
     if (!url) throw replayError('no plan: open this page as index.html?plan=URL');
     const { plan, data } = await fetchPlan(url);
     const blends = plan.segments.some((s) => s.ops.some((op) => op.op === 'blend'));
-    const context = createContext(canvas, blends);
+    const filters = plan.segments.some((s) => s.ops.some((op) => op.op === 'target' && op.linear));
+    const context = createContext(canvas, blends, filters);
     const replayer = createReplayer(context.gl, plan, data, context.maxTexture);
     const segments = [];
     for (const segment of plan.segments) {

@@ -153,7 +153,7 @@ class Frame:
         self._idle = ctx.simple_framebuffer((1, 1))
         # render targets handed back by release(), kept for the next frame: allocating a
         # float32 target costs llvmpipe far more than drawing into it (fresh pages)
-        self._pool: dict[tuple[int, int, int], list[_Target]] = {}
+        self._pool: dict[tuple[int, int, int, bool], list[_Target]] = {}
         self._owners: dict[int, _Target] = {}  # id of each part of every target made
         self._pooled_bytes = 0
 
@@ -186,14 +186,21 @@ class Frame:
                 part.release()
 
     def target(
-        self, width: int, height: int, attachments: int = 1, *, round_to: int = 1
+        self,
+        width: int,
+        height: int,
+        attachments: int = 1,
+        *,
+        round_to: int = 1,
+        linear: bool = False,
     ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
-        """Float32 RGBA textures (nearest) and a framebuffer drawing into them, cleared to 0.
-        Hand both back with :meth:`release`: targets are reused across frames. ``round_to``:
-        the size is rounded up to a multiple of it (for grids whose size moves with the
-        light, drawn into a rectangle of the target: one pooled target serves them all)."""
+        """Float32 RGBA textures (nearest, or with ``linear`` bilinear filtering) and a
+        framebuffer drawing into them, cleared to 0. Hand both back with :meth:`release`:
+        targets are reused across frames. ``round_to``: the size is rounded up to a multiple
+        of it (for grids whose size moves with the light, drawn into a rectangle of the
+        target: one pooled target serves them all)."""
         width, height = _rounded(width, round_to), _rounded(height, round_to)
-        key = (width, height, attachments)
+        key = (width, height, attachments, linear)
         free = self._pool.get(key)
         if free:
             made = free.pop()
@@ -205,8 +212,9 @@ class Frame:
             textures = [
                 self.ctx.texture((width, height), 4, dtype="f4") for _ in range(attachments)
             ]
+            mode = moderngl.LINEAR if linear else moderngl.NEAREST
             for texture in textures:
-                texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+                texture.filter = (mode, mode)
             made = _Target(key, textures, self.ctx.framebuffer(color_attachments=textures))
             for part in made.parts:
                 self._owners[id(part)] = made
@@ -303,12 +311,15 @@ class Frame:
         fbo.use()
         self.vaos[name].render(moderngl.TRIANGLES, vertices=3)
 
-    def mip_atlas(self, source: moderngl.Texture) -> tuple[moderngl.Texture, int]:
-        """A mip atlas of ``source`` (lib/mips.glsl layout) and its level count."""
+    def mip_atlas(
+        self, source: moderngl.Texture, max_levels: int | None = None
+    ) -> tuple[moderngl.Texture, int]:
+        """A mip atlas of ``source`` (lib/mips.glsl layout) and its level count (at most
+        ``max_levels``: the levels past it are not made)."""
         width, height = source.size
         levels = [source]
         made = []
-        while max(levels[-1].size) > 1:
+        while max(levels[-1].size) > 1 and (max_levels is None or len(levels) < max_levels):
             w, h = levels[-1].size
             textures, fbo = self.target(max((w + 1) // 2, 1), max((h + 1) // 2, 1))
             self.draw("downsample", fbo, (0, 0, *textures[0].size), {}, {"u_source": levels[-1]})
@@ -390,9 +401,12 @@ class _Target:
     """A render target of :meth:`Frame.target` and which of its parts are still lent."""
 
     def __init__(
-        self, key: tuple[int, int, int], textures: list[moderngl.Texture], fbo: moderngl.Framebuffer
+        self,
+        key: tuple[int, int, int, bool],
+        textures: list[moderngl.Texture],
+        fbo: moderngl.Framebuffer,
     ) -> None:
-        self.key = key  # width, height, attachments
+        self.key = key  # width, height, attachments, linear
         self.textures = textures
         self.fbo = fbo
         self.parts: list[Any] = [*textures, fbo]
@@ -400,7 +414,7 @@ class _Target:
 
     @property
     def nbytes(self) -> int:
-        width, height, attachments = self.key
+        width, height, attachments, _ = self.key
         return 16 * width * height * attachments
 
 

@@ -282,7 +282,9 @@ def _multiscale_ao(
     textures, envelope_fbo = frame.target(width, height)
     frame.draw("ao_envelope", envelope_fbo, (0, 0, width, height), common, {"u_heights": heights})
     frame.release(envelope_fbo)
-    atlas, levels = frame.mip_atlas(textures[0])
+    # the levels 2^k <= R_ao it reads (at least level 1), no more
+    needed = 1 + max(1, int(math.floor(math.log2(max(float(common["u_radius"]), 1.0)))))
+    atlas, levels = frame.mip_atlas(textures[0], max_levels=needed)
     try:
         for index in receivers:
             rect = (index * width, 0, width, height)

@@ -16,13 +16,14 @@ Plan format (``plan.json``, version 1; ids are plan-wide integers, strings as JS
      "framebuffers": {id: {"size": [w, h], "textures": [id, ...]}},
      "segments": [{"name": name, "ops": [op, ...]}, ...]}
 
-Ops: ``target`` (fbo, textures, size: a float32 RGBA target, cleared; pooled by size and
-attachment count like `Frame.target`), ``upload`` (texture, size, data: a file beside the
-JSON of raw little-endian float32 RGBA, texel row i = array row i), ``draw`` (program, fbo,
-rect, uniforms by name, samplers: ``[[name, texture], ...]`` bound to units 0, 1, …),
-``clear`` (fbo, rgba, rect or null), ``blend`` (mode ``max``, ``over`` or ``none``), ``color_mask``
-(fbo, mask), ``finish``, ``release`` (objects), ``read`` (read, kind ``presented`` |
-``target`` | ``texture``, fbo and attachment or texture, size, keep). Segments are started by
+Ops: ``target`` (fbo, textures, size, and ``linear: true`` for bilinear filtering: a float32
+RGBA target, cleared; pooled by size, attachment count and filter like `Frame.target`),
+``upload`` (texture, size, data: a file beside the JSON of raw little-endian float32 RGBA,
+texel row i = array row i), ``draw`` (program, fbo, rect, uniforms by name, samplers:
+``[[name, texture], ...]`` bound to units 0, 1, …), ``clear`` (fbo, rgba, rect or null),
+``blend`` (mode ``max``, ``over`` or ``none``), ``color_mask`` (fbo, mask), ``finish``,
+``release`` (objects), ``read`` (read, kind ``presented`` | ``target`` | ``texture``, fbo
+and attachment or texture, size, keep). Segments are started by
 `RecordingFrame.mark`; ops before the first mark form a segment called ``main``.
 
 A frame reads one texture back in the middle (``passes.ceilings``, which bounds the
@@ -177,10 +178,16 @@ class RecordingFrame(Frame):
         return obj.id
 
     def target(
-        self, width: int, height: int, attachments: int = 1, *, round_to: int = 1
+        self,
+        width: int,
+        height: int,
+        attachments: int = 1,
+        *,
+        round_to: int = 1,
+        linear: bool = False,
     ) -> tuple[list[Any], Any]:
         """Handles of a float32 RGBA target, cleared to 0 (the replay pools them by size);
-        ``round_to`` as :meth:`Frame.target`."""
+        ``round_to`` and ``linear`` as :meth:`Frame.target`."""
         width, height = -(-width // round_to) * round_to, -(-height // round_to) * round_to
         textures = [self._new("texture", (width, height)) for _ in range(attachments)]
         fbo = self._new("framebuffer", (width, height), tuple(textures))
@@ -188,7 +195,11 @@ class RecordingFrame(Frame):
         for ident in lease.parts:
             self._leases[ident] = lease
         ids = [t.id for t in textures]
-        self._op({"op": "target", "fbo": fbo.id, "textures": ids, "size": [width, height]})
+        op: dict[str, Any] = {"op": "target", "fbo": fbo.id, "textures": ids}
+        op["size"] = [width, height]
+        if linear:
+            op["linear"] = True
+        self._op(op)
         return list(textures), fbo
 
     def upload(self, array: np.ndarray) -> Any:
@@ -422,7 +433,9 @@ class _Mirror:
         kind, frame, objects = op["op"], self.frame, self.objects
         if kind == "target":
             width, height = op["size"]
-            textures, fbo = frame.target(width, height, len(op["textures"]))
+            textures, fbo = frame.target(
+                width, height, len(op["textures"]), linear=bool(op.get("linear", False))
+            )
             objects[op["fbo"]] = fbo
             objects.update(zip(op["textures"], textures, strict=True))
         elif kind == "upload":

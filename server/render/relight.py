@@ -315,7 +315,9 @@ class Relighter:
     def _merge(self, small: Mapping[str, moderngl.Texture]) -> moderngl.Texture:
         """Light 0's small heights, visibility and AO in one texture (merge.frag)."""
         low = self.small
-        textures, fbo = self._target(low)
+        made = self.frame.target(low.columns * low.width, low.height, linear=True)
+        self._last.extend([*made[0], made[1]])
+        textures, fbo = made
         samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis", "ao")}
         samplers["u_small_prepared"] = low.prepared[0][0]
         self.frame.draw("merge", fbo, (0, 0, low.columns * low.width, low.height), {}, samplers)

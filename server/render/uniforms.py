@@ -13,13 +13,10 @@ from typing import Any
 import moderngl
 import numpy as np
 
-from server.scene._validate import check_image, to_unit
 from server.scene.compose import rgb_plane
 from server.scene.geometry import LayerGeometry, layer_geometry
 from server.scene.model import Layer
 
-CONVENTIONS = {"normal_gl": 0, "normal_dx": 1, "painted_lit_left": 2}
-BLUE_MODES = {"thickness": 0, "nz_signed": 1, "nz_unsigned": 2}
 PAINT_MODES = {"dark_light": 0, "albedo": 1, "color": 2}
 
 
@@ -38,14 +35,6 @@ def _rgba(rgb: np.ndarray) -> np.ndarray:
     return np.concatenate([rgb, np.ones(rgb.shape[:2] + (1,))], axis=2).astype(np.float32)
 
 
-def _code_max(image: np.ndarray) -> float:
-    if image.dtype == np.uint8:
-        return 255.0
-    if image.dtype == np.uint16:
-        return 65535.0
-    return 0.0
-
-
 def _channel(layer: Layer, images: Mapping[str, np.ndarray], kind: str) -> np.ndarray | None:
     key = layer.channels.get(kind)  # type: ignore[call-overload]
     if key is None:
@@ -60,11 +49,13 @@ def layer_inputs(
 ) -> LayerInputs:
     """Decode-check a layer (through the scene's own validation) and gather its inputs."""
     geometry = layer_geometry(layer, images)  # validates the shape and depth channels
-    raw = images[layer.channels["shape"]]
-    unit = to_unit(check_image(raw, name="rgba", channels=(3, 4)))
-    if unit.shape[2] == 3:
-        unit = np.concatenate([unit, np.ones(unit.shape[:2] + (1,))], axis=2)
-    uploads = {"shape": unit.astype(np.float32)}
+    # decoded once here, premultiplied (lib/shape.glsl: shapeTexel)
+    shape = geometry.shape
+    alpha = shape.alpha[..., None]
+    decoded = np.concatenate(
+        [alpha * shape.field, alpha, alpha * shape.thickness[..., None]], axis=2
+    )
+    uploads = {"shape": decoded.astype(np.float32)}
     if geometry.depth is not None:
         depth = np.zeros(geometry.depth.shape + (4,), dtype=np.float32)
         depth[..., 0] = geometry.depth
@@ -77,9 +68,6 @@ def layer_inputs(
     m = geometry.to_local
     cx, cy = geometry.centre
     uniforms = {
-        "u_code_max": _code_max(raw),
-        "u_convention": CONVENTIONS[layer.shape_import.convention],
-        "u_blue": BLUE_MODES[layer.shape_import.blue],
         "u_to_local_x": (float(m[0, 0]), float(m[0, 1]), float(m[0, 2])),
         "u_to_local_y": (float(m[1, 0]), float(m[1, 1]), float(m[1, 2])),
         "u_vectors_x": (float(geometry.vectors[0, 0]), float(geometry.vectors[0, 1])),

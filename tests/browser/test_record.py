@@ -130,8 +130,8 @@ def test_record_non_finite_uniform() -> None:
     """A uniform JSON cannot carry (inf) is refused, naming the program and uniform."""
     recording = RecordingFrame()
     _, fbo = recording.target(4, 4)
-    with pytest.raises(RecordingError, match="'prepare' uniform u_code_max.*not finite"):
-        recording.draw("prepare", fbo, (0, 0, 4, 4), {"u_code_max": float("inf")}, {})
+    with pytest.raises(RecordingError, match="'prepare' uniform u_z.*not finite"):
+        recording.draw("prepare", fbo, (0, 0, 4, 4), {"u_z": float("inf")}, {})
 
 
 # Frame methods built only from the others (so a recording records them through those)

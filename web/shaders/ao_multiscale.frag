@@ -34,8 +34,8 @@ void main() {
         if (count > 0 && (k >= u_envelope_levels || r > u_radius)) {
             break;
         }
-        float level = float(min(k, u_envelope_levels - 1));
-        vec4 mean = sampleLod(u_envelope, u_canvas, u_envelope_levels, p / vec2(u_canvas), level);
+        int level = min(k, u_envelope_levels - 1);
+        vec4 mean = sampleLevel(u_envelope, u_canvas, p / vec2(u_canvas), level);
         float rise = 0.0;
         if (mean.y > 0.0) {
             float planar = front + dot(slope, mean.zw / mean.y - p);

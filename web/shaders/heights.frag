@@ -13,7 +13,7 @@ void main() {
         o_color = vec4(0.0);
         return;
     }
-    float f0 = here.alpha >= INSIDE ? walkHeight(p, here.field) : 0.0;
+    float f0 = here.alpha >= INSIDE ? walkHeight(p, here.field, u_max_steps) : 0.0;
     float f1 = f0 - u_s2 * here.thickness * u_size_px;
     o_color = vec4(f0, f1, here.alpha, here.alpha >= INSIDE ? 1.0 : 0.0);
 }

@@ -139,14 +139,14 @@ void main() {
     bool exact;
 #if LOOKUP_WALK == 1
     scannedHeight(p, exact);
-    if (!exact) {
-        discard;  // the lookup's value stands (the shape is sampled only past this point)
-    }
     ShapeSample here = sampleShape(p);
-    if (here.alpha < INSIDE) {
-        discard;
+    exact = exact && here.alpha >= INSIDE;
+    // a bound of 0 for the pixels discarded: SwiftShader runs them along, masked
+    int steps = exact ? u_max_steps : 0;
+    if (!exact) {
+        discard;  // the lookup's value stands
     }
-    float f0 = walkHeight(p, here.field);
+    float f0 = walkHeight(p, here.field, steps);
 #else
     ShapeSample here = sampleShape(p);
     float f0 = here.alpha >= INSIDE ? scannedHeight(p, exact) : 0.0;

@@ -27,6 +27,13 @@ vec2 wrapMirror(vec2 uv) {
 }
 
 // Trilinear sample at texture coordinates uv in [0, 1] (already wrapped) and mip `lod`.
+// Bilinear at one whole level (sampleLod's two-level blend costs twice the fetches on
+// llvmpipe, which runs both sides of its branch).
+vec4 sampleLevel(sampler2D atlas, ivec2 size0, vec2 uv, int level) {
+    Grid a = mipLevel(size0, level);
+    return bilinearGrid(atlas, a, uv * vec2(a.size));
+}
+
 vec4 sampleLod(sampler2D atlas, ivec2 size0, int levels, vec2 uv, float lod) {
     float l = clamp(lod, 0.0, float(levels - 1));
     int low = int(floor(l));

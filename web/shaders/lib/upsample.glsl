@@ -11,7 +11,7 @@
 uniform sampler2D u_small_heights;  // small heights atlas: (F0, F1, alpha, domain)
 uniform sampler2D u_small_vis;
 uniform sampler2D u_small_ao;
-uniform sampler2D u_small_merged;   // (base + F0 of light 0, vis, AO, domain): merge.frag
+uniform sampler2D u_small_merged;   // merge.frag: w * (base + F0, vis, AO, 1), filtered
 uniform ivec2 u_small_size;         // the small canvas
 uniform float u_k;                  // small canvas / full canvas
 
@@ -63,31 +63,21 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
     return result;
 }
 
-// upsampleAt(p, layer, 0, true) from the merged atlas, but heights.x is base + F0 (the
-// front's height): four fetches of one texture in place of twelve of three (the real-time
-// paint variants, which have one light).
+// upsampleAt(p, layer, 0, true) from the merged atlas (merge.frag), but heights.x is base +
+// F0 (the front's height): one bilinear fetch (the atlas is filtered) in place of twelve
+// texel fetches of three atlases and their weights, for the real-time paint variants, which
+// have one light. Inside texels outweigh outside ones a million to one, which stands in for
+// upsampleAt's weights; the footprint is clamped to the layer's column as it clamps texels.
 Upsampled upsampleMerged(vec2 p, int layer) {
-    ivec2 corner;
-    vec2 f;
-    bilinearSetup(p * u_k, corner, f);
-    ivec2 origin = ivec2(layer * u_small_size.x, 0);
-    vec3 sum = vec3(0.0);
-    float plain = 0.0;
-    float total = 0.0;
-    for (int k = 0; k < 4; ++k) {
-        ivec2 texel = clamp(corner + ivec2(k & 1, k >> 1), ivec2(0), u_small_size - 1);
-        float w = cornerWeight(k, f);
-        vec4 value = texelFetch(u_small_merged, origin + texel, 0);
-        float inside = w * step(0.5, value.w);
-        sum += inside * value.xyz;
-        plain += w * value.x;
-        total += inside;
-    }
+    vec2 small = clamp(p * u_k, vec2(0.5), vec2(u_small_size) - 0.5);
+    vec2 at = (vec2(float(layer * u_small_size.x), 0.0) + small) / vec2(textureSize(u_small_merged, 0));
+    vec4 m = texture(u_small_merged, at);
+    vec3 value = m.xyz / m.w;
     Upsampled result;
-    result.inside = total > 1e-6;
-    result.heights = vec2(result.inside ? sum.x / total : plain, 0.0) / u_k;
-    result.vis = vec4(result.inside ? sum.y / total : 1.0, 1.0, 1.0, 1.0);
-    result.ao = result.inside ? sum.z / total : 1.0;
+    result.inside = true;
+    result.heights = vec2(value.x, 0.0) / u_k;
+    result.vis = vec4(value.y, 1.0, 1.0, 1.0);
+    result.ao = value.z;
     return result;
 }
 

@@ -60,15 +60,17 @@ float exitFraction(vec2 pos, vec2 d) {
     return 0.5 * (lo + hi);
 }
 
-// -s0*G0 + s1*G1 at a pixel inside the domain whose field there is `field`.
-float walkHeight(vec2 p, vec2 field) {
+// -s0*G0 + s1*G1 at a pixel inside the domain whose field there is `field`, in at most
+// `steps` steps (u_max_steps; 0 for pixels a caller does not walk, so that they do not keep
+// a block in the loop where the rasteriser runs masked-out pixels along).
+float walkHeight(vec2 p, vec2 field, int steps) {
     vec2 d = rayDirection(u_light_kind, u_light, p, u_default_dir);
     float g0 = 0.0;
     float g1 = 0.0;
     vec2 pos = p;
     float fPrev = dot(field, d);
     float zPrev = depthAt(p);
-    for (int i = 0; i < u_max_steps; ++i) {
+    for (int i = 0; i < steps; ++i) {
         // each step from p itself, not from the last one: float32 sums of 0.25 px steps
         // drift by ~1e-4 px over a long walk, enough to flip a step that grazes an edge
         vec2 q = p - float(i + 1) * u_step * d;

@@ -100,7 +100,12 @@ void main() {
                     event = 1.0;
                     position = GRAZED;
                 }
-            } else {
+            }
+            // a segment start: the bisection and the field at the crossing, in a loop of
+            // one step that only starting samples are in (the rasterisers run the code of
+            // both sides of an if; a loop's body at most once where no pixel is in it)
+            int starts = before.alpha < INSIDE ? 1 : 0;
+            for (int once = 0; once < starts; ++once) {
                 float lo = 0.0;
                 float hi = 1.0;
                 for (int i = 0; i < BISECTIONS; ++i) {

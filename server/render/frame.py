@@ -54,8 +54,6 @@ PROGRAMS = (
     "scan_corners",
     "heights_lookup",
     "heights_lookup_depth",
-    "heights_walk",
-    "heights_walk_depth",
     "band_warp",
     "band_step",
     "band_query",

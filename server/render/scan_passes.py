@@ -133,8 +133,6 @@ def scan_heights_into(
         lookup = {**samplers, "u_corners": corners[0]}
         depth = "_depth" if "depth" in inputs.images else ""
         frame.draw(f"heights_lookup{depth}", fbo, rect, common, lookup)
-        # the pixels the lookup cannot serve, walked (the others discarded)
-        frame.draw(f"heights_walk{depth}", fbo, rect, common, lookup)
         return True
     finally:
         frame.release(*owned)

@@ -9,16 +9,13 @@
 // read there; the pixel adds its own Z, and takes the walk where the corners' K1 differ by
 // more than u_depth_spread. (Quantised depth, n > 0, is walked: scan_passes.py.)
 // Output (F0, F1, alpha, domain), into the heights atlas.
-// llvmpipe runs the code of every branch and at least one step of every loop, taken or not;
-// only a discard of every pixel of a block skips the rest. So the walk is its own variant
-// (registry: heights_walk, drawn after the lookup): it finds the same pixels, discards the
-// others and walks these; and the depth lookups compile only into the _depth variants.
-#ifndef LOOKUP_WALK
-#define LOOKUP_WALK 0
-#endif
+// The rasterisers run the code of every branch and the body of every loop at least once,
+// taken or not: the walk's loops are not unrolled (one step where no pixel walks), and the
+// depth lookups (the walk's too) compile only into the _depth variant.
 #ifndef LOOKUP_DEPTH
 #define LOOKUP_DEPTH 0
 #endif
+#define WALK_DEPTH LOOKUP_DEPTH
 #include "lib/walk.glsl"
 #include "lib/rays.glsl"
 
@@ -136,21 +133,13 @@ float scannedHeight(vec2 p, out bool exact) {
 
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
-    bool exact;
-#if LOOKUP_WALK == 1
-    scannedHeight(p, exact);
     ShapeSample here = sampleShape(p);
-    exact = exact && here.alpha >= INSIDE;
-    // a bound of 0 for the pixels discarded: SwiftShader runs them along, masked
-    int steps = exact ? u_max_steps : 0;
-    if (!exact) {
-        discard;  // the lookup's value stands
-    }
-    float f0 = walkHeight(p, here.field, steps);
-#else
-    ShapeSample here = sampleShape(p);
+    bool exact = false;
     float f0 = here.alpha >= INSIDE ? scannedHeight(p, exact) : 0.0;
-#endif
+    // the walk where the lookup cannot serve: its steps run only while some pixel of a block
+    // walks (a bound of 0 for the others)
+    float walked = walkHeight(p, here.field, exact ? u_max_steps : 0);
+    f0 = exact ? walked : f0;
     if (here.alpha <= 0.0) {
         o_color = vec4(0.0);
         return;

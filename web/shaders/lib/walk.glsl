@@ -30,11 +30,18 @@ float depthStep(float zNear, float zFar, float len) {
     return len > 1e-12 ? quantise((zNear - zFar) / len) * len : 0.0;
 }
 
+// WALK_DEPTH 0 (a variant for layers without depth): no depth lookups compiled, since the
+// rasterisers run the code of every branch, and a depth lookup costs 20 fetches
+#ifndef WALK_DEPTH
+#define WALK_DEPTH 1
+#endif
+
 float depthAt(vec2 p) {
-    // an if, not ?: (which may compute both sides): the depth lookup is dear
+#if WALK_DEPTH == 1
     if (u_has_depth == 1) {
         return depthAtLocal(toLocal(p));
     }
+#endif
     return 0.0;
 }
 
@@ -47,7 +54,10 @@ float along(vec2 p, vec2 d, out float alpha) {
 float exitFraction(vec2 pos, vec2 d) {
     float lo = 0.0;
     float hi = 1.0;
-    for (int i = 0; i < BISECTIONS; ++i) {
+    // a bound the compiler cannot fold, so the loop is not unrolled: where no pixel of a
+    // block exits, the rasterisers run one step of it (its body), not BISECTIONS
+    int bisections = BISECTIONS + min(u_max_steps, 0);
+    for (int i = 0; i < bisections; ++i) {
         float mid = 0.5 * (lo + hi);
         float a;
         along(pos - mid * u_step * d, d, a);

@@ -56,6 +56,7 @@ PROGRAMS = (
     "heights_lookup_depth",
     "band_warp",
     "band_step",
+    "band_first",
     "band_query",
     "band_merge",
     "upsample",

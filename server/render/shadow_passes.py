@@ -86,8 +86,8 @@ def _scan(
     source, offset, turn = warp, 1, 0
     while True:
         textures, fbo = pair[turn]
-        uniforms = {"u_offset": offset, "u_first": int(source is warp)}
-        frame.draw("band_step", fbo, rect, uniforms, {"u_source": source})
+        step = "band_first" if source is warp else "band_step"
+        frame.draw(step, fbo, rect, {"u_offset": offset}, {"u_source": source})
         source, offset, turn = textures[0], offset * 4, 1 - turn
         if offset >= samples:
             return source

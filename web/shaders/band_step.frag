@@ -1,11 +1,16 @@
 // One Hillis-Steele step (radix 4) of the segmented band scan along rows
-// (server/scene/shadow_scan.py: _stretch_scan; texel (j, a) = sample j of ray a). State per sample: (low, high) of the
-// latest stretch so far, the sample where it starts (-1 before any), and the unsegmented
-// prefix max of high. out(j) = in(j - 3 offset) (+) .. (+) in(j): exact, whole-texel offsets.
-// u_first 1: the source is band_warp's (low, high, inside, starts here), made state first.
+// (server/scene/shadow_scan.py: _stretch_scan; texel (j, a) = sample j of ray a). State
+// per sample: (low, high) of the latest stretch so far, the sample where it starts (-1
+// before any), and the unsegmented prefix max of high. out(j) = in(j - 3 offset) (+) ..
+// (+) in(j): exact, whole-texel offsets.
+// BAND_FIRST 1 (registry: band_first): the first step, whose source is band_warp's (low,
+// high, inside, 0), made state first (a stretch starts at an inside sample after an
+// outside one).
+#ifndef BAND_FIRST
+#define BAND_FIRST 0
+#endif
 uniform sampler2D u_source;
 uniform int u_offset;
-uniform int u_first;
 
 out vec4 o_color;
 
@@ -13,12 +18,14 @@ const float BIG = 1e30;
 
 vec4 stateAt(ivec2 texel) {
     vec4 s = texelFetch(u_source, texel, 0);
-    if (u_first == 0) {
-        return s;
-    }
+#if BAND_FIRST == 1
     bool inside = s.z > 0.5;
-    return inside ? vec4(s.x, s.y, s.w > 0.5 ? float(texel.x) : -1.0, s.y)
+    bool starts = inside && (texel.x == 0 || texelFetch(u_source, texel - ivec2(1, 0), 0).z < 0.5);
+    return inside ? vec4(s.x, s.y, starts ? float(texel.x) : -1.0, s.y)
         : vec4(BIG, -BIG, -1.0, -BIG);
+#else
+    return s;
+#endif
 }
 
 vec4 combine(vec4 left, vec4 right) {

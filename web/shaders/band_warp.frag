@@ -1,6 +1,6 @@
 // One casting layer's solid on a light's ray family, as bands of segment values
 // (server/scene/shadow_scan.py: _bands): point light (z - zL)/t, directional z + v*tan(beta).
-// o_color = (low, high, inside, starts here).
+// o_color = (low, high, inside, 0); band_first (band_step.frag) finds where stretches start.
 #include "lib/solids.glsl"
 #include "lib/rays.glsl"
 
@@ -37,11 +37,5 @@ void main() {
     float lo;
     float hi;
     bool inside = sampleBand(texel.y, texel.x, lo, hi);
-    bool before = false;
-    if (texel.x > 0) {
-        float l2;
-        float h2;
-        before = sampleBand(texel.y, texel.x - 1, l2, h2);
-    }
-    o_color = vec4(lo, hi, inside ? 1.0 : 0.0, inside && !before ? 1.0 : 0.0);
+    o_color = vec4(lo, hi, inside ? 1.0 : 0.0, 0.0);
 }

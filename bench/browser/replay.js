@@ -107,15 +107,18 @@ export function createReplayer(gl, plan, data, maxTexture) {
     target.textures.forEach((_, i) => gl.clearBufferfv(gl.COLOR, i, [0, 0, 0, 0]));
   }
 
-  /** @param {number[]} size @param {number} attachments @param {boolean} linear @returns {Target} */
-  function lend(size, attachments, linear) {
+  /**
+   * @param {number[]} size @param {number} attachments @param {boolean} linear
+   * @param {boolean} cleared @returns {Target}
+   */
+  function lend(size, attachments, linear, cleared) {
     const key = `${size[0]}x${size[1]}x${attachments}${linear ? 'l' : ''}`;
     const free = pool.get(key);
     if (free && free.length) {
       const made = /** @type {Target} */ (free.pop());
       if (!free.length) pool.delete(key);
       pooledBytes -= made.bytes;
-      clearWhole(made);
+      if (cleared) clearWhole(made);
       return made;
     }
     checkSize(size, 'target');
@@ -273,7 +276,7 @@ export function createReplayer(gl, plan, data, maxTexture) {
   function apply(op, finishes, start) {
     switch (op.op) {
       case 'target': {
-        const target = lend(op.size, op.textures.length, Boolean(op.linear));
+        const target = lend(op.size, op.textures.length, Boolean(op.linear), op.cleared !== false);
         const lease = { target, ids: [op.fbo, ...op.textures], outstanding: new Set() };
         lease.ids.forEach((id) => lease.outstanding.add(id));
         objects.set(op.fbo, { target, lease });

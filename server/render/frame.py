@@ -192,12 +192,15 @@ class Frame:
         *,
         round_to: int = 1,
         linear: bool = False,
+        cleared: bool = True,
     ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
         """Float32 RGBA textures (nearest, or with ``linear`` bilinear filtering) and a
-        framebuffer drawing into them, cleared to 0. Hand both back with :meth:`release`:
-        targets are reused across frames. ``round_to``: the size is rounded up to a multiple
-        of it (for grids whose size moves with the light, drawn into a rectangle of the
-        target: one pooled target serves them all)."""
+        framebuffer drawing into them, cleared to 0 (not with ``cleared=False``, for targets
+        a pass overwrites wherever they are read: a clear of 1024² costs llvmpipe about one
+        baseline pass). Hand both back with :meth:`release`: targets are reused across
+        frames. ``round_to``: the size is rounded up to a multiple of it (for grids whose
+        size moves with the light, drawn into a rectangle of the target: one pooled target
+        serves them all)."""
         width, height = _rounded(width, round_to), _rounded(height, round_to)
         key = (width, height, attachments, linear)
         free = self._pool.get(key)
@@ -206,7 +209,8 @@ class Frame:
             if not free:
                 del self._pool[key]
             self._pooled_bytes -= made.nbytes
-            made.fbo.clear(0.0, 0.0, 0.0, 0.0)
+            if cleared:
+                made.fbo.clear(0.0, 0.0, 0.0, 0.0)
         else:
             textures = [
                 self.ctx.texture((width, height), 4, dtype="f4") for _ in range(attachments)

@@ -16,8 +16,9 @@ Plan format (``plan.json``, version 1; ids are plan-wide integers, strings as JS
      "framebuffers": {id: {"size": [w, h], "textures": [id, ...]}},
      "segments": [{"name": name, "ops": [op, ...]}, ...]}
 
-Ops: ``target`` (fbo, textures, size, and ``linear: true`` for bilinear filtering: a float32
-RGBA target, cleared; pooled by size, attachment count and filter like `Frame.target`),
+Ops: ``target`` (fbo, textures, size, ``linear: true`` for bilinear filtering, ``cleared:
+false`` where it need not be cleared: a float32 RGBA target, cleared; pooled by size,
+attachment count and filter like `Frame.target`),
 ``upload`` (texture, size, data: a file beside the JSON of raw little-endian float32 RGBA,
 texel row i = array row i), ``draw`` (program, fbo, rect, uniforms by name, samplers:
 ``[[name, texture], ...]`` bound to units 0, 1, …), ``clear`` (fbo, rgba, rect or null),
@@ -185,9 +186,10 @@ class RecordingFrame(Frame):
         *,
         round_to: int = 1,
         linear: bool = False,
+        cleared: bool = True,
     ) -> tuple[list[Any], Any]:
         """Handles of a float32 RGBA target, cleared to 0 (the replay pools them by size);
-        ``round_to`` and ``linear`` as :meth:`Frame.target`."""
+        ``round_to``, ``linear`` and ``cleared`` as :meth:`Frame.target`."""
         width, height = -(-width // round_to) * round_to, -(-height // round_to) * round_to
         textures = [self._new("texture", (width, height)) for _ in range(attachments)]
         fbo = self._new("framebuffer", (width, height), tuple(textures))
@@ -199,6 +201,8 @@ class RecordingFrame(Frame):
         op["size"] = [width, height]
         if linear:
             op["linear"] = True
+        if not cleared:
+            op["cleared"] = False
         self._op(op)
         return list(textures), fbo
 
@@ -434,7 +438,11 @@ class _Mirror:
         if kind == "target":
             width, height = op["size"]
             textures, fbo = frame.target(
-                width, height, len(op["textures"]), linear=bool(op.get("linear", False))
+                width,
+                height,
+                len(op["textures"]),
+                linear=bool(op.get("linear", False)),
+                cleared=bool(op.get("cleared", True)),
             )
             objects[op["fbo"]] = fbo
             objects.update(zip(op["textures"], textures, strict=True))

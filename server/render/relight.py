@@ -315,7 +315,7 @@ class Relighter:
     def _merge(self, small: Mapping[str, moderngl.Texture]) -> moderngl.Texture:
         """Light 0's small heights, visibility and AO in one texture (merge.frag)."""
         low = self.small
-        made = self.frame.target(low.columns * low.width, low.height, linear=True)
+        made = self.frame.target(low.columns * low.width, low.height, linear=True, cleared=False)
         self._last.extend([*made[0], made[1]])
         textures, fbo = made
         samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis", "ao")}
@@ -352,7 +352,8 @@ class Relighter:
             "u_surface_normal": normal,
             "u_surface_specular": specular,
         }
-        out = frame.target(width, height)
+        # the over path's bottom layer, and present, write every pixel
+        out = frame.target(width, height, cleared=False)
         self._last.extend([*out[0], out[1]])
         self._atlases["presented"] = out
         rect = (0, 0, width, height)

@@ -100,10 +100,15 @@ def scan_heights_into(
     shape = {"u_shape": samplers["u_shape"]}
     owned: list[Any] = []
     try:
-        warp, warp_fbo = frame.target(lay.samples, lay.count, attachments=2, round_to=GRID_ROUND)
+        warp, warp_fbo = frame.target(
+            lay.samples, lay.count, attachments=2, round_to=GRID_ROUND, cleared=False
+        )
         owned += [*warp, warp_fbo]
         frame.draw("scan_warp", warp_fbo, (0, 0, lay.samples, lay.count), common, shape)
-        pair = [frame.target(lay.samples, lay.count, round_to=GRID_ROUND) for _ in range(2)]
+        pair = [
+            frame.target(lay.samples, lay.count, round_to=GRID_ROUND, cleared=False)
+            for _ in range(2)
+        ]
         owned += [t for textures, f in pair for t in (*textures, f)]
         source, turn, offset = warp[0], 0, 1
         while offset < lay.samples:
@@ -126,7 +131,9 @@ def scan_heights_into(
                 common,
                 {**shape, "u_scanned": source, "u_field": warp[1]},
             )
-        corners, corners_fbo = frame.target(lay.samples, lay.count, round_to=GRID_ROUND)
+        corners, corners_fbo = frame.target(
+            lay.samples, lay.count, round_to=GRID_ROUND, cleared=False
+        )
         owned += [*corners, corners_fbo]
         tables = {"u_scanned": source, "u_warp": warp[0], "u_field": warp[1], "u_carry": carry[0]}
         frame.draw("scan_corners", corners_fbo, (0, 0, lay.samples, lay.count), common, tables)

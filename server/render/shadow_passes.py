@@ -81,7 +81,7 @@ def _scan(
     """The segmented band scan (``band_step``) over the rows of band_warp's ``warp``: Hillis–
     Steele steps ping-ponging between two targets made once (the first step reads ``warp``)."""
     samples, rays = rect[2], rect[3]
-    pair = [frame.target(samples, rays, round_to=GRID_ROUND) for _ in range(2)]
+    pair = [frame.target(samples, rays, round_to=GRID_ROUND, cleared=False) for _ in range(2)]
     owned += [obj for textures, fbo in pair for obj in (*textures, fbo)]
     source, offset, turn = warp, 1, 0
     while True:
@@ -121,7 +121,7 @@ def scan_light_into(
         for k, inputs in enumerate(layers):
             if not inputs.layer.material.casts_shadows:
                 continue
-            warp, warp_fbo = frame.target(samples, rays, round_to=GRID_ROUND)
+            warp, warp_fbo = frame.target(samples, rays, round_to=GRID_ROUND, cleared=False)
             owned += [*warp, warp_fbo]
             frame.draw(
                 "band_warp", warp_fbo, rect, {**uniforms, "u_layer": k}, {"u_heights": heights}

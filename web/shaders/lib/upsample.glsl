@@ -71,7 +71,7 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
 Upsampled upsampleMerged(vec2 p, int layer) {
     vec2 small = clamp(p * u_k, vec2(0.5), vec2(u_small_size) - 0.5);
     vec2 at = (vec2(float(layer * u_small_size.x), 0.0) + small) / vec2(textureSize(u_small_merged, 0));
-    vec4 m = texture(u_small_merged, at);
+    vec4 m = textureLod(u_small_merged, at, 0.0);
     vec3 value = m.xyz / m.w;
     Upsampled result;
     result.inside = true;

@@ -23,17 +23,19 @@ import numpy as np
 
 from server.render.passes import (
     ao_pass,
-    compose_pass,
     heights_pass,
-    layer_order,
-    paint_pass,
     prepare_pass,
     split_atlas,
-    surface_pass,
-    transmits,
     visibility_pass,
 )
 from server.render.quality import FULL, Quality
+from server.render.shade_passes import (
+    compose_pass,
+    layer_order,
+    paint_pass,
+    surface_pass,
+    transmits,
+)
 from server.render.uniforms import LayerInputs, layer_inputs
 from server.scene.compose import background_plane, environment_pyramid, unpremultiply
 from server.scene.lights import OVERHEAD
@@ -122,37 +124,12 @@ class Relighter:
         self._setup.extend(t for u in self.uploads for t in u.values())
         self.full.prepare(frame, self.uploads)
         full = self.full
-        self.surface = frame.target(full.columns * full.width, full.height, attachments=4)
-        self._setup.extend([*self.surface[0], self.surface[1]])
-        surface_pass(
-            frame,
-            document,
-            full.layers,
-            self.uploads,
-            full.prepared[0][0],
-            self.surface[1],
-            full.width,
-            full.height,
-        )
+        self.surface = self._surface(attachments=4)
         # nothing transmits and the order is the list's: each layer is painted straight
         # onto the composite with "over" blending (no paint atlas, no compositing steps)
         self.over = not transmits(full.layers) and layer_order(document, full.layers) == "list"
-        self.packed: Target | None = None
-        if self.over and self.quality.scale < 1.0:
-            # the real-time paint's surface in one texel per pixel (surface_packed)
-            self.packed = frame.target(full.columns * full.width, full.height)
-            self._setup.extend([*self.packed[0], self.packed[1]])
-            surface_pass(
-                frame,
-                document,
-                full.layers,
-                self.uploads,
-                full.prepared[0][0],
-                self.packed[1],
-                full.width,
-                full.height,
-                packed=True,
-            )
+        # the real-time paint's surface in one texel per pixel (surface_packed)
+        self.packed = self._surface(packed=True) if self.over and self.quality.scale < 1.0 else None
         self.small = self.full
         if self.quality.scale < 1.0:
             width, height = self.full.width, self.full.height
@@ -181,6 +158,24 @@ class Relighter:
             if document.background.image is None
             else None
         )
+
+    def _surface(self, *, attachments: int = 1, packed: bool = False) -> Target:
+        """The set-up's surface atlas (surface.frag; ``packed``: surface_packed)."""
+        full = self.full
+        made = self.frame.target(full.columns * full.width, full.height, attachments=attachments)
+        self._setup.extend([*made[0], made[1]])
+        surface_pass(
+            self.frame,
+            self.document,
+            full.layers,
+            self.uploads,
+            full.prepared[0][0],
+            made[1],
+            full.width,
+            full.height,
+            packed=packed,
+        )
+        return made
 
     def close(self) -> None:
         """Release every GL object of the document (the relighter is unusable after)."""

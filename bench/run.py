@@ -16,9 +16,11 @@ bench/browser.py), timed in the page.
 
 Per row: the baseline pass B of that back end (one dependent full-canvas texel copy: a
 ping-pong chain of copies ending in a finish on GL and in the page, a bilinear copy in
-numpy), the frame time T (GL and browser: a document set up once, then the median of
-``--frames`` relight frames with the light moving every frame, one frame for the walk, three
-for full-quality scans; numpy: one render), ρ = T/B, the last frame's passes and ``err``, the
+numpy; on GL and in the browser measured before and after the frames, the lower on GL and
+the median of both sets in the page, since the machine's load drifts over a run), the frame
+time T (GL and browser: a document set up once, then the median of ``--frames`` relight
+frames with the light moving every frame, one frame for the walk, three for full-quality
+scans; numpy: one render), ρ = T/B, the last frame's passes and ``err``, the
 mean absolute 8-bit difference of the frame at the document's light against the reference.
 Never a test: the numbers belong to the machine.
 """
@@ -198,9 +200,9 @@ def gl_rows(
     """Per config: set the document up, one frame at the document's light (its image gives
     ``err``), then ``frames`` frames with the light moving; T is their median."""
     document, images, size, light = case
-    b = frame.baseline_s(size, size, chain=CHAIN)
+    before = frame.baseline_s(size, size, chain=CHAIN)
     word = renderer_string(frame.ctx).split(" ")[0]
-    rows = []
+    measured = []
     for config in (c for kind in kinds for c in configs(kind, frames)):
         quality, method = config.quality, config.method
         with Relighter(frame, document, images, heights=method, quality=quality) as relighter:
@@ -212,9 +214,10 @@ def gl_rows(
                 laps = relighter.relight(moved(list(document.lights), step))
                 times.append(time.perf_counter() - start)
         err = None if reference is None else _error(rgba, reference)
-        name = f"gl-{config.label}-{word}"
-        rows.append(_row(name, size, light, b, statistics.median(times), laps, err, rgba))
-    return rows
+        measured.append((f"gl-{config.label}-{word}", statistics.median(times), laps, err, rgba))
+    # B before and after the frames, the lower: the host's load drifts over a run
+    b = min(before, frame.baseline_s(size, size, chain=CHAIN))
+    return [_row(name, size, light, b, t, laps, err, rgba) for name, t, laps, err, rgba in measured]
 
 
 def browser_rows(
@@ -245,6 +248,8 @@ def browser_rows(
             for step in range(1, config.frames + 1):
                 recording.mark(f"frame-{config.label}")
                 laps[config.label] = list(relighter.relight(moved(list(document.lights), step)))
+    # and again after the frames (B is the median of both sets: the host's load drifts)
+    record_baseline(recording, size, chain=CHAIN)
     with tempfile.TemporaryDirectory(prefix="mock3d-plan-") as temp:
         result = chromium.replay(recording.write_plan(Path(temp)), timeout_s=1800.0)
     b = result.times_ms()["baseline"] / 1000 / CHAIN

@@ -201,7 +201,7 @@ class Frame:
         frames. ``round_to``: the size is rounded up to a multiple of it (for grids whose
         size moves with the light, drawn into a rectangle of the target: one pooled target
         serves them all)."""
-        width, height = _rounded(width, round_to), _rounded(height, round_to)
+        width, height = rounded_up(width, round_to), rounded_up(height, round_to)
         key = (width, height, attachments, linear)
         free = self._pool.get(key)
         if free:
@@ -396,7 +396,8 @@ class Frame:
             return relighter.frame_result(lights, passes=passes)
 
 
-def _rounded(size: int, step: int) -> int:
+def rounded_up(size: int, step: int) -> int:
+    """``size`` rounded up to a multiple of ``step`` (Frame.target's ``round_to``)."""
     return -(-size // step) * step
 
 

@@ -47,7 +47,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from server.render.frame import POOL_BYTES, PROGRAMS, Frame
+from server.render.frame import POOL_BYTES, PROGRAMS, Frame, rounded_up
 from server.render.registry import UniformSpec
 from server.render.shaders import program_source, registry
 
@@ -190,7 +190,7 @@ class RecordingFrame(Frame):
     ) -> tuple[list[Any], Any]:
         """Handles of a float32 RGBA target, cleared to 0 (the replay pools them by size);
         ``round_to``, ``linear`` and ``cleared`` as :meth:`Frame.target`."""
-        width, height = -(-width // round_to) * round_to, -(-height // round_to) * round_to
+        width, height = rounded_up(width, round_to), rounded_up(height, round_to)
         textures = [self._new("texture", (width, height)) for _ in range(attachments)]
         fbo = self._new("framebuffer", (width, height), tuple(textures))
         lease = _Lease([fbo.id, *(t.id for t in textures)])

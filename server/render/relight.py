@@ -149,12 +149,7 @@ class Relighter:
         self.background = frame.upload(plane)
         self._setup.append(self.background)
         self.plain_background = (
-            (
-                float(plane[0, 0, 0]),
-                float(plane[0, 0, 1]),
-                float(plane[0, 0, 2]),
-                float(plane[0, 0, 3]),
-            )
+            (plane[0, 0, 0], plane[0, 0, 1], plane[0, 0, 2], plane[0, 0, 3])
             if document.background.image is None
             else None
         )
@@ -188,8 +183,13 @@ class Relighter:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _target(self, canvas: _Canvas, rows: int = 1, attachments: int = 1) -> Target:
-        made = self.frame.target(canvas.columns * canvas.width, rows * canvas.height, attachments)
+    def _target(
+        self, canvas: _Canvas, rows: int = 1, attachments: int = 1, **options: bool
+    ) -> Target:
+        """A frame's target of ``canvas``'s atlas size (``options``: Frame.target's)."""
+        made = self.frame.target(
+            canvas.columns * canvas.width, rows * canvas.height, attachments, **options
+        )
         self._last.extend([*made[0], made[1]])
         return made
 
@@ -310,9 +310,7 @@ class Relighter:
     def _merge(self, small: Mapping[str, moderngl.Texture]) -> moderngl.Texture:
         """Light 0's small heights, visibility and AO in one texture (merge.frag)."""
         low = self.small
-        made = self.frame.target(low.columns * low.width, low.height, linear=True, cleared=False)
-        self._last.extend([*made[0], made[1]])
-        textures, fbo = made
+        textures, fbo = self._target(low, linear=True, cleared=False)
         samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis", "ao")}
         samplers["u_small_prepared"] = low.prepared[0][0]
         self.frame.draw("merge", fbo, (0, 0, low.columns * low.width, low.height), {}, samplers)

@@ -154,10 +154,13 @@ def paint_pass(
         }
         packed = "u_surface_packed" in atlases and "specular" not in inputs.images
         program = _paint_program(
-            len(lights), over is not None, merged, packed, plain_background is not None
+            len(lights),
+            over is not None,
+            merged,
+            packed,
+            plain_background is not None,
+            specular=uniforms["u_specular"] > 0.0,
         )
-        if program.startswith("paint_over_packed") and uniforms["u_specular"] <= 0.0:
-            program += "_matte"
         if over is not None and index > 0:
             with frame.blend_over():
                 frame.draw(program, fbo, rect, uniforms, samplers)
@@ -165,7 +168,9 @@ def paint_pass(
             frame.draw(program, fbo, rect, uniforms, samplers)
 
 
-def _paint_program(lights: int, over: bool, merged: bool, packed: bool, plain: bool) -> str:
+def _paint_program(
+    lights: int, over: bool, merged: bool, packed: bool, plain: bool, *, specular: bool
+) -> str:
     """The paint variant (programs.json) that compiles only what a layer's paint uses."""
     if not over:
         return "paint_one_light" if lights <= 1 else "paint"
@@ -175,7 +180,7 @@ def _paint_program(lights: int, over: bool, merged: bool, packed: bool, plain: b
         return "paint_over"
     if not packed:
         return "paint_over_merged"
-    return "paint_over_packed_plain" if plain else "paint_over_packed"
+    return "paint_over_packed" + ("_plain" if plain else "") + ("" if specular else "_matte")
 
 
 def layer_order(document: Document, layers: Sequence[LayerInputs]) -> str:

@@ -308,14 +308,12 @@ def interpolate(
     a: np.ndarray,
     j: np.ndarray,
     wrap: bool,
-    valid: np.ndarray | None = None,
+    valid: np.ndarray,
 ) -> np.ndarray:
-    """Bilinear lookup of ``table[ray, sample]`` at fractional indices (rays wrap if asked).
-    With ``valid`` (a boolean table), corners where it is false are left out and the other
-    weights renormalised (NaN where no corner is valid)."""
+    """Bilinear lookup of ``table[ray, sample]`` at fractional indices (rays wrap if asked);
+    corners where the boolean table ``valid`` is false are left out and the other weights
+    renormalised (NaN where no corner is valid)."""
     corners, weights = _corners(table.shape, a, j, wrap)
-    if valid is None:
-        return sum(w * table[c] for c, w in zip(corners, weights, strict=True))
     ons = [valid[c] for c in corners]
     floor = np.where(ons[0] & ons[1] & ons[2] & ons[3], 0.0, _FLOOR_WEIGHT)
     kept = [on * (w + floor) for on, w in zip(ons, weights, strict=True)]

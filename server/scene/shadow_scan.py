@@ -151,16 +151,13 @@ def _stretch_scan(inside: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> dict[st
     low = np.where(inside, lo, _BIG)
     high = np.where(inside, hi, -_BIG)
     older = np.maximum.accumulate(high, axis=1)
-    # the running min / max restart at each stretch start: per column, carry or restart
-    seg_low, seg_high = np.empty_like(low), np.empty_like(high)
-    run_low, run_high = low[:, 0].copy(), high[:, 0].copy()
-    seg_low[:, 0], seg_high[:, 0] = run_low, run_high
-    for j in range(1, inside.shape[1]):
-        restart = starts[:, j]
-        run_low = np.where(restart, low[:, j], np.minimum(run_low, low[:, j]))
-        run_high = np.where(restart, high[:, j], np.maximum(run_high, high[:, j]))
-        seg_low[:, j], seg_high[:, j] = run_low, run_high
-    return {"low": seg_low, "high": seg_high, "start": start, "older": older}
+    # the running min / max restart at each stretch start: sample by sample, in place, on
+    # the transposed (contiguous) arrays, carrying the previous sample's where none starts
+    seg_low, seg_high, carry = low.T.copy(), high.T.copy(), ~starts.T
+    for j in range(1, seg_low.shape[0]):
+        np.minimum(seg_low[j], seg_low[j - 1], out=seg_low[j], where=carry[j])
+        np.maximum(seg_high[j], seg_high[j - 1], out=seg_high[j], where=carry[j])
+    return {"low": seg_low.T, "high": seg_high.T, "start": start, "older": older}
 
 
 def _queries(solid: Blocker, family: _Family) -> dict[str, np.ndarray]:

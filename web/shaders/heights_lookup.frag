@@ -17,6 +17,7 @@
 #endif
 #define WALK_DEPTH LOOKUP_DEPTH
 #include "lib/walk.glsl"
+#include "lib/corners.glsl"
 #include "lib/rays.glsl"
 
 uniform vec2 u_origin;
@@ -33,10 +34,6 @@ out vec4 o_color;
 const float PI2 = 6.28318530717959;
 const float FLOOR_WEIGHT = 1e-4;  // rayscan.py: _FLOOR_WEIGHT
 
-const int ON_SEGMENT = 0;
-const int NO_SEGMENT = 1;  // left out of the blend
-const int GRAZED_SEGMENT = 2;  // the pixel takes the walk
-const int ON_CARRY = 3;  // on a segment, through the opposite ray's carry
 
 // Corner (a, j) from scan_corners.frag: G0 and the segment start (in samples; and as ray
 // and sample, `origin`), and whether a segment serves it.

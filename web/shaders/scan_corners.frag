@@ -3,6 +3,7 @@
 // segment's start (samples; minus the opposite ray's exit position past the foot), and a
 // code: ON_SEGMENT, ON_CARRY (the same through the opposite ray's carry), NO_SEGMENT (left
 // out of the blend or walked), GRAZED_SEGMENT (walked). o_color = (value, start, code, 0).
+#include "lib/corners.glsl"
 #include "lib/rays.glsl"
 
 uniform sampler2D u_scanned;  // (sum, event, position, alive) per sample
@@ -16,10 +17,6 @@ uniform int u_samples;
 out vec4 o_color;
 
 const float GRAZED = -1e6;  // scan_warp.frag
-const int ON_SEGMENT = 0;
-const int NO_SEGMENT = 1;
-const int GRAZED_SEGMENT = 2;
-const int ON_CARRY = 3;
 
 int cornerValue(int a, int j, out float value, out float start) {
     value = 0.0;

@@ -22,12 +22,6 @@ struct Upsampled {
     bool inside;    // some small texel of the layer is near
 };
 
-// The bilinear weight of corner k (offset (k & 1, k >> 1)) at fraction f.
-float cornerWeight(int k, vec2 f) {
-    ivec2 offset = ivec2(k & 1, k >> 1);
-    return (offset.x == 1 ? f.x : 1.0 - f.x) * (offset.y == 1 ? f.y : 1.0 - f.y);
-}
-
 // Layer `layer`, light row `light` (vis and AO exist for the layer only: light row 0).
 Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
     ivec2 corner;
@@ -43,7 +37,7 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
     for (int k = 0; k < 4; ++k) {
         ivec2 offset = ivec2(k & 1, k >> 1);
         ivec2 texel = clamp(corner + offset, ivec2(0), u_small_size - 1);
-        float w = cornerWeight(k, f);
+        float w = (offset.x == 1 ? f.x : 1.0 - f.x) * (offset.y == 1 ? f.y : 1.0 - f.y);
         vec4 value = texelFetch(u_small_heights, heightsOrigin + texel, 0);
         float inside = w * step(0.5, value.w);
         heights += inside * value.xy;
@@ -70,7 +64,8 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
 // upsampleAt's weights; the footprint is clamped to the layer's column as it clamps texels.
 Upsampled upsampleMerged(vec2 p, int layer) {
     vec2 small = clamp(p * u_k, vec2(0.5), vec2(u_small_size) - 0.5);
-    vec2 at = (vec2(float(layer * u_small_size.x), 0.0) + small) / vec2(textureSize(u_small_merged, 0));
+    vec2 column = vec2(float(layer * u_small_size.x), 0.0);
+    vec2 at = (column + small) / vec2(textureSize(u_small_merged, 0));
     vec4 m = textureLod(u_small_merged, at, 0.0);
     vec3 value = m.xyz / m.w;
     Upsampled result;

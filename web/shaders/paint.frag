@@ -101,6 +101,28 @@ layout(location = 1) out vec4 o_reflect;   // (EI(R), Fresnel f)
 layout(location = 2) out vec4 o_refract;   // (T(p), blur LOD, coverage)
 #endif
 
+// One light's diffuse ramp (and Blinn-Phong specular) at `point`, added to total and spec.
+// A point light at `light`, or a directional one along it: one formula for both, the
+// direction toward `light - w * point` (w = 0 for a directional light), so that no branch on
+// the kind runs both its sides on the CPU rasterisers.
+void addLight(int kind, vec3 light, vec3 gain, float decay, vec3 point, vec3 n, vec3 ks,
+              float maxSide, inout vec3 total, inout vec3 spec) {
+    float w = kind == LIGHT_POINT ? 1.0 : 0.0;
+    vec3 delta = light - w * point;
+    float distance = length(delta);
+    vec3 l = distance > 0.0 ? delta / distance : vec3(0.0, 0.0, 1.0);
+    gain /= 1.0 + w * decay * distance / maxSide;
+    float cosine = dot(n, l);
+    total += ramp(cosine, u_ramp) * gain;
+#if SPECULAR == 1
+    if (u_specular > 0.0 && cosine > 0.0) {
+        vec3 h = l + vec3(0.0, 0.0, 1.0);
+        h /= max(length(h), 1e-12);
+        spec += ks * pow(clamp(dot(n, h), 0.0, 1.0), u_shininess) * gain;
+    }
+#endif
+}
+
 // The over output: the layer premultiplied, and the bottom layer over the background.
 vec4 overColor(vec4 layer, float coverage, ivec2 texel) {
 #if BACKGROUND == 1
@@ -172,39 +194,25 @@ void main() {
     float maxSide = float(max(u_canvas.x, u_canvas.y));
     vec3 total = vec3(u_ambient);
     vec3 spec = vec3(0.0);
+#if LIGHT_LOOP == 1
+    // one light, straight-line code: SwiftShader pays for a loop's break and for indexing
+    // the light arrays with its counter (1024², quarter level: 50 -> 30 ms for this pass)
+    addLight(u_light_kinds[0], u_lights[0], u_light_colors[0] * vis.x, u_light_decays[0],
+        vec3(p, base + firstHeight), n, ks, maxSide, total, spec);
+#else
     for (int i = 0; i < LIGHT_LOOP; ++i) {
         if (i >= u_light_count) {
             break;
         }
         float f0 = firstHeight;
-#if LIGHT_LOOP > 1
         if (i > 0) {
             f0 = GEOMETRY == 0 && u_reduced == 1 ? upsampleAt(p, u_layer, i, false).heights.x
                 : texelFetch(u_heights, ivec2(u_layer * u_canvas.x, i * u_canvas.y) + texel, 0).x;
         }
-#endif
-        vec3 point = vec3(p, base + f0);
-        vec3 l;
-        float atten = 1.0;
-        if (u_light_kinds[i] == LIGHT_POINT) {
-            vec3 delta = u_lights[i] - point;
-            float distance = length(delta);
-            l = distance > 0.0 ? delta / distance : vec3(0.0, 0.0, 1.0);
-            atten = 1.0 / (1.0 + u_light_decays[i] * distance / maxSide);
-        } else {
-            l = u_lights[i];
-        }
-        vec3 gain = u_light_colors[i] * atten * vis[i];
-        float cosine = dot(n, l);
-        total += ramp(cosine, u_ramp) * gain;
-#if SPECULAR == 1
-        if (u_specular > 0.0 && cosine > 0.0) {
-            vec3 h = l + vec3(0.0, 0.0, 1.0);
-            h /= max(length(h), 1e-12);
-            spec += ks * pow(clamp(dot(n, h), 0.0, 1.0), u_shininess) * gain;
-        }
-#endif
+        addLight(u_light_kinds[i], u_lights[i], u_light_colors[i] * vis[i], u_light_decays[i],
+            vec3(p, base + f0), n, ks, maxSide, total, spec);
     }
+#endif
     vec3 w = clamp(total, 0.0, 1.0) * ao;
     vec3 fi = dark + (light - dark) * w + spec;
 #if PAINT_OVER == 1

@@ -17,8 +17,8 @@ const float GRAZED = -1e6;
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out vec4 o_field;
 
-float alphaAt(int a, float j) {
-    return sampleShape(rayPoint(a, j)).alpha;
+float alphaAt(Ray ray, float j) {
+    return sampleShape(rayPoint(ray, j)).alpha;
 }
 
 // Whether sample j, below 0.5 + GRAZE_PREFILTER and no higher than the inside sample before
@@ -26,7 +26,7 @@ float alphaAt(int a, float j) {
 // on the two steps around it (golden-section search for the minimum). One alpha per loop
 // step, and no lane stays in the loop unless it is a candidate (llvmpipe still runs one
 // step: it runs the code of every branch and loop step, taken or not).
-bool grazes(int a, int j, float here, float before) {
+bool grazes(Ray ray, int j, float here, float before) {
     bool candidate = before >= INSIDE && here <= before && here < INSIDE + GRAZE_PREFILTER;
     float ratio = 0.6180339887498949;
     float lo = float(j - 1);
@@ -62,7 +62,7 @@ bool grazes(int a, int j, float here, float before) {
                 at = d;
             }
         }
-        float f = alphaAt(a, at);
+        float f = alphaAt(ray, at);
         if (i == 0) {
             candidate = f >= INSIDE && here <= f;
         } else {
@@ -80,9 +80,9 @@ bool grazes(int a, int j, float here, float before) {
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
     int j = texel.x;
-    int a = texel.y;
-    vec2 e = rayDir(a);
-    ShapeSample here = sampleShape(rayPoint(a, float(j)));
+    Ray ray = rayAt(texel.y);
+    vec2 e = ray.dir;
+    ShapeSample here = sampleShape(rayPoint(ray, float(j)));
     float g = dot(here.field, e);
     bool inside = here.alpha >= INSIDE;
     o_field = vec4(g, here.alpha, 0.0, 0.0);
@@ -93,31 +93,35 @@ void main() {
         if (j == 0) {
             event = 2.0;
         } else {
-            ShapeSample before = sampleShape(rayPoint(a, float(j - 1)));
+            ShapeSample before = sampleShape(rayPoint(ray, float(j - 1)));
             if (before.alpha >= INSIDE) {
                 contribution = 0.5 * u_h * (dot(before.field, e) + g);
-                if (grazes(a, j, here.alpha, before.alpha)) {
+                if (grazes(ray, j, here.alpha, before.alpha)) {
                     event = 1.0;
                     position = GRAZED;
                 }
             }
-            // a segment start: the bisection and the field at the crossing, in a loop of
-            // one step that only starting samples are in (the rasterisers run the code of
-            // both sides of an if; a loop's body at most once where no pixel is in it)
-            int starts = before.alpha < INSIDE ? 1 : 0;
-            for (int once = 0; once < starts; ++once) {
-                float lo = 0.0;
-                float hi = 1.0;
-                for (int i = 0; i < BISECTIONS; ++i) {
-                    float mid = 0.5 * (lo + hi);
-                    if (alphaAt(a, float(j - 1) + mid) >= INSIDE) {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
+            // a segment start: the bisection, then (its last step) the field at the
+            // crossing, in one loop that only starting samples are in. The rasterisers run
+            // the code of both sides of an if, and a loop's body at least once even where
+            // no pixel is in it: a loop nested in that body would run all its steps.
+            int steps = before.alpha < INSIDE ? BISECTIONS + 1 : 0;
+            float lo = 0.0;
+            float hi = 1.0;
+            float gb = 0.0;
+            for (int i = 0; i < steps; ++i) {
+                float mid = 0.5 * (lo + hi);
+                ShapeSample crossing = sampleShape(rayPoint(ray, float(j - 1) + mid));
+                if (i == BISECTIONS) {
+                    gb = dot(crossing.field, e);
+                } else if (crossing.alpha >= INSIDE) {
+                    hi = mid;
+                } else {
+                    lo = mid;
                 }
+            }
+            if (steps > 0) {
                 float t = 0.5 * (lo + hi);
-                float gb = dot(sampleShape(rayPoint(a, float(j - 1) + t)).field, e);
                 contribution = (1.0 - t) * u_h * 0.5 * (gb + g);
                 event = 2.0;
                 position = float(j - 1) + t;

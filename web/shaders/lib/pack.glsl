@@ -9,8 +9,11 @@ float packColor(vec3 c) {
     return q.r + 256.0 * q.g + 65536.0 * q.b;
 }
 
+// Unpacking with integer shifts and masks: floor, mod and division cost SwiftShader about
+// a fifth of the real-time paint.
 vec3 unpackColor(float bits) {
-    return mod(floor(bits / vec3(1.0, 256.0, 65536.0)), 256.0) / 255.0;
+    uint u = uint(bits);
+    return vec3(uvec3(u, u >> 8u, u >> 16u) & 255u) * (1.0 / 255.0);
 }
 
 // A unit normal with n.z >= 0 (shading.glsl: shadingNormal) from its x and y.
@@ -20,8 +23,9 @@ float packNormal(vec3 n) {
 }
 
 vec3 unpackNormal(float bits) {
-    vec2 q = vec2(mod(bits, 4096.0), floor(bits / 4096.0));
-    vec2 xy = q / 4095.0 * 2.0 - 1.0;
+    uint u = uint(bits);
+    vec2 q = vec2(uvec2(u & 4095u, u >> 12u));
+    vec2 xy = q * (2.0 / 4095.0) - 1.0;
     return vec3(xy, sqrt(max(0.0, 1.0 - dot(xy, xy))));
 }
 

@@ -31,4 +31,23 @@ vec2 rayPoint(int a, float j) {
     return u_foot + (u_r0 + j * u_h) * rayDir(a);
 }
 
+// Ray a, for passes that sample it many times: where its sample 0 lies, and its direction
+// (rayPoint(rayAt(a), j) is rayPoint(a, j) up to rounding, without the sine, cosine and
+// both layouts' arithmetic per sample).
+struct Ray {
+    vec2 origin;
+    vec2 dir;
+};
+
+Ray rayAt(int a) {
+    Ray ray;
+    ray.dir = rayDir(a);
+    ray.origin = rayPoint(a, 0.0);
+    return ray;
+}
+
+vec2 rayPoint(Ray ray, float j) {
+    return ray.origin + (j * u_h) * ray.dir;
+}
+
 #endif

@@ -121,9 +121,11 @@ def heights_pass(
     method: str = "walk",
     oversample: float = SCAN_OVERSAMPLE,
     edges: str = "walk",
+    angular: float = 1.0,
 ) -> None:
     """Heights of every layer for every light: by the walk, or by scans along rays
-    (``oversample``: ray samples per pixel, along and across; ``edges``: Quality.edges)."""
+    (``oversample``: ray samples per pixel, along and across; ``edges``, ``angular``: those
+    of Quality)."""
     from server.render.scan_passes import scan_heights_into
 
     for row, light in enumerate(lights):
@@ -136,7 +138,17 @@ def heights_pass(
             }
             rect = (*origin, width, height)
             if method == "scan" and scan_heights_into(
-                frame, document, inputs, light, uniforms, samplers, fbo, rect, oversample, edges
+                frame,
+                document,
+                inputs,
+                light,
+                uniforms,
+                samplers,
+                fbo,
+                rect,
+                oversample,
+                edges,
+                angular,
             ):
                 continue
             frame.draw("heights", fbo, rect, uniforms, samplers)
@@ -185,6 +197,7 @@ def visibility_pass(
     *,
     method: str = "walk",
     oversample: float = SCAN_OVERSAMPLE,
+    angular: float = 1.0,
 ) -> None:
     """Visibility of every light on every layer: marched, or (``scan``) hard shadows by
     band scans along rays (``shadow_passes``) and the rest marched."""
@@ -193,7 +206,7 @@ def visibility_pass(
     use_scan = [
         method == "scan"
         and document.render.shadows
-        and scannable(frame, document, light, oversample)
+        and scannable(frame, document, light, oversample, angular)
         for light in lights
     ]
     marched = not all(use_scan)
@@ -221,7 +234,7 @@ def visibility_pass(
     for row, light in enumerate(lights):
         if use_scan[row]:
             scan_light_into(
-                frame, layers, light, row, common, heights, fbo, width, height, oversample
+                frame, layers, light, row, common, heights, fbo, width, height, oversample, angular
             )
 
 

@@ -39,6 +39,10 @@ class Quality:
     ao : "multiscale" or None
         Replaces the document's horizon AO (server/scene/ao.py: multiscale_ao, O(1) per
         pixel whatever the radius); None keeps the document's AO.
+    angular : float
+        Polar rays (point lights) per sample spacing at their far end: 1 keeps them no
+        wider apart than the samples anywhere; 0.5 halves their number, so that on average
+        over the canvas they are about as far apart as parallel lines (docs/conventions.md).
     edges : "walk" or "blend"
         Heights where a lookup's corner lies on no ray segment (the domain's rim, the
         canvas border): the exact walk, or the other corners' blend (server/scene/scan.py).
@@ -49,6 +53,7 @@ class Quality:
     ao_directions: int | None = None
     ao_samples: int | None = None
     ao: Literal["multiscale"] | None = None
+    angular: float = 1.0
     edges: Literal["walk", "blend"] = "walk"
     name: str = "full"
 
@@ -58,6 +63,10 @@ class Quality:
         if not 0.5 <= self.oversample <= 4.0:
             raise ValueError(
                 f"oversample: expected 0.5 to 4 samples per pixel, got {self.oversample}"
+            )
+        if not 0.25 <= self.angular <= 1.0:
+            raise ValueError(
+                f"angular: expected 0.25 to 1 rays per sample spacing, got {self.angular}"
             )
         for field, value in (
             ("ao_directions", self.ao_directions),
@@ -85,7 +94,9 @@ LEVELS: tuple[Quality, ...] = (
     FULL,
     Quality(scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, edges="blend", name="half"),
     Quality(scale=0.5, oversample=1.0, ao="multiscale", edges="blend", name="half-multiscale-ao"),
-    Quality(scale=0.25, oversample=1.0, ao="multiscale", edges="blend", name="quarter"),
+    Quality(
+        scale=0.25, oversample=1.0, ao="multiscale", angular=0.5, edges="blend", name="quarter"
+    ),
 )
 
 

@@ -247,6 +247,7 @@ class Relighter:
             method=self.method,
             oversample=self.quality.oversample,
             edges=self.quality.edges,
+            angular=self.quality.angular,
         )
         clock.lap("heights")
         heights = out["heights"][0][0]
@@ -261,6 +262,7 @@ class Relighter:
             height,
             method=self.method,
             oversample=self.quality.oversample,
+            angular=self.quality.angular,
         )
         clock.lap("visibility")
         ao_pass(

@@ -40,7 +40,7 @@ GRID_ROUND = 32
 
 
 def _layout(
-    document: Document, inputs: LayerInputs, light: Light, oversample: float
+    document: Document, inputs: LayerInputs, light: Light, oversample: float, angular: float
 ) -> tuple[PolarLayout | ParallelLayout, dict[str, Any]]:
     geometry = inputs.geometry
     if isinstance(light, DirectionalLight):
@@ -56,7 +56,7 @@ def _layout(
             "u_full": 0,
         }
     foot = np.array(light.position[:2], dtype=np.float64)
-    polar = polar_layout(geometry, foot, oversample)
+    polar = polar_layout(geometry, foot, oversample, angular)
     return polar, {
         "u_parallel": 0,
         "u_foot": (float(foot[0]), float(foot[1])),
@@ -79,19 +79,22 @@ def scan_heights_into(
     rect: tuple[int, int, int, int],
     oversample: float = SCAN_OVERSAMPLE,
     edges: str = "walk",
+    angular: float = 1.0,
 ) -> bool:
     """Draw one layer's heights for one light into ``rect`` by scans; False (nothing drawn)
     where the scan does not apply (quantised depth, or rays beyond the texture size)."""
     if "depth" in inputs.images and inputs.layer.material.n > 0:
         # q_n makes K1 = G1 − Z vary along a segment; the GPU scan keeps no per-sample G1
         return False
-    lay, family = _layout(document, inputs, light, oversample)
+    lay, family = _layout(document, inputs, light, oversample, angular)
+    polar = isinstance(lay, PolarLayout)
     if max(lay.count, lay.samples) > frame.max_texture:
         return False
     common = {
         **uniforms,
         **family,
-        "u_oversample": oversample * START_SPREAD_PX,
+        # the start spread limit (scan.py: scan_heights), wider with wider polar rays
+        "u_oversample": oversample * START_SPREAD_PX / (angular if polar else 1.0),
         "u_depth_spread": DEPTH_SPREAD_PX,
         "u_blend_edges": int(edges == "blend"),
         "u_rays": lay.count,

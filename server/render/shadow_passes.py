@@ -27,7 +27,11 @@ if TYPE_CHECKING:
 
 
 def scannable(
-    frame: Frame, document: Document, light: Light, oversample: float = SCAN_OVERSAMPLE
+    frame: Frame,
+    document: Document,
+    light: Light,
+    oversample: float = SCAN_OVERSAMPLE,
+    angular: float = 1.0,
 ) -> bool:
     """Whether this light's shadows should come from the band scan: hard directional lights
     (not overhead) and hard point lights off the canvas (a sector of rays). Point lights over
@@ -46,22 +50,22 @@ def scannable(
         wanted = hard and math.hypot(*light.direction[:2]) >= 1e-6
     if not wanted:
         return False
-    family = ray_family(light, width, height, oversample)
+    family = ray_family(light, width, height, oversample, angular)
     # rays beyond the texture size: the march serves the light after all
     return bool(max(family.origins.shape[0], family.samples) <= frame.max_texture)
 
 
 def _family_uniforms(
-    light: Light, width: int, height: int, oversample: float
+    light: Light, width: int, height: int, oversample: float, angular: float
 ) -> tuple[dict[str, Any], int, int]:
-    family = ray_family(light, width, height, oversample)
+    family = ray_family(light, width, height, oversample, angular)
     uniforms = {
         "u_parallel": int(family.kind == "parallel"),
         "u_foot": (float(family.foot[0]), float(family.foot[1])),
         "u_theta0": family.theta0,
         "u_wrap": int(family.wrap),
         "u_dtheta": family.dtheta,
-        "u_r0": 0.0,
+        "u_r0": family.s0,
         "u_ray_dir": (float(family.d[0]), float(family.d[1])),
         "u_ray_normal": (float(family.normal[0]), float(family.normal[1])),
         "u_u0": family.u0,
@@ -104,10 +108,11 @@ def scan_light_into(
     width: int,
     height: int,
     oversample: float = SCAN_OVERSAMPLE,
+    angular: float = 1.0,
 ) -> None:
     """Write light ``row``'s hard-shadow visibility of every receiving layer into its
     channel of the visibility atlas (for a light that is :func:`scannable`)."""
-    family, rays, samples = _family_uniforms(light, width, height, oversample)
+    family, rays, samples = _family_uniforms(light, width, height, oversample, angular)
     uniforms = {**common, **family, "u_light_row": row}
     rect = (0, 0, samples, rays)
     owned: list[Any] = []

@@ -76,8 +76,11 @@ class ParallelLayout:
     normal: tuple[float, float]
 
 
-def polar_layout(geometry: LayerGeometry, foot: np.ndarray, oversample: float) -> PolarLayout:
-    """The polar rays that cover a layer, for a point light whose foot is ``foot``."""
+def polar_layout(
+    geometry: LayerGeometry, foot: np.ndarray, oversample: float, angular: float = 1.0
+) -> PolarLayout:
+    """The polar rays that cover a layer, for a point light whose foot is ``foot``: their
+    spacing at their far end is ``h / angular`` (``angular``: Quality.angular)."""
     corners = layer_corners(geometry)
     h = 1.0 / oversample
     r_max = float(np.max(np.linalg.norm(corners - foot, axis=1))) + 1.0
@@ -85,10 +88,10 @@ def polar_layout(geometry: LayerGeometry, foot: np.ndarray, oversample: float) -
     rows, cols = geometry.shape.shape
     full = -1.0 <= float(u) <= cols + 1.0 and -1.0 <= float(v) <= rows + 1.0
     if full:
-        count = 2 * math.ceil(math.pi * r_max * oversample)
+        count = 2 * math.ceil(math.pi * r_max * oversample * angular)
         theta0, dtheta, s0 = 0.0, 2.0 * math.pi / count, 0.0
     else:
-        theta0, dtheta, count = sector(corners, foot, r_max, oversample)
+        theta0, dtheta, count = sector(corners, foot, r_max, oversample * angular)
         edges = [(0, 1), (1, 3), (3, 2), (2, 0)]
         r_min = min(segment_distance(foot, corners[i], corners[j]) for i, j in edges)
         s0 = max(0.0, r_min - h)
@@ -109,10 +112,10 @@ def parallel_layout(geometry: LayerGeometry, d: np.ndarray, oversample: float) -
 
 
 def _point_light_tables(
-    geometry: LayerGeometry, n: int, foot: np.ndarray, oversample: float
+    geometry: LayerGeometry, n: int, foot: np.ndarray, oversample: float, angular: float
 ) -> tuple[tuple[np.ndarray, np.ndarray | None, np.ndarray], dict[str, float]]:
     """G0 and G1 tables on polar rays about ``foot``, and how to index them."""
-    lay = polar_layout(geometry, foot, oversample)
+    lay = polar_layout(geometry, foot, oversample, angular)
     full, count, theta0, dtheta, s0, h, samples = (
         lay.full,
         lay.count,
@@ -178,13 +181,15 @@ def scan_heights(
     *,
     default_ray_angle_deg: float = 90.0,
     oversample: float = 2.0,
+    angular: float = 1.0,
     step_px: float = 0.25,
     edges: str = "walk",
 ) -> Heights:
     """Front and back heights of one layer for one light by scans along rays.
 
     Same contract as :func:`server.scene.heights.layer_heights`; ``oversample`` is the ray
-    samples per pixel, along and across rays; ``step_px`` is the step of the exact walk
+    samples per pixel, along and across rays (``angular``: polar rays per sample spacing at
+    their far end, Quality.angular); ``step_px`` is the step of the exact walk
     that serves the pixels where neighbouring rays disagree. ``edges``: where a lookup's
     corner lies on no segment (the domain's rim, the canvas border), ``walk`` takes the
     exact walk and ``blend`` the other corners' blend (cheaper: the real-time levels).
@@ -193,6 +198,8 @@ def scan_heights(
         raise ValueError(f"edges: expected 'walk' or 'blend', got {edges!r}")
     if not 0.25 <= oversample <= 16.0:
         raise ValueError(f"oversample: expected 0.25 to 16 samples per pixel, got {oversample!r}")
+    if not 0.25 <= angular <= 4.0:
+        raise ValueError(f"angular: expected 0.25 to 4 rays per sample spacing, got {angular!r}")
 
     def front(px: np.ndarray, py: np.ndarray) -> np.ndarray:
         if isinstance(light, DirectionalLight):
@@ -203,7 +210,9 @@ def scan_heights(
             wrap = False
         else:
             foot = np.array(light.position[:2], dtype=np.float64)
-            (g0, g1, start), k = _point_light_tables(geometry, material.n, foot, oversample)
+            (g0, g1, start), k = _point_light_tables(
+                geometry, material.n, foot, oversample, angular
+            )
             dx, dy = px - foot[0], py - foot[1]
             r = np.hypot(dx, dy)
             theta = np.where(r < 1e-6, math.radians(default_ray_angle_deg), np.arctan2(dy, dx))
@@ -225,8 +234,11 @@ def scan_heights(
         spread = corner_spread(start, a, j, wrap, valid)
         # where neighbouring rays start their segments far apart (rays grazing an edge,
         # restarts in a non-convex domain) interpolation between rays is not the pixel's
-        # own ray: those pixels take the exact walk, as do those no corner serves
-        exact = ~(spread <= START_SPREAD_PX * oversample)
+        # own ray: those pixels take the exact walk, as do those no corner serves. Polar
+        # rays `angular` times as many as the samples spread their starts 1/angular times
+        # as far apart for the same edge: the limit follows, so as to walk the same edges.
+        widening = 1.0 if isinstance(light, DirectionalLight) else angular
+        exact = ~(spread <= START_SPREAD_PX * oversample / widening)
         if edges == "walk":
             exact |= ~every_corner(valid, a, j, wrap)
         if g1 is not None:

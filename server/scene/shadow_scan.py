@@ -31,7 +31,7 @@ import numpy as np
 
 from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Light
-from server.scene.rayscan import sector
+from server.scene.rayscan import sector, segment_distance
 from server.scene.shadows import (
     SELF_EXCLUSION_PX,
     Blocker,
@@ -48,13 +48,14 @@ _BIG = 1e30
 
 @dataclass(frozen=True)
 class _Family:
-    """Rays ``origin + s·e``, ``s = j·h``: polar about a point light's foot, or parallel."""
+    """Rays ``origin + s·e``, ``s = s0 + j·h``: polar about a point light's foot, or parallel."""
 
     kind: str
     origins: np.ndarray
     dirs: np.ndarray
     h: float
     samples: int
+    s0: float = 0.0
     u0: float = 0.0
     v0: float = 0.0
     normal: np.ndarray = field(default_factory=lambda: np.zeros(2))
@@ -67,8 +68,11 @@ class _Family:
     wrap: bool = True
 
 
-def ray_family(light: Light, width: int, height: int, oversample: float) -> _Family:
-    """The ray family covering the canvas: origins, directions, first sample, step, count."""
+def ray_family(
+    light: Light, width: int, height: int, oversample: float, angular: float = 1.0
+) -> _Family:
+    """The ray family covering the canvas: origins, directions, first sample, step, count
+    (polar rays ``angular`` per sample spacing at their far end: Quality.angular)."""
     h = 1.0 / oversample
     corners = np.array([[0.0, 0.0], [width, 0.0], [0.0, height], [width, height]])
     if isinstance(light, DirectionalLight):
@@ -97,19 +101,24 @@ def ray_family(light: Light, width: int, height: int, oversample: float) -> _Fam
     outside = not (0.0 <= foot[0] <= width and 0.0 <= foot[1] <= height)
     if outside:
         # only the sector of angles the canvas subtends (a far light needs few rays)
-        theta0, dtheta, count = sector(corners, foot, r_max, oversample)
+        theta0, dtheta, count = sector(corners, foot, r_max, oversample * angular)
+        # and from a sample before the canvas's nearest point (nothing nearer casts)
+        edges = [(0, 1), (1, 3), (3, 2), (2, 0)]
+        r_min = min(segment_distance(foot, corners[i], corners[j]) for i, j in edges)
+        s0 = max(0.0, r_min - h)
     else:
-        count = 2 * math.ceil(math.pi * r_max * oversample)
-        theta0, dtheta = 0.0, 2.0 * math.pi / count
+        count = 2 * math.ceil(math.pi * r_max * oversample * angular)
+        theta0, dtheta, s0 = 0.0, 2.0 * math.pi / count, 0.0
     theta = theta0 + dtheta * np.arange(count)
     dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-    samples = math.ceil(r_max / h) + 2
+    samples = math.ceil((r_max - s0) / h) + 2
     return _Family(
         "polar",
         np.broadcast_to(foot, (count, 2)),
         dirs,
         h,
         samples,
+        s0=s0,
         foot=foot,
         z=float(light.position[2]),
         dtheta=dtheta,
@@ -188,7 +197,7 @@ def _queries(solid: Blocker, family: _Family) -> dict[str, np.ndarray]:
             a = np.rint(rel / family.dtheta).astype(np.int64)
         vertical = dist < 1e-9
         q = (z - family.z) / np.maximum(dist, 1e-9)
-    before = np.ceil((dist - NEAR_PX) / h).astype(np.int64) - 1
+    before = np.ceil((dist - family.s0 - NEAR_PX) / h).astype(np.int64) - 1
     return {
         "rows": rows,
         "cols": cols,
@@ -200,7 +209,7 @@ def _queries(solid: Blocker, family: _Family) -> dict[str, np.ndarray]:
         "before": before,
         "before_own": before,
         # the march next to the receiver ends exactly at the last band sample used
-        "near": np.where(before >= 0, dist - h * before, np.inf),
+        "near": np.where(before >= 0, dist - (family.s0 + h * before), np.inf),
         "vertical": vertical,
     }
 
@@ -214,6 +223,7 @@ def scan_visibilities(
     width: int,
     height: int,
     oversample: float = 2.0,
+    angular: float = 1.0,
 ) -> list[np.ndarray]:
     """Hard-shadow visibility of one light on every layer, by band scans along rays.
 
@@ -230,6 +240,8 @@ def scan_visibilities(
         Canvas size; only what lies on the canvas casts shadows.
     oversample : float
         Ray samples per pixel, along and across rays.
+    angular : float
+        Polar rays per sample spacing at their far end (Quality.angular).
 
     Returns
     -------
@@ -237,7 +249,7 @@ def scan_visibilities(
     """
     if isinstance(light, DirectionalLight) and math.hypot(*light.direction[:2]) < 1e-6:
         raise ValueError("light: straight overhead; every segment is vertical (use the march)")
-    family = ray_family(light, width, height, oversample)
+    family = ray_family(light, width, height, oversample, angular)
     queries = [
         _queries(solid, family) if ok else None for solid, ok in zip(solids, receives, strict=True)
     ]
@@ -245,7 +257,7 @@ def scan_visibilities(
     rays = family.origins.shape[0]
     samples = family.samples
     step = max(1, 1_500_000 // samples)
-    s = family.h * np.arange(samples)
+    s = family.s0 + family.h * np.arange(samples)
     for begin in range(0, rays, step):
         end = min(rays, begin + step)
         o = family.origins[begin:end]

@@ -199,6 +199,8 @@ def test_quality_and_choose_refuse_bad_values() -> None:
         Quality(oversample=8.0)
     with pytest.raises(ValueError, match="ao_samples"):
         Quality(ao_samples=0)
+    with pytest.raises(ValueError, match="angular: expected 0.25 to 1"):
+        Quality(angular=2.0)
     with pytest.raises(ValueError, match="budget_s"):
         choose(0.0, 0.001, {"full": 1.0})
     with pytest.raises(ValueError, match="no cost"):

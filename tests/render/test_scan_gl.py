@@ -168,12 +168,15 @@ def test_gl_band_scan_shadows_match_the_march(gl_frame: Frame, case: str) -> Non
     assert np.abs(np.rint(result.rgba * 255) - np.rint(reference.rgba * 255)).mean() <= 2.0
 
 
+@pytest.mark.parametrize("angular", [1.0, 0.5])
 @pytest.mark.parametrize("light", LIGHTS, ids=str)
 @pytest.mark.parametrize("shape", SHAPES, ids=str)
-def test_gl_blend_lookup_matches_the_numpy_blend(gl_frame: Frame, shape: str, light: str) -> None:
+def test_gl_blend_lookup_matches_the_numpy_blend(
+    gl_frame: Frame, shape: str, light: str, angular: float
+) -> None:
     """The lookup of the real-time levels (``edges="blend"``: corners on no segment left out
-    of the blend) gives the numpy scan's heights at one sample per pixel (relative RMS
-    ≤ 2e-4)."""
+    of the blend) gives the numpy scan's heights at one sample per pixel, with all or half
+    the polar rays (relative RMS ≤ 2e-4)."""
     from server.render.quality import Quality
     from server.scene.geometry import layer_geometry
     from server.scene.scan import scan_heights
@@ -187,13 +190,20 @@ def test_gl_blend_lookup_matches_the_numpy_blend(gl_frame: Frame, shape: str, li
         render=RenderSettings(shadows=False, ao="off"),
         layers=[layer],
     )
-    level = Quality(oversample=1.0, edges="blend", name="blend")
+    level = Quality(oversample=1.0, angular=angular, edges="blend", name="blend")
     result = gl_frame.render(document, images, passes=True, heights="scan", quality=level)
     assert result.passes is not None
     ours = result.passes.heights[0, 0][..., 0]
     geometry = layer_geometry(layer, images)
     twin = scan_heights(
-        geometry, layer.material, LIGHTS[light], N, N, oversample=1.0, edges="blend"
+        geometry,
+        layer.material,
+        LIGHTS[light],
+        N,
+        N,
+        oversample=1.0,
+        angular=angular,
+        edges="blend",
     )
     domain = twin.domain
     error = (ours - twin.f0)[domain]

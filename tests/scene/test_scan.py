@@ -136,17 +136,28 @@ def test_a_graze_marks_the_rest_of_its_segment_only() -> None:
     np.testing.assert_array_equal(_since_start(grazes, inside), expected)
 
 
+@pytest.mark.parametrize("angular", [1.0, 0.5])
 @pytest.mark.parametrize("light", LIGHTS, ids=str)
 @pytest.mark.parametrize("shape", SHAPES, ids=str)
-def test_blend_edges_stay_near_the_walk_at_one_sample_per_pixel(shape: str, light: str) -> None:
+def test_blend_edges_stay_near_the_walk_at_one_sample_per_pixel(
+    shape: str, light: str, angular: float
+) -> None:
     """``edges="blend"`` (the real-time levels: lookup corners on no segment are left out of
-    the blend, not walked) at one sample per pixel: relative RMS ≤ 1e-2 of the largest
-    height against the walk, and finite everywhere."""
+    the blend, not walked) at one sample per pixel, and with half the polar rays (the
+    quarter level): relative RMS ≤ 1e-2 of the largest height against the walk, and finite
+    everywhere."""
     layer = Layer(id="a", channels={"shape": "s"})
     geometry = layer_geometry(layer, {"s": SHAPES[shape]})
     exact = layer_heights(geometry, layer.material, LIGHTS[light], N, N)
     fast = scan_heights(
-        geometry, layer.material, LIGHTS[light], N, N, oversample=1.0, edges="blend"
+        geometry,
+        layer.material,
+        LIGHTS[light],
+        N,
+        N,
+        oversample=1.0,
+        angular=angular,
+        edges="blend",
     )
     assert np.all(np.isfinite(fast.f0))
     error = (fast.f0 - exact.f0)[exact.domain]
@@ -159,3 +170,5 @@ def test_edges_must_be_walk_or_blend() -> None:
     geometry = layer_geometry(layer, {"s": SHAPES["dome"]})
     with pytest.raises(ValueError, match="edges: expected 'walk' or 'blend'"):
         scan_heights(geometry, Material(), LIGHTS["centre"], N, N, edges="nearest")
+    with pytest.raises(ValueError, match="angular: expected 0.25 to 4"):
+        scan_heights(geometry, Material(), LIGHTS["centre"], N, N, angular=0.1)

@@ -13,7 +13,9 @@ from server.scene.shadow_scan import scan_visibilities
 from tests.scene.scenes import billboard_document, dome_document, flat_images, ground_layer, shrink
 
 
-def _mismatch(result: RenderResult, document: Document) -> float:
+def _mismatch(
+    result: RenderResult, document: Document, oversample: float = 2.0, angular: float = 1.0
+) -> float:
     """Worst share of receiving pixels, farther than 2 px from a shadow boundary, where the
     scan and the march disagree."""
     worst = 0.0
@@ -25,7 +27,16 @@ def _mismatch(result: RenderResult, document: Document) -> float:
             for p, s in zip(result.layers, solids, strict=True)
         ]
         receives = [p.layer.material.receives_shadows for p in result.layers]
-        scanned = scan_visibilities(solids, casting, receives, light, width=width, height=height)
+        scanned = scan_visibilities(
+            solids,
+            casting,
+            receives,
+            light,
+            width=width,
+            height=height,
+            oversample=oversample,
+            angular=angular,
+        )
         for layer, (fast, marched) in enumerate(
             zip(scanned, result.visibility[index], strict=True)
         ):
@@ -81,6 +92,15 @@ def test_scan_shadows_match_the_march(name: str) -> None:
     """Masks differ on at most 1% of the receiving pixels away from shadow boundaries."""
     document, images = _case(name)
     assert _mismatch(render_document(document, images), document) <= 0.01
+
+
+@pytest.mark.parametrize("name", ["dome", "under the board", "ring crossed twice", "demo, hard"])
+def test_scan_shadows_at_the_real_time_sampling_match_the_march(name: str) -> None:
+    """One sample per pixel and half the polar rays (the quarter level's sampling, with
+    sectors that start at the canvas's nearest point): still within 1%."""
+    document, images = _case(name)
+    result = render_document(document, images)
+    assert _mismatch(result, document, oversample=1.0, angular=0.5) <= 0.01
 
 
 def test_scan_render_is_close_to_the_reference() -> None:

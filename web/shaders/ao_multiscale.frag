@@ -29,13 +29,19 @@ void main() {
     );
     float occlusion = 0.0;
     int count = 0;
+    // level k's grid from level k - 1's (lib/mips.glsl: mipLevel, without its loop inside
+    // this one: SwiftShader pays for every loop step)
+    Grid level = Grid(ivec2(0), u_canvas);
     for (int k = 1; k < MAX_MIP_LEVELS; ++k) {
         float r = exp2(float(k));
         if (count > 0 && (k >= u_envelope_levels || r > u_radius)) {
             break;
         }
-        int level = min(k, u_envelope_levels - 1);
-        vec4 mean = sampleLevel(u_envelope, u_canvas, p / vec2(u_canvas), level);
+        if (k < u_envelope_levels) {
+            level.origin = ivec2(u_canvas.x, k == 1 ? 0 : level.origin.y + level.size.y);
+            level.size = max((level.size + 1) / 2, ivec2(1));
+        }
+        vec4 mean = bilinearGrid(u_envelope, level, p / vec2(u_canvas) * vec2(level.size));
         float rise = 0.0;
         if (mean.y > 0.0) {
             float planar = front + dot(slope, mean.zw / mean.y - p);

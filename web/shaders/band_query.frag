@@ -100,8 +100,8 @@ void main() {
         reach = min(dist, exitDistance(p, e, u_canvas));
     }
     a = clamp(a, 0, u_rays - 1);
-    int j = min(int(ceil((dist - NEAR_PX) / u_h)) - 1, u_samples - 1);
-    float end = j >= 0 ? min(reach, dist - float(j) * u_h) : reach;
+    int j = min(int(ceil((dist - u_r0 - NEAR_PX) / u_h)) - 1, u_samples - 1);
+    float end = j >= 0 ? min(reach, dist - (u_r0 + float(j) * u_h)) : reach;
     bool hit = nearHits(p, z, e, slope, end);
     // the latest STRETCHES stretches' bands, each from the sample before the next one's
     // start, then below the highest band of the stretches before them (shadow_scan._answer)

@@ -18,7 +18,7 @@ bool sampleBand(int a, int j, out float lo, out float hi) {
     float top;
     solidAt(u_layer, u_light_row, p, inside, bottom, top);
     inside = inside && p.x >= 0.0 && p.y >= 0.0 && p.x <= float(u_canvas.x) && p.y <= float(u_canvas.y);
-    float s = float(j) * u_h;
+    float s = u_r0 + float(j) * u_h;
     if (u_parallel == 1) {
         float shift = (u_v0 + s) * u_tan;
         lo = bottom + shift;

@@ -19,15 +19,21 @@ vec4 combine(vec4 left, vec4 right) {
     );
 }
 
+// in(j - k offset) (+) right, or right where j - k offset is before the ray's start.
+vec4 fold(vec4 right, ivec2 texel, int k) {
+    int at = texel.x - k * u_offset;
+    vec4 left = texelFetch(u_source, ivec2(max(at, 0), texel.y), 0);
+    return at >= 0 ? combine(left, right) : right;
+}
+
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
     vec4 right = texelFetch(u_source, texel, 0);
-    // radix 4: in(j - 3o) (+) in(j - 2o) (+) in(j - o) (+) in(j), from the right
-    for (int k = 1; k < 4; ++k) {
-        int at = texel.x - k * u_offset;
-        if (at >= 0) {
-            right = combine(texelFetch(u_source, ivec2(at, texel.y), 0), right);
-        }
-    }
+    // radix 4: in(j - 3o) (+) in(j - 2o) (+) in(j - o) (+) in(j), from the right, written
+    // out and without branches (SwiftShader runs a constant loop as a loop; the rasterisers
+    // fetch on both sides of an if anyway)
+    right = fold(right, texel, 1);
+    right = fold(right, texel, 2);
+    right = fold(right, texel, 3);
     o_color = right;
 }

@@ -43,25 +43,17 @@ vec3 maskedHeights(sampler2D atlas, Grid grid, vec2 p) {
     ivec2 c;
     vec2 f;
     bilinearSetup(p, c, f);
-    vec4 t[4];
-    t[0] = gridTexel(atlas, grid, c);
-    t[1] = gridTexel(atlas, grid, c + ivec2(1, 0));
-    t[2] = gridTexel(atlas, grid, c + ivec2(0, 1));
-    t[3] = gridTexel(atlas, grid, c + ivec2(1, 1));
-    float w[4];
-    w[0] = (1.0 - f.x) * (1.0 - f.y);
-    w[1] = f.x * (1.0 - f.y);
-    w[2] = (1.0 - f.x) * f.y;
-    w[3] = f.x * f.y;
-    float total = 0.0;
-    vec2 sum = vec2(0.0);
-    float alpha = 0.0;
-    for (int k = 0; k < 4; ++k) {
-        float m = w[k] * t[k].w;
-        total += m;
-        sum += m * t[k].xy;
-        alpha += w[k] * t[k].z;
-    }
+    vec4 t0 = gridTexel(atlas, grid, c);
+    vec4 t1 = gridTexel(atlas, grid, c + ivec2(1, 0));
+    vec4 t2 = gridTexel(atlas, grid, c + ivec2(0, 1));
+    vec4 t3 = gridTexel(atlas, grid, c + ivec2(1, 1));
+    // written out, not a loop over the corners: SwiftShader runs a constant loop as a loop,
+    // and this is sampled inside other loops (a loop's overhead there is the pass's cost)
+    vec4 w = vec4((1.0 - f.x) * (1.0 - f.y), f.x * (1.0 - f.y), (1.0 - f.x) * f.y, f.x * f.y);
+    vec4 m = w * vec4(t0.w, t1.w, t2.w, t3.w);
+    float total = dot(m, vec4(1.0));
+    vec2 sum = m.x * t0.xy + m.y * t1.xy + m.z * t2.xy + m.w * t3.xy;
+    float alpha = dot(w, vec4(t0.z, t1.z, t2.z, t3.z));
     vec2 masked = total > 0.0 ? sum / total : vec2(0.0);
     return vec3(masked, alpha);
 }

@@ -17,17 +17,33 @@ const float GRAZED = -1e6;
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out vec4 o_field;
 
-float alphaAt(Ray ray, float j) {
-    return sampleShape(rayPoint(ray, j)).alpha;
-}
+// The rare work of a sample, in one loop that only the samples needing it enter, one
+// shape sample per step. The rasterisers run the code of both sides of an if, and a loop's
+// body at least once even where no pixel of a block is in it (a loop nested in that body
+// would run all its steps): so one loop, not one per search.
+// - A segment start (the sample before is outside): bisection for the alpha crossing
+//   between them, as the walk finds its exit, then (the last step) the field there.
+// - A graze candidate (below 0.5 + GRAZE_PREFILTER and no higher than the inside sample
+//   before it): whether it is the lowest of three inside samples and the ray comes within
+//   GRAZE_MARGIN of 0.5 on the two steps around it (golden-section search for the minimum).
+struct Rare {
+    bool starts;
+    float t;   // starts: the crossing, as a fraction of the step from j - 1
+    float gb;  // starts: N·e at the crossing
+    bool grazed;
+};
 
-// Whether sample j, below 0.5 + GRAZE_PREFILTER and no higher than the inside sample before
-// it, is the lowest of three inside samples and has the ray come within GRAZE_MARGIN of 0.5
-// on the two steps around it (golden-section search for the minimum). One alpha per loop
-// step, and no lane stays in the loop unless it is a candidate (llvmpipe still runs one
-// step: it runs the code of every branch and loop step, taken or not).
-bool grazes(Ray ray, int j, float here, float before) {
-    bool candidate = before >= INSIDE && here <= before && here < INSIDE + GRAZE_PREFILTER;
+Rare rareWork(Ray ray, int j, float here, float before) {
+    Rare rare;
+    rare.starts = before < INSIDE;
+    bool candidate = !rare.starts && here <= before && here < INSIDE + GRAZE_PREFILTER;
+    int steps = rare.starts ? BISECTIONS + 1 : (candidate ? GOLDEN_STEPS + 3 : 0);
+    // the bisection's bracket, in fractions of the step from j - 1
+    float below = 0.0;
+    float above = 1.0;
+    rare.gb = 0.0;
+    // the golden-section search: step 0 the sample after; 1, 2 the first two points; then
+    // one point per step
     float ratio = 0.6180339887498949;
     float lo = float(j - 1);
     float hi = float(j + 1);
@@ -36,14 +52,15 @@ bool grazes(Ray ray, int j, float here, float before) {
     float fc = 1.0;
     float fd = 1.0;
     float lowest = here;
-    // step 0: the sample after; 1, 2: the first two points; then one point per step
-    for (int i = 0; i < GOLDEN_STEPS + 3; ++i) {
-        if (!candidate) {
+    for (int i = 0; i < steps; ++i) {
+        if (!rare.starts && !candidate) {
             break;
         }
         bool left = fc < fd;  // the minimum lies in [lo, d]
         float at = float(j + 1);
-        if (i == 1) {
+        if (rare.starts) {
+            at = float(j - 1) + 0.5 * (below + above);
+        } else if (i == 1) {
             at = c;
         } else if (i == 2) {
             at = d;
@@ -62,8 +79,18 @@ bool grazes(Ray ray, int j, float here, float before) {
                 at = d;
             }
         }
-        float f = alphaAt(ray, at);
-        if (i == 0) {
+        ShapeSample s = sampleShape(rayPoint(ray, at));
+        float f = s.alpha;
+        if (rare.starts) {
+            float mid = 0.5 * (below + above);
+            if (i == BISECTIONS) {
+                rare.gb = dot(s.field, ray.dir);
+            } else if (f >= INSIDE) {
+                above = mid;
+            } else {
+                below = mid;
+            }
+        } else if (i == 0) {
             candidate = f >= INSIDE && here <= f;
         } else {
             lowest = min(lowest, f);
@@ -74,7 +101,9 @@ bool grazes(Ray ray, int j, float here, float before) {
             }
         }
     }
-    return candidate && lowest < INSIDE + GRAZE_MARGIN;
+    rare.t = 0.5 * (below + above);
+    rare.grazed = candidate && lowest < INSIDE + GRAZE_MARGIN;
+    return rare;
 }
 
 void main() {
@@ -94,37 +123,17 @@ void main() {
             event = 2.0;
         } else {
             ShapeSample before = sampleShape(rayPoint(ray, float(j - 1)));
-            if (before.alpha >= INSIDE) {
+            Rare rare = rareWork(ray, j, here.alpha, before.alpha);
+            if (rare.starts) {
+                contribution = (1.0 - rare.t) * u_h * 0.5 * (rare.gb + g);
+                event = 2.0;
+                position = float(j - 1) + rare.t;
+            } else {
                 contribution = 0.5 * u_h * (dot(before.field, e) + g);
-                if (grazes(ray, j, here.alpha, before.alpha)) {
+                if (rare.grazed) {
                     event = 1.0;
                     position = GRAZED;
                 }
-            }
-            // a segment start: the bisection, then (its last step) the field at the
-            // crossing, in one loop that only starting samples are in. The rasterisers run
-            // the code of both sides of an if, and a loop's body at least once even where
-            // no pixel is in it: a loop nested in that body would run all its steps.
-            int steps = before.alpha < INSIDE ? BISECTIONS + 1 : 0;
-            float lo = 0.0;
-            float hi = 1.0;
-            float gb = 0.0;
-            for (int i = 0; i < steps; ++i) {
-                float mid = 0.5 * (lo + hi);
-                ShapeSample crossing = sampleShape(rayPoint(ray, float(j - 1) + mid));
-                if (i == BISECTIONS) {
-                    gb = dot(crossing.field, e);
-                } else if (crossing.alpha >= INSIDE) {
-                    hi = mid;
-                } else {
-                    lo = mid;
-                }
-            }
-            if (steps > 0) {
-                float t = 0.5 * (lo + hi);
-                contribution = (1.0 - t) * u_h * 0.5 * (gb + g);
-                event = 2.0;
-                position = float(j - 1) + t;
             }
         }
     }

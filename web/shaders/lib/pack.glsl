@@ -12,8 +12,8 @@ float packColor(vec3 c) {
 // Unpacking with integer shifts and masks: floor, mod and division cost SwiftShader about
 // a fifth of the real-time paint.
 vec3 unpackColor(float bits) {
-    uint u = uint(bits);
-    return vec3(uvec3(u, u >> 8u, u >> 16u) & 255u) * (1.0 / 255.0);
+    int u = int(bits);
+    return vec3(ivec3(u, u >> 8, u >> 16) & 255) * (1.0 / 255.0);
 }
 
 // A unit normal with n.z >= 0 (shading.glsl: shadingNormal) from its x and y.
@@ -23,8 +23,8 @@ float packNormal(vec3 n) {
 }
 
 vec3 unpackNormal(float bits) {
-    uint u = uint(bits);
-    vec2 q = vec2(uvec2(u & 4095u, u >> 12u));
+    int u = int(bits);
+    vec2 q = vec2(ivec2(u & 4095, u >> 12));
     vec2 xy = q * (2.0 / 4095.0) - 1.0;
     return vec3(xy, sqrt(max(0.0, 1.0 - dot(xy, xy))));
 }

@@ -15,28 +15,27 @@ uniform vec2 u_vectors_y;
 // every sample of every pass: codes, dead zone, conventions.)
 uniform sampler2D u_shape;
 
-// Premultiplied (alpha N0, alpha N1, alpha, alpha T) of one texel; 0 outside the image.
-vec4 shapeTexel(ivec2 texel) {
-    ivec2 size = textureSize(u_shape, 0);
-    if (texel.x < 0 || texel.y < 0 || texel.x >= size.x || texel.y >= size.y) {
-        return vec4(0.0);
-    }
-    return texelFetch(u_shape, texel, 0);
-}
-
 vec2 toLocal(vec2 p) {
     return vec2(dot(u_to_local_x, vec3(p, 1.0)), dot(u_to_local_y, vec3(p, 1.0)));
 }
 
 // Bilinear premultiplied sample at a local point: the ratio gives the alpha-weighted field
-// and thickness (the zero ring outside the image cancels out of the ratio).
+// and thickness (the zero ring outside the image cancels out of the ratio). Texels outside
+// the image are 0: the fetches are clamped to it and their weights zeroed, which costs the
+// CPU rasterisers less than a test per texel.
 vec4 shapePremultiplied(vec2 local) {
     vec2 u = local - 0.5;
     vec2 base = floor(u);
     vec2 f = u - base;
     ivec2 c = ivec2(base);
-    return (1.0 - f.x) * (1.0 - f.y) * shapeTexel(c) + f.x * (1.0 - f.y) * shapeTexel(c + ivec2(1, 0))
-        + (1.0 - f.x) * f.y * shapeTexel(c + ivec2(0, 1)) + f.x * f.y * shapeTexel(c + ivec2(1, 1));
+    ivec2 last = textureSize(u_shape, 0) - 1;
+    ivec2 c0 = clamp(c, ivec2(0), last);
+    ivec2 c1 = clamp(c + 1, ivec2(0), last);
+    // per axis, the weights of the lower and upper texel, 0 for one off the image
+    vec2 w0 = (1.0 - f) * vec2(equal(c, c0));
+    vec2 w1 = f * vec2(equal(c + 1, c1));
+    return w0.y * (w0.x * texelFetch(u_shape, c0, 0) + w1.x * texelFetch(u_shape, ivec2(c1.x, c0.y), 0))
+        + w1.y * (w0.x * texelFetch(u_shape, ivec2(c0.x, c1.y), 0) + w1.x * texelFetch(u_shape, c1, 0));
 }
 
 struct ShapeSample {

@@ -15,6 +15,32 @@ uniform int u_envelope_levels;
 
 out vec4 o_color;
 
+// solidAt's (inside, top) of the receiver at the pixel centre of `texel`, where the bilinear
+// sample is that texel's: one fetch in place of four.
+bool topAt(ivec2 texel, out float top) {
+    vec4 t = gridTexel(u_heights, heightsGrid(u_receiver, 0), texel);
+    top = layerBase(u_receiver, vec2(texel) + 0.5) + (t.w > 0.0 ? t.x : 0.0);
+    return t.z >= 0.5;
+}
+
+// frontSlope (lib/solids.glsl) along a canvas axis at a pixel centre.
+float axisSlope(ivec2 texel, float z, ivec2 axis) {
+    float topF;
+    float topB;
+    bool inF = topAt(texel + axis, topF);
+    bool inB = topAt(texel - axis, topB);
+    if (inF && inB) {
+        return 0.5 * (topF - topB);
+    }
+    if (inF) {
+        return topF - z;
+    }
+    if (inB) {
+        return z - topB;
+    }
+    return 0.0;
+}
+
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
     vec4 own = texelFetch(u_heights, heightsGrid(u_receiver, 0).origin + ivec2(p), 0);
@@ -23,10 +49,8 @@ void main() {
         return;
     }
     float front = layerBase(u_receiver, p) + own.x;
-    vec2 slope = vec2(
-        frontSlope(u_receiver, p, front, vec2(1.0, 0.0)),
-        frontSlope(u_receiver, p, front, vec2(0.0, 1.0))
-    );
+    ivec2 texel = ivec2(p);
+    vec2 slope = vec2(axisSlope(texel, front, ivec2(1, 0)), axisSlope(texel, front, ivec2(0, 1)));
     float occlusion = 0.0;
     int count = 0;
     // level k's grid from level k - 1's (lib/mips.glsl: mipLevel, without its loop inside

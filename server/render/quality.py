@@ -39,6 +39,9 @@ class Quality:
     ao : "multiscale" or None
         Replaces the document's horizon AO (server/scene/ao.py: multiscale_ao, O(1) per
         pixel whatever the radius); None keeps the document's AO.
+    shadow_step : float or None
+        The shadow march's step (px of the scaled document) where it is coarser than the
+        document's (the band scans march the first 2 px of every receiver's segment).
     angular : float
         Polar rays (point lights) per sample spacing at their far end: 1 keeps them no
         wider apart than the samples anywhere; 0.5 halves their number, so that on average
@@ -53,6 +56,7 @@ class Quality:
     ao_directions: int | None = None
     ao_samples: int | None = None
     ao: Literal["multiscale"] | None = None
+    shadow_step: float | None = None
     angular: float = 1.0
     edges: Literal["walk", "blend"] = "walk"
     name: str = "full"
@@ -68,6 +72,8 @@ class Quality:
             raise ValueError(
                 f"angular: expected 0.25 to 1 rays per sample spacing, got {self.angular}"
             )
+        if self.shadow_step is not None and not 0.05 <= self.shadow_step <= 4.0:
+            raise ValueError(f"shadow_step: expected 0.05 to 4 px, got {self.shadow_step}")
         for field, value in (
             ("ao_directions", self.ao_directions),
             ("ao_samples", self.ao_samples),
@@ -76,13 +82,16 @@ class Quality:
                 raise ValueError(f"{field}: expected at least 1, got {value}")
 
     def apply(self, document: Document) -> Document:
-        """``document`` with this level's AO settings (itself when they change nothing)."""
+        """``document`` with this level's AO and shadow-step settings (itself when they change
+        nothing)."""
         settings = document.render
         update: dict[str, object] = {}
         if self.ao is not None and settings.ao == "horizon":
             update["ao"] = self.ao
         if self.ao_directions is not None and self.ao_directions < settings.ao_directions:
             update["ao_directions"] = self.ao_directions
+        if self.shadow_step is not None and self.shadow_step > settings.shadow_step_px:
+            update["shadow_step_px"] = self.shadow_step
         if not update:
             return document
         return document.model_copy(update={"render": settings.model_copy(update=update)})
@@ -95,7 +104,13 @@ LEVELS: tuple[Quality, ...] = (
     Quality(scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, edges="blend", name="half"),
     Quality(scale=0.5, oversample=1.0, ao="multiscale", edges="blend", name="half-multiscale-ao"),
     Quality(
-        scale=0.25, oversample=1.0, ao="multiscale", angular=0.5, edges="blend", name="quarter"
+        scale=0.25,
+        oversample=1.0,
+        ao="multiscale",
+        shadow_step=1.0,
+        angular=0.5,
+        edges="blend",
+        name="quarter",
     ),
 )
 

@@ -192,6 +192,13 @@ def test_a_level_replaces_only_horizon_ao_and_caps_directions() -> None:
     assert FULL.apply(document) is document
 
 
+def test_a_level_only_coarsens_the_shadow_step() -> None:
+    document, _ = dome_document(16, A, radius=5.0)
+    assert document.render.shadow_step_px == 0.5
+    assert Quality(shadow_step=1.0).apply(document).render.shadow_step_px == 1.0
+    assert Quality(shadow_step=0.25).apply(document) is document
+
+
 def test_quality_and_choose_refuse_bad_values() -> None:
     with pytest.raises(ValueError, match="scale"):
         Quality(scale=0.0)
@@ -201,6 +208,8 @@ def test_quality_and_choose_refuse_bad_values() -> None:
         Quality(ao_samples=0)
     with pytest.raises(ValueError, match="angular: expected 0.25 to 1"):
         Quality(angular=2.0)
+    with pytest.raises(ValueError, match="shadow_step: expected 0.05 to 4 px"):
+        Quality(shadow_step=0.0)
     with pytest.raises(ValueError, match="budget_s"):
         choose(0.0, 0.001, {"full": 1.0})
     with pytest.raises(ValueError, match="no cost"):

@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = sorted((ROOT / "server" / "scene").rglob("*.py"))
 PURE_RENDER = [ROOT / "server" / "render" / "glsl.py"]
-ALLOWED_THIRD_PARTY = {"numpy", "pydantic"}
+ALLOWED_THIRD_PARTY = {"numpy", "pydantic", "scipy"}
 FORBIDDEN_STDLIB = {
     "os",
     "io",
@@ -49,7 +49,7 @@ def test_scene_modules_found() -> None:
 
 
 @pytest.mark.parametrize("path", SCENE, ids=lambda p: p.name)
-def test_scene_imports_only_numpy_pydantic_stdlib(path: Path) -> None:
+def test_scene_imports_only_numpy_pydantic_scipy_stdlib(path: Path) -> None:
     """server/scene imports no web, GL, imaging or file-I/O module."""
     bad = {
         name

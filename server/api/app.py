@@ -25,6 +25,7 @@ from server.api.routes import (
     lights,
     pages,
     renders,
+    shapemaps,
     transfers,
 )
 from server.api.settings import Settings, get_settings
@@ -82,7 +83,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.retry_after_s = settings.retry_after_s
     install_handlers(app)
-    for module in (documents, transfers, layers, channels, lights, renders, health):
+    for module in (documents, transfers, layers, channels, lights, renders, shapemaps, health):
         app.include_router(module.router, prefix=API_PREFIX)
     app.include_router(pages.router)
     app.add_middleware(BodyLimit, limit_for=_limits(settings))
@@ -98,7 +99,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 
 def _limits(settings: Settings) -> Callable[[Scope], int]:
-    # a layer upload carries up to one file per channel kind, an import one bundle
+    # a layer upload carries up to one file per channel kind, a build up to 8 images (the
+    # body limit bounds a photometric set), an import one bundle
     uploads = 8 * settings.max_upload_bytes + JSON_BODY_BYTES
     imports = settings.max_import_bytes + JSON_BODY_BYTES
 
@@ -106,7 +108,7 @@ def _limits(settings: Settings) -> Callable[[Scope], int]:
         path: str = scope.get("path", "")
         if path.endswith("/import"):
             return imports
-        if "/layers" in path:
+        if "/layers" in path or "/shape-maps" in path:
             return uploads
         return JSON_BODY_BYTES
 

@@ -16,6 +16,9 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from server.storage.codecs import MAX_PIXELS
 from server.storage.images import MAX_UPLOAD_BYTES
 
+#: a builder's input at most 2048² (inflation at 1024² takes seconds, memory grows with it)
+MAX_BUILD_PIXELS = 2048 * 2048
+
 Positive = Annotated[int, Field(ge=1)]
 
 
@@ -34,6 +37,9 @@ class Settings(BaseSettings):
     max_upload_bytes: Positive = Field(MAX_UPLOAD_BYTES, description="per uploaded image")
     max_import_bytes: Positive = Field(256 << 20, description="per imported .mock3d bundle")
     max_pixels: Positive = Field(MAX_PIXELS, description="per image, checked before decoding")
+    max_build_pixels: Positive = Field(
+        MAX_BUILD_PIXELS, description="per image given to a shape-map builder (time and memory)"
+    )
     max_render_px: Positive = Field(2048, description="largest width or height of a render")
     render_backend: Literal["auto", "gl", "numpy"] = "auto"
     render_queue: Positive = Field(4, description="renders waiting or running at once")

@@ -95,18 +95,20 @@ def parse_params(builder: ImageBuilder, raw: str) -> BaseModel:
         raise invalid(error, "form.params") from error
 
 
-def read_inputs(files: list[UploadFile], settings: Settings) -> list[np.ndarray]:
+def read_inputs(
+    files: list[UploadFile], settings: Settings, builder: ImageBuilder
+) -> list[np.ndarray]:
     """The uploaded images as float64 RGBA, each within the upload and build limits."""
+    limit = min(settings.max_build_pixels, builder.max_pixels or settings.max_build_pixels)
     images = []
     for index, file in enumerate(files):
         upload = read_image(file, f"form.images.{index}", settings)
         rows, cols = upload.size
-        if rows * cols > settings.max_build_pixels:
+        if rows * cols > limit:
             raise ApiProblem(
                 413,
                 "too-many-pixels",
-                f"images[{index}] has {rows * cols} pixels; builders take at most "
-                f"{settings.max_build_pixels}",
+                f"images[{index}] has {rows * cols} pixels; {builder.name} takes at most {limit}",
                 field=f"form.images.{index}",
             )
         images.append(as_rgba(upload.array))
@@ -172,7 +174,7 @@ def _build_route(builder: ImageBuilder) -> Callable[..., Response]:
                 field="query.output",
             )
         parsed = parse_params(builder, params)
-        built = run_builder(builder, read_inputs(images, settings), parsed)
+        built = run_builder(builder, read_inputs(images, settings, builder), parsed)
         return Response(encode_png(output_image(built, chosen)), media_type="image/png")
 
     return build
@@ -190,7 +192,7 @@ def _store_route(builder: ImageBuilder) -> Callable[..., Layer]:
     ) -> Layer:
         layer = find_layer(record.document, layer_id)
         parsed = parse_params(builder, params)
-        built = run_builder(builder, read_inputs(images, settings), parsed)
+        built = run_builder(builder, read_inputs(images, settings, builder), parsed)
         uploads = {}
         for output in builder.gives:
             array = output_image(built, output)

@@ -30,6 +30,8 @@ class ImageBuilder:
         when ``at_most`` is None.
     gives : tuple of str
         The outputs, the main one first: ``shape`` and/or channel kinds.
+    max_pixels : int or None
+        A tighter bound on each image's pixels than the service's, for slow builders.
     """
 
     name: str
@@ -40,6 +42,7 @@ class ImageBuilder:
     at_least: int
     at_most: int | None
     gives: tuple[str, ...] = ("shape",)
+    max_pixels: int | None = None
 
     def build(
         self, images: list[np.ndarray], params: BaseModel, progress: Progress | None = None
@@ -136,6 +139,8 @@ BUILDERS: dict[str, ImageBuilder] = {
             2,
             2,
             ("light", "dark"),
+            # it renders the layer with the numpy reference: about 85 s at 1024²
+            max_pixels=1024 * 1024,
         ),
     )
 }

@@ -20,8 +20,10 @@ import numpy as np
 from pydantic import BaseModel, ValidationError
 
 from server.scene.builders.base import BuildError, Built, as_rgba, output_image
+from server.scene.builders.mesh import MeshParams
 from server.scene.builders.registry import BUILDERS, ImageBuilder
 from server.storage.codecs import read_image_file, write_png_file
+from server.storage.meshes import MeshError, decode_mesh
 
 
 class ShapemapError(ValueError):
@@ -135,6 +137,39 @@ def _run_images(builder: ImageBuilder) -> Callable[[argparse.Namespace], None]:
     return run
 
 
+def _run_mesh(args: argparse.Namespace) -> None:
+    # the GL stack only for this verb
+    from server.render.context import GLUnavailableError, create_context
+    from server.render.mesh import build_mesh_shape
+
+    params = parse_params(args, MeshParams)
+    assert isinstance(params, MeshParams)
+    try:
+        data = args.inputs[0].read_bytes()
+    except OSError as error:
+        raise ShapemapError(f"{args.inputs[0]}: {error.strerror or error}") from error
+    try:
+        mesh = decode_mesh(
+            data, allow_open=params.open_surfaces == "front_only", crease_deg=params.crease_deg
+        )
+    except MeshError as error:
+        raise ShapemapError(f"{args.inputs[0]}: {error}") from error
+    try:
+        ctx = create_context()
+    except GLUnavailableError as error:
+        raise ShapemapError(f"the mesh builder renders with OpenGL: {error}") from error
+    try:
+        built = build_mesh_shape(mesh, params, ctx, _progress("mesh"))
+    except BuildError as error:
+        raise ShapemapError(f"{args.inputs[0]}: {error}") from error
+    finally:
+        ctx.release()
+    for path in write_outputs(built, {"shape": args.out}):
+        print(f"wrote {path}")
+    for key, value in built.report.items():
+        print(f"{key}: {value:g}")
+
+
 def add_shapemap(
     commands: argparse._SubParsersAction[argparse.ArgumentParser],
     command: Callable[..., argparse.ArgumentParser],
@@ -161,3 +196,10 @@ def add_shapemap(
             )
         _add_params(sub, builder.params)
         sub.set_defaults(handler=_run_images(builder))
+    mesh = command(builders, "mesh", "a shape map from an OBJ, glTF or GLB mesh, rendered")
+    mesh.add_argument("inputs", nargs=1, type=Path, metavar="MESH", help="OBJ, glTF or GLB")
+    mesh.add_argument(
+        "--out", type=Path, required=True, metavar="OUT.png", help="the shape map to write"
+    )
+    _add_params(mesh, MeshParams)
+    mesh.set_defaults(handler=_run_mesh)

@@ -110,3 +110,27 @@ def test_every_builder_has_a_subcommand(capsys: pytest.CaptureFixture[str]) -> N
         help_text = capsys.readouterr().out
         for field in BUILDERS[name].params.model_fields:
             assert "--" + field.replace("_", "-") in help_text, (name, field)
+
+
+def test_mesh_renders_a_sphere_into_a_disk(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import trimesh
+
+    model = tmp_path / "sphere.glb"
+    model.write_bytes(trimesh.creation.icosphere(subdivisions=4).export(file_type="glb"))
+    out = tmp_path / "shape.png"
+    assert main(["shapemap", "mesh", str(model), "--out", str(out), "--width-px", "48"]) == 0
+    shape = decode_shape_map(read_image_file(out))
+    assert shape.shape == (48, 48)
+    centre = shape.field[24, 24]
+    assert np.hypot(*centre) < 0.1 and shape.alpha[24, 24] == 1.0 and shape.alpha[0, 0] == 0.0
+
+
+def test_mesh_refuses_garbage_naming_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model = tmp_path / "bad.obj"
+    model.write_bytes(b"this is not a mesh")
+    assert main(["shapemap", "mesh", str(model), "--out", str(tmp_path / "s.png")]) == 2
+    assert str(model) in _last_error(capsys)

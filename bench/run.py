@@ -16,8 +16,9 @@ bench/browser.py), timed in the page.
 
 Per row: the baseline pass B of that back end (one dependent full-canvas texel copy: a
 ping-pong chain of copies ending in a finish on GL and in the page, a bilinear copy in
-numpy; on GL and in the browser measured before and after the frames, the lower on GL and
-the median of both sets in the page, since the machine's load drifts over a run), the frame
+numpy; on GL measured before the frames and after each, the median, per configuration; in the
+browser before and after the frames, the median of both sets: the machine's speed drifts
+over a run, and B must be taken over the same moments as the frames), the frame
 time T (GL and browser: a document set up once, then the median of ``--frames`` relight
 frames with the light moving every frame, one frame for the walk, three for full-quality
 scans; numpy: one render), ρ = T/B, the last frame's passes and ``err``, the
@@ -200,7 +201,6 @@ def gl_rows(
     """Per config: set the document up, one frame at the document's light (its image gives
     ``err``), then ``frames`` frames with the light moving; T is their median."""
     document, images, size, light = case
-    before = frame.baseline_s(size, size, chain=CHAIN)
     word = renderer_string(frame.ctx).split(" ")[0]
     measured = []
     for config in (c for kind in kinds for c in configs(kind, frames)):
@@ -209,15 +209,21 @@ def gl_rows(
             relighter.relight()
             rgba = relighter.read()
             times, laps = [], {}
+            # B between the frames too, and the median of both: the host's speed drifts
+            # over seconds, and a B taken at another moment than the frames skews rho
+            baselines = [frame.baseline_s(size, size, chain=CHAIN)]
             for step in range(1, config.frames + 1):
                 start = time.perf_counter()
                 laps = relighter.relight(moved(list(document.lights), step))
                 times.append(time.perf_counter() - start)
+                baselines.append(frame.baseline_s(size, size, chain=CHAIN))
         err = None if reference is None else _error(rgba, reference)
-        measured.append((f"gl-{config.label}-{word}", statistics.median(times), laps, err, rgba))
-    # B before and after the frames, the lower: the host's load drifts over a run
-    b = min(before, frame.baseline_s(size, size, chain=CHAIN))
-    return [_row(name, size, light, b, t, laps, err, rgba) for name, t, laps, err, rgba in measured]
+        name = f"gl-{config.label}-{word}"
+        b = statistics.median(baselines)
+        measured.append((name, b, statistics.median(times), laps, err, rgba))
+    return [
+        _row(name, size, light, b, t, laps, err, rgba) for name, b, t, laps, err, rgba in measured
+    ]
 
 
 def browser_rows(

@@ -23,6 +23,7 @@ from server.api.routes import (
     health,
     layers,
     lights,
+    mesh_builds,
     pages,
     renders,
     shapemaps,
@@ -83,7 +84,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.retry_after_s = settings.retry_after_s
     install_handlers(app)
-    for module in (documents, transfers, layers, channels, lights, renders, shapemaps, health):
+    modules = (documents, transfers, layers, channels, lights, renders, shapemaps, mesh_builds)
+    for module in (*modules, health):
         app.include_router(module.router, prefix=API_PREFIX)
     app.include_router(pages.router)
     app.add_middleware(BodyLimit, limit_for=_limits(settings))

@@ -22,7 +22,10 @@ import numpy as np
 from server.render.backend import render_with
 from server.render.context import GLUnavailableError
 from server.render.frame import GPULimitError
+from server.render.mesh import build_mesh_shape
 from server.render.renderer import GLRenderer, RendererBusyError
+from server.scene.builders.base import Built, Progress
+from server.scene.builders.mesh import MeshParams, TriangleMesh
 from server.scene.model import Document, Light
 from server.storage.codecs import encode_png
 
@@ -107,6 +110,16 @@ class RenderService:
             self._slots.release()
         self.last_backend = "numpy"
         return rendered.rgba
+
+    def build_mesh(
+        self, mesh: TriangleMesh, params: MeshParams, progress: Progress | None = None
+    ) -> Built:
+        """A shape map from a decoded mesh, rendered on the GL worker (there is no numpy
+        path: GLUnavailableError where the service has no GL)."""
+        if self._gl is None or self._gl_failure is not None:
+            reason = self._gl_failure or "the service renders with numpy only (render_backend)"
+            raise GLUnavailableError(f"the mesh builder renders with OpenGL: {reason}")
+        return self._gl.run(lambda frame: build_mesh_shape(mesh, params, frame.ctx, progress))
 
     def close(self) -> None:
         """Finish running renders and release the GL context."""

@@ -68,6 +68,11 @@ class GLRenderer:
                 raise RendererBusyError("the GL renderer is shut down") from error
             raise
 
+    def run(self, job: Callable[[Frame], T]) -> T:
+        """Run ``job`` on the worker's frame (its context is current there), within the
+        queue bound; RendererBusyError when the queue is full."""
+        return self._submit(job)
+
     def render(
         self,
         document: Document,

@@ -32,6 +32,7 @@ from server.api.views import commit
 from server.scene.builders.base import BuildError, Built, as_rgba, output_image
 from server.scene.builders.registry import BUILDERS, ImageBuilder
 from server.scene.model import Document, Layer, ShapeImport
+from server.storage.base import StoredDocument
 from server.storage.codecs import encode_png
 from server.storage.images import ChannelMismatchError, Upload, check_channel_size
 from server.storage.store import DocumentStore
@@ -79,8 +80,8 @@ def list_builders() -> BuilderList:
     )
 
 
-def parse_params(builder: ImageBuilder, raw: str) -> BaseModel:
-    """The builder's parameters from the ``params`` form field; 422 naming the field."""
+def parse_params(model: type[BaseModel], raw: str) -> BaseModel:
+    """A builder's parameters (``model``) from the ``params`` form field; 422 naming it."""
     try:
         data = json.loads(raw) if raw.strip() else {}
     except json.JSONDecodeError as error:
@@ -90,7 +91,7 @@ def parse_params(builder: ImageBuilder, raw: str) -> BaseModel:
     if not isinstance(data, dict):
         raise ApiProblem(422, "invalid-field", "params must be a JSON object", field="form.params")
     try:
-        return builder.params.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as error:
         raise invalid(error, "form.params") from error
 
@@ -173,7 +174,7 @@ def _build_route(builder: ImageBuilder) -> Callable[..., Response]:
                 f"{builder.name} gives {', '.join(builder.gives)}, not {chosen!r}",
                 field="query.output",
             )
-        parsed = parse_params(builder, params)
+        parsed = parse_params(builder.params, params)
         built = run_builder(builder, read_inputs(images, settings, builder), parsed)
         return Response(encode_png(output_image(built, chosen)), media_type="image/png")
 
@@ -190,22 +191,35 @@ def _store_route(builder: ImageBuilder) -> Callable[..., Layer]:
         response: Response,
         params: Params = "{}",
     ) -> Layer:
-        layer = find_layer(record.document, layer_id)
-        parsed = parse_params(builder, params)
+        find_layer(record.document, layer_id)
+        parsed = parse_params(builder.params, params)
         built = run_builder(builder, read_inputs(images, settings, builder), parsed)
-        uploads = {}
-        for output in builder.gives:
-            array = output_image(built, output)
-            uploads[output] = Upload(array, encode_png(array))
-        _fit(layer, store, uploads)
-        document = set_channels(record.document, layer_id, {k: u.key for k, u in uploads.items()})
-        if "shape" in uploads:
-            # the stored shape map is in the builders' encoding, whatever the layer read before
-            document = _reset_import(document, layer_id)
-        store.put_uploads(uploads.values())
-        return find_layer(commit(store, record, document, response).document, layer_id)
+        return store_built(built, builder.gives, layer_id, record, store, response)
 
     return build_into_layer
+
+
+def store_built(
+    built: Built,
+    gives: tuple[str, ...],
+    layer_id: str,
+    record: StoredDocument,
+    store: DocumentStore,
+    response: Response,
+) -> Layer:
+    """Store a build's outputs as the layer's channels: a new version of the document."""
+    layer = find_layer(record.document, layer_id)
+    uploads = {}
+    for output in gives:
+        array = output_image(built, output)
+        uploads[output] = Upload(array, encode_png(array))
+    _fit(layer, store, uploads)
+    document = set_channels(record.document, layer_id, {k: u.key for k, u in uploads.items()})
+    if "shape" in uploads:
+        # the stored shape map is in the builders' encoding, whatever the layer read before
+        document = _reset_import(document, layer_id)
+    store.put_uploads(uploads.values())
+    return find_layer(commit(store, record, document, response).document, layer_id)
 
 
 def _fit(layer: Layer, store: DocumentStore, uploads: dict[str, Upload]) -> None:

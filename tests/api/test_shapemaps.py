@@ -43,7 +43,7 @@ def _build(client: TestClient, name: str, images: list[bytes], params: object = 
 def test_builders_are_listed_with_their_parameters(client: TestClient) -> None:
     body = client.get(f"{API}/shape-maps").json()
     names = {item["name"] for item in body["data"]}
-    assert names == set(BUILDERS)
+    assert names == {*BUILDERS, "mesh"}
     height = next(item for item in body["data"] if item["name"] == "height")
     assert "strength" in height["params"]["properties"]
     spec = client.get(f"{API}/openapi.json").json()

@@ -30,6 +30,7 @@ from server.api.settings import Settings
 from server.api.uploads import read_image
 from server.api.views import commit
 from server.scene.builders.base import BuildError, Built, as_rgba, output_image
+from server.scene.builders.mesh import MeshParams
 from server.scene.builders.registry import BUILDERS, ImageBuilder
 from server.scene.model import Document, Layer, ShapeImport
 from server.storage.base import StoredDocument
@@ -64,20 +65,29 @@ class BuilderList(BaseModel):
 @router.get("/shape-maps", responses=problems(422))
 def list_builders() -> BuilderList:
     """The shape-map builders, their inputs, outputs and parameters (JSON schemas)."""
-    return BuilderList(
-        data=[
-            BuilderInfo(
-                name=b.name,
-                summary=b.summary,
-                inputs=list(b.inputs),
-                at_least=b.at_least,
-                at_most=b.at_most,
-                gives=list(b.gives),
-                params=b.params.model_json_schema(),
-            )
-            for b in BUILDERS.values()
-        ]
+    images = [
+        BuilderInfo(
+            name=b.name,
+            summary=b.summary,
+            inputs=list(b.inputs),
+            at_least=b.at_least,
+            at_most=b.at_most,
+            gives=list(b.gives),
+            params=b.params.model_json_schema(),
+        )
+        for b in BUILDERS.values()
+    ]
+    mesh = BuilderInfo(
+        name="mesh",
+        summary="a mesh (OBJ, glTF, GLB) rendered orthographically on the GL path; "
+        "multipart field `mesh`, not `images`",
+        inputs=["MESH"],
+        at_least=1,
+        at_most=1,
+        gives=["shape"],
+        params=MeshParams.model_json_schema(),
     )
+    return BuilderList(data=[*images, mesh])
 
 
 def parse_params(model: type[BaseModel], raw: str) -> BaseModel:

@@ -14,7 +14,7 @@ import json
 import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from pydantic import BaseModel, ValidationError
@@ -24,6 +24,8 @@ from server.scene.builders.mesh import MeshParams
 from server.scene.builders.registry import BUILDERS, ImageBuilder
 from server.storage.codecs import read_image_file, write_png_file
 from server.storage.meshes import MeshError, decode_mesh
+
+M = TypeVar("M", bound=BaseModel)
 
 
 class ShapemapError(ValueError):
@@ -64,7 +66,7 @@ def _add_params(parser: argparse.ArgumentParser, params: type[BaseModel]) -> Non
         )
 
 
-def parse_params(args: argparse.Namespace, params: type[BaseModel]) -> BaseModel:
+def parse_params(args: argparse.Namespace, params: type[M]) -> M:
     """The parameter model from the ``--field`` options given; errors name the options."""
     values = {
         name: option_value(getattr(args, f"param_{name}"))
@@ -101,9 +103,9 @@ def read_inputs(paths: list[Path]) -> list[np.ndarray]:
     return images
 
 
-def write_outputs(built: Built, outputs: Mapping[str, Path | None]) -> list[Path]:
-    """Write each requested output (``shape`` 16-bit, paintings 8-bit RGBA)."""
-    written = []
+def write_outputs(built: Built, outputs: Mapping[str, Path | None]) -> None:
+    """Write each requested output (``shape`` 16-bit, paintings 8-bit RGBA), saying where,
+    then the build's report."""
     for kind, path in outputs.items():
         if path is None:
             continue
@@ -112,8 +114,9 @@ def write_outputs(built: Built, outputs: Mapping[str, Path | None]) -> list[Path
             write_png_file(path, array)
         except OSError as error:
             raise ShapemapError(f"cannot write {path}: {error.strerror or error}") from error
-        written.append(path)
-    return written
+        print(f"wrote {path}")
+    for key, value in built.report.items():
+        print(f"{key}: {value:g}")
 
 
 def _run_images(builder: ImageBuilder) -> Callable[[argparse.Namespace], None]:
@@ -129,10 +132,7 @@ def _run_images(builder: ImageBuilder) -> Callable[[argparse.Namespace], None]:
             raise ShapemapError(str(error).replace(error.where, where, 1)) from error
         outputs = {builder.gives[0]: args.out}
         outputs.update({kind: getattr(args, f"{kind}_out") for kind in builder.gives[1:]})
-        for path in write_outputs(built, outputs):
-            print(f"wrote {path}")
-        for key, value in built.report.items():
-            print(f"{key}: {value:g}")
+        write_outputs(built, outputs)
 
     return run
 
@@ -143,7 +143,6 @@ def _run_mesh(args: argparse.Namespace) -> None:
     from server.render.mesh import build_mesh_shape
 
     params = parse_params(args, MeshParams)
-    assert isinstance(params, MeshParams)
     try:
         data = args.inputs[0].read_bytes()
     except OSError as error:
@@ -164,10 +163,7 @@ def _run_mesh(args: argparse.Namespace) -> None:
         raise ShapemapError(f"{args.inputs[0]}: {error}") from error
     finally:
         ctx.release()
-    for path in write_outputs(built, {"shape": args.out}):
-        print(f"wrote {path}")
-    for key, value in built.report.items():
-        print(f"{key}: {value:g}")
+    write_outputs(built, {"shape": args.out})
 
 
 def add_shapemap(

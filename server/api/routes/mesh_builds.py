@@ -41,7 +41,6 @@ DESCRIPTION = (
 
 def _build(mesh: UploadFile, params: str, settings: Settings, renderer: RenderService) -> Built:
     parsed = parse_params(MeshParams, params)
-    assert isinstance(parsed, MeshParams)
     data = read_file(mesh, "form.mesh", min(settings.max_import_bytes, MAX_MESH_BYTES))
     try:
         decoded = decode_mesh(

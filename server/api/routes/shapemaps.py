@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import logging
 from collections.abc import Callable
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 import numpy as np
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile
@@ -38,6 +38,7 @@ from server.storage.codecs import encode_png
 from server.storage.images import ChannelMismatchError, Upload, check_channel_size
 from server.storage.store import DocumentStore
 
+M = TypeVar("M", bound=BaseModel)
 router = APIRouter(tags=["shape maps"])
 log = logging.getLogger("mock3d.api.build")
 PNG = body("image/png", "the built image as PNG (a shape map is 16-bit RGBA)")
@@ -90,7 +91,7 @@ def list_builders() -> BuilderList:
     return BuilderList(data=[*images, mesh])
 
 
-def parse_params(model: type[BaseModel], raw: str) -> BaseModel:
+def parse_params(model: type[M], raw: str) -> M:
     """A builder's parameters (``model``) from the ``params`` form field; 422 naming it."""
     try:
         data = json.loads(raw) if raw.strip() else {}

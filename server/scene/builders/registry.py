@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from server.scene.builders import extract, inflate, maps, photo
-from server.scene.builders.base import BuildError, Built, Progress, check_inputs
+from server.scene.builders.base import BuildError, Built, Progress
 
 BuildFunction = Callable[[list[np.ndarray], Any, Progress | None], Built]
 
@@ -47,8 +47,7 @@ class ImageBuilder:
     def build(
         self, images: list[np.ndarray], params: BaseModel, progress: Progress | None = None
     ) -> Built:
-        """Check the image count and sizes, then build."""
-        check_inputs(images, at_least=self.at_least, at_most=self.at_most)
+        """Build (each builder checks its images' count and sizes itself)."""
         if not isinstance(params, self.params):
             raise BuildError("params", f"expected {self.params.__name__}")
         return self.run(images, params, progress)

@@ -30,6 +30,7 @@ import numpy as np
 
 from server.render.frame import Frame
 from server.render.glsl import ShaderSourceError, format_compile_error
+from server.render.relight import render
 from server.render.shaders import program_source
 
 CHROMIUM = "/usr/bin/chromium"
@@ -304,15 +305,15 @@ def main() -> None:
     )
     images = {"ring": ring_shape(40, 48, 6.0, 16.0, twist=0.2)}
     frame = Frame(create_context())
-    frame.render(document, images)  # warm up
+    render(frame, document, images)  # warm up
     start = time.perf_counter()
-    expected = frame.render(document, images)
+    expected = render(frame, document, images)
     gl_ms = 1000 * (time.perf_counter() - start)
     recording = RecordingFrame(live=frame)
     record_baseline(recording, 48)
     for name in ("warmup", "frame"):
         recording.mark(name)
-        recording.render(document, images)
+        render(recording, document, images)
     with tempfile.TemporaryDirectory() as temp:
         result = replay(recording.write_plan(Path(temp)))
     from server.scene.compose import unpremultiply

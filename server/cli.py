@@ -31,7 +31,7 @@ from pydantic import ValidationError
 from server.cli_shapemap import add_shapemap
 from server.render.backend import BACKENDS, Backend, render_with
 from server.render.context import GLUnavailableError
-from server.render.frame import GPULimitError
+from server.render.limits import GPULimitError
 from server.scene.demo import build_demo
 from server.scene.heights import Heights, layer_heights
 from server.scene.model import (

@@ -145,3 +145,48 @@ def test_storage_knows_no_http_or_gl() -> None:
 def test_api_has_modules() -> None:
     """The API checks above have something to check."""
     assert len(_server_modules("api")) >= 10
+
+
+def _render_graph() -> dict[str, set[str]]:
+    """server/render's modules and the server.render modules each imports: at the top, in a
+    function or under TYPE_CHECKING alike (a lazy import is still a dependency)."""
+    graph: dict[str, set[str]] = {}
+    for path in sorted((ROOT / "server" / "render").glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        found: set[str] = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                if node.module.startswith("server.render."):
+                    found.add(node.module.rsplit(".", 1)[1])
+            elif isinstance(node, ast.Import):
+                found.update(
+                    a.name.rsplit(".", 1)[1]
+                    for a in node.names
+                    if a.name.startswith("server.render.")
+                )
+        graph[path.stem] = found - {path.stem}
+    return graph
+
+
+def test_render_imports_form_no_cycle() -> None:
+    """The modules of server/render import one another without a cycle (web/render mirrors them)."""
+    graph = _render_graph()
+    assert {"frame", "passes", "relight", "scan_passes"} <= set(graph)
+    done: set[str] = set()
+
+    def visit(name: str, chain: tuple[str, ...]) -> None:
+        if name in chain:
+            pytest.fail("import cycle: " + " -> ".join((*chain[chain.index(name) :], name)))
+        if name in done:
+            return
+        for other in sorted(graph.get(name, ())):
+            visit(other, (*chain, name))
+        done.add(name)
+
+    for module in sorted(graph):
+        visit(module, ())
+
+
+def test_render_frame_knows_no_passes() -> None:
+    """frame.py (the GL device) imports none of the passes or the orchestrator."""
+    assert not _render_graph()["frame"] & {"passes", "relight", "scan_passes", "shade_passes"}

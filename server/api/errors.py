@@ -20,7 +20,7 @@ from starlette.exceptions import HTTPException
 
 from server.api.rendering import UnrenderableError
 from server.render.context import GLUnavailableError
-from server.render.frame import GPULimitError
+from server.render.limits import GPULimitError
 from server.render.renderer import RendererBusyError
 from server.storage.base import BlobNotFoundError, DocumentNotFoundError, StaleVersionError
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from server.render.backend import render_with
 from server.render.context import GLUnavailableError
-from server.render.frame import GPULimitError
+from server.render.limits import GPULimitError
 from server.render.mesh import build_mesh_shape
 from server.render.renderer import GLRenderer, RendererBusyError
 from server.scene.builders.base import Built, Progress

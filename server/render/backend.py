@@ -14,7 +14,7 @@ from typing import Literal
 import numpy as np
 
 from server.render.context import GLUnavailableError
-from server.render.frame import GPULimitError
+from server.render.limits import GPULimitError
 from server.render.renderer import GLRenderer
 from server.scene.model import Document, Light
 from server.scene.render import render_document

@@ -1,5 +1,10 @@
-"""One frame of the GLSL pipeline on a moderngl context (DESIGN.md §8).
+"""The GL device of the GLSL pipeline: a moderngl context's programs, pooled render
+targets, draws, blending, uploads and reads (DESIGN.md §8). ``web/render/frame.js`` is its
+WebGL2 twin; ``record.py`` records the same calls as a plan.
 
+It knows nothing of documents: the passes (``passes.py``, ``scan_passes.py``,
+``shadow_passes.py``, ``shade_passes.py``) draw through it and ``relight.py`` orchestrates
+them, so imports point one way (relight → passes → frame; tests/test_architecture.py).
 The passes mirror the numpy reference pass by pass, each into a float32 atlas whose
 texel rows are scene rows (row 0 = top, no flips anywhere until the present pass):
 
@@ -18,24 +23,15 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
 from typing import Any
 
 import moderngl
 import numpy as np
 
 from server.render.context import compile_program
-from server.render.passes import (
-    read_texels,
-)
-from server.render.quality import FULL, Quality
-from server.render.readback import read_rgba
+from server.render.readback import read_rgba, read_texels
 from server.render.uniforms import set_uniforms
-from server.scene.model import Document, Light
 
-MAX_LAYERS = 8
-MAX_LIGHTS = 4
-MAX_RAYS = 32
 POOL_BYTES = 768 * 2**20  # render targets kept for reuse
 PROGRAMS = (
     "copy",
@@ -76,53 +72,6 @@ PROGRAMS = (
 )
 
 
-class GPULimitError(ValueError):
-    """A document needs more than the GPU path supports (layers, lights, rays, size)."""
-
-
-@dataclass(frozen=True)
-class FramePasses:
-    """Intermediate passes read back as numpy arrays (scene rows, row 0 = top)."""
-
-    prepared: np.ndarray  # (L, H, W, 4): field.x, field.y, alpha, base
-    heights: np.ndarray  # (NL, L, H, W, 4): F0, F1, alpha, domain
-    visibility: np.ndarray  # (L, H, W, 4): lights 0..3
-    ao: np.ndarray  # (L, H, W)
-    paint: np.ndarray | None  # (3, L, H, W, 4); None: layers went straight onto the composite
-
-
-@dataclass(frozen=True)
-class FrameResult:
-    rgba: np.ndarray
-    passes: FramePasses | None
-    timings_s: dict[str, float]
-
-
-def check_limits(document: Document, lights: Sequence[Light], max_texture: int) -> None:
-    """Refuse what the GPU path cannot do, naming the limit."""
-    layers = [layer for layer in document.layers if layer.visible]
-    if len(layers) > MAX_LAYERS:
-        raise GPULimitError(
-            f"layers: the GPU path renders at most {MAX_LAYERS} visible layers, got {len(layers)}"
-        )
-    if len(lights) > MAX_LIGHTS:
-        raise GPULimitError(
-            f"lights: the GPU path renders at most {MAX_LIGHTS} lights, got {len(lights)}"
-        )
-    if document.render.soft_shadows and document.render.soft_shadow_rays > MAX_RAYS:
-        raise GPULimitError(
-            f"render.soft_shadow_rays: the GPU path traces at most {MAX_RAYS} rays, "
-            f"got {document.render.soft_shadow_rays}"
-        )
-    width, height = document.canvas.width, document.canvas.height
-    atlas = (max(1, len(layers)) * width, max(1, len(lights)) * height)
-    if max(atlas) > max_texture:
-        raise GPULimitError(
-            f"canvas: {width}×{height} with {len(layers)} layers and {len(lights)} lights needs "
-            f"{atlas[0]}×{atlas[1]} textures; this GPU allows {max_texture}"
-        )
-
-
 def mip_layout(
     sizes: Sequence[tuple[int, int]],
 ) -> tuple[tuple[int, int], list[tuple[int, int]]]:
@@ -140,7 +89,7 @@ def mip_layout(
 
 
 class Frame:
-    """Programs and an empty vertex array on one context; renders documents."""
+    """Programs and an empty vertex array on one context, and its pooled render targets."""
 
     def __init__(self, ctx: moderngl.Context) -> None:
         self.ctx = ctx
@@ -280,7 +229,7 @@ class Frame:
         return read_rgba(fbo)
 
     def read_target(self, fbo: moderngl.Framebuffer, attachment: int = 0) -> np.ndarray:
-        """A render target as stored (texel row i = scene row i; passes.read_texels)."""
+        """A render target as stored (texel row i = scene row i; readback.read_texels)."""
         return read_texels(fbo, attachment)
 
     def read_texture(self, texture: moderngl.Texture) -> np.ndarray:
@@ -373,28 +322,6 @@ class Frame:
             self.draw("copy", target, (0, 0, width, height), {}, {"u_source": source})
         self.finish()
 
-    def render(
-        self,
-        document: Document,
-        images: Mapping[str, np.ndarray],
-        lights: Sequence[Light] | None = None,
-        *,
-        passes: bool = False,
-        heights: str = "scan",
-        quality: Quality = FULL,
-    ) -> FrameResult:
-        """Render ``document``; with ``passes`` also read every intermediate pass back.
-
-        ``heights``: ``scan`` (scans along rays, the default: within 1e-3 of the walk and
-        held to the renderer tests' bounds) or ``walk`` (the reference's per-pixel march).
-        ``quality``: the resolution of the light-dependent passes (``quality.py``).
-        One set-up and one frame of a :class:`~server.render.relight.Relighter`.
-        """
-        from server.render.relight import Relighter
-
-        with Relighter(self, document, images, heights=heights, quality=quality) as relighter:
-            return relighter.frame_result(lights, passes=passes)
-
 
 def rounded_up(size: int, step: int) -> int:
     """``size`` rounded up to a multiple of ``step`` (Frame.target's ``round_to``)."""
@@ -420,18 +347,3 @@ class _Target:
     def nbytes(self) -> int:
         width, height, attachments, _ = self.key
         return 16 * width * height * attachments
-
-
-class _Clock:
-    """Wall time of each pass (the GL queue is drained first, so a lap is the pass's)."""
-
-    def __init__(self, frame: Frame) -> None:
-        self.frame = frame
-        self.laps: dict[str, float] = {}
-        self._last = time.perf_counter()
-
-    def lap(self, name: str) -> None:
-        self.frame.finish()
-        now = time.perf_counter()
-        self.laps[name] = now - self._last
-        self._last = now

@@ -10,16 +10,16 @@ from typing import TYPE_CHECKING, Any
 import moderngl
 import numpy as np
 
+from server.render.limits import MAX_LAYERS, MAX_LIGHTS
 from server.render.quality import SCAN_OVERSAMPLE
+from server.render.scan_passes import scan_heights_into
+from server.render.shadow_passes import scan_light_into, scannable
 from server.render.uniforms import LayerInputs, padded
 from server.scene.lights import default_direction
 from server.scene.model import DirectionalLight, Document, Light, PointLight
 
 if TYPE_CHECKING:
     from server.render.frame import Frame
-
-MAX_LAYERS = 8
-MAX_LIGHTS = 4
 
 
 def _light_vec(light: Light) -> tuple[int, tuple[float, float, float]]:
@@ -126,8 +126,6 @@ def heights_pass(
     """Heights of every layer for every light: by the walk, or by scans along rays
     (``oversample``: ray samples per pixel, along and across; ``edges``, ``angular``: those
     of Quality)."""
-    from server.render.scan_passes import scan_heights_into
-
     for row, light in enumerate(lights):
         for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
             origin = (index * width, row * height)
@@ -201,8 +199,6 @@ def visibility_pass(
 ) -> None:
     """Visibility of every light on every layer: marched, or (``scan``) hard shadows by
     band scans along rays (``shadow_passes``) and the rest marched."""
-    from server.render.shadow_passes import scan_light_into, scannable
-
     use_scan = [
         method == "scan"
         and document.render.shadows
@@ -311,14 +307,6 @@ def _multiscale_ao(
             frame.draw("ao_multiscale", fbo, rect, uniforms, samplers)
     finally:
         frame.release(atlas, *textures)
-
-
-def read_texels(fbo: moderngl.Framebuffer, attachment: int = 0) -> np.ndarray:
-    """A render target as stored: texel row i = scene row i (no flip: these are not images
-    for a screen, and their rows are already scene rows)."""
-    width, height = fbo.size
-    data = fbo.read(viewport=(0, 0, width, height), components=4, attachment=attachment, dtype="f4")
-    return np.frombuffer(data, dtype=np.float32).reshape(height, width, 4).copy()
 
 
 def split_atlas(atlas: np.ndarray, columns: int, rows: int, width: int, height: int) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-__all__ = ["read_rgba"]
+__all__ = ["read_rgba", "read_texels"]
 
 
 def read_rgba(fbo: moderngl.Framebuffer, attachment: int = 0) -> np.ndarray:
@@ -36,3 +36,11 @@ def read_rgba(fbo: moderngl.Framebuffer, attachment: int = 0) -> np.ndarray:
     data = fbo.read(viewport=(0, 0, cols, rows), components=4, attachment=attachment, dtype="f4")
     bottom_up = np.frombuffer(data, dtype=np.float32).reshape(rows, cols, 4)
     return np.ascontiguousarray(bottom_up[::-1])
+
+
+def read_texels(fbo: moderngl.Framebuffer, attachment: int = 0) -> np.ndarray:
+    """A render target as stored: texel row i = scene row i (no flip: these are not images
+    for a screen, and their rows are already scene rows)."""
+    width, height = fbo.size
+    data = fbo.read(viewport=(0, 0, width, height), components=4, attachment=attachment, dtype="f4")
+    return np.frombuffer(data, dtype=np.float32).reshape(height, width, 4).copy()

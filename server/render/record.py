@@ -1,6 +1,6 @@
 """A `Frame` that records its GL work as a plan, for another runtime to replay.
 
-`RecordingFrame` runs the same Python as a `Frame` (``Frame.render``, the passes, the bench's
+`RecordingFrame` runs the same Python as a `Frame` (``relight.render``, the passes, the bench's
 copy chains), but each GL side effect becomes an op in a list instead of a call on a
 context; `RecordingFrame.write_plan` writes the ops as a plan that ``bench/browser/replay.js``
 replays under WebGL2: the same programs (assembled for ``webgl2``), the same passes, in the
@@ -122,7 +122,7 @@ class RecordingFrame(Frame):
         Runs the recorded ops when a texture is read back mid-frame (`read_texture`), so
         the read gets real data; without it such a read raises `RecordingError`.
     max_texture : int, optional
-        The limit that `Frame.render` plans for; ``live.max_texture`` or
+        The limit that `relight.render` plans for; ``live.max_texture`` or
         `DEFAULT_MAX_TEXTURE` by default.
     """
 

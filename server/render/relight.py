@@ -8,7 +8,7 @@ depend on the lights: heights, visibility, AO, paint, compose, present. With a r
 (``scene/resize.py``) and ``upsample.frag`` brings them back to the canvas (edge-aware:
 values never cross a layer's rim, and coverage comes from the full canvas).
 
-``Frame.render`` is one set-up and one frame. The viewer and the benchmark keep a
+:func:`render` is one set-up and one frame. The viewer and the benchmark keep a
 :class:`Relighter` and call :meth:`Relighter.relight` as the light moves.
 """
 
@@ -16,11 +16,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass
+from typing import Any
 
 import moderngl
 import numpy as np
 
+from server.render.frame import Frame
+from server.render.limits import check_limits
 from server.render.passes import (
     ao_pass,
     heights_pass,
@@ -42,11 +45,26 @@ from server.scene.lights import OVERHEAD
 from server.scene.model import Document, Light
 from server.scene.resize import resized, scale_lights
 
-if TYPE_CHECKING:
-    from server.render.frame import Frame, FramePasses, FrameResult
-
 HEIGHTS_METHODS = ("walk", "scan")
 Target = tuple[list[moderngl.Texture], moderngl.Framebuffer]
+
+
+@dataclass(frozen=True)
+class FramePasses:
+    """Intermediate passes read back as numpy arrays (scene rows, row 0 = top)."""
+
+    prepared: np.ndarray  # (L, H, W, 4): field.x, field.y, alpha, base
+    heights: np.ndarray  # (NL, L, H, W, 4): F0, F1, alpha, domain
+    visibility: np.ndarray  # (L, H, W, 4): lights 0..3
+    ao: np.ndarray  # (L, H, W)
+    paint: np.ndarray | None  # (3, L, H, W, 4); None: layers went straight onto the composite
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    rgba: np.ndarray
+    passes: FramePasses | None
+    timings_s: dict[str, float]
 
 
 class _Canvas:
@@ -96,8 +114,6 @@ class Relighter:
         heights: str = "scan",
         quality: Quality = FULL,
     ) -> None:
-        from server.render.frame import check_limits
-
         if heights not in HEIGHTS_METHODS:
             raise ValueError(f"heights: expected 'walk' or 'scan', got {heights!r}")
         check_limits(document, document.lights, frame.max_texture)
@@ -202,8 +218,6 @@ class Relighter:
         At a reduced quality, layers painted straight onto the composite read the small
         heights, visibility and AO themselves (lib/upsample.glsl); ``full_passes`` upsamples
         them into canvas-sized atlases first, as the other documents need anyway."""
-        from server.render.frame import _Clock, check_limits
-
         lamps = list(self.document.lights if lights is None else lights)
         check_limits(self.document, lamps, self.frame.max_texture)
         self.frame.release(*self._last)
@@ -401,8 +415,6 @@ class Relighter:
 
     def passes(self) -> FramePasses:
         """The last frame's intermediate passes, read back."""
-        from server.render.frame import FramePasses
-
         if "presented" not in self._atlases:
             raise RuntimeError("passes: no frame has been drawn yet (call relight first)")
         if not self._full_passes:
@@ -438,8 +450,6 @@ class Relighter:
         self, lights: Sequence[Light] | None = None, *, passes: bool = False
     ) -> FrameResult:
         """One frame drawn and read back (with its passes if asked)."""
-        from server.render.frame import FrameResult
-
         timings = self.relight(lights, full_passes=passes)
         rgba = self.read()
         return FrameResult(rgba=rgba, passes=self.passes() if passes else None, timings_s=timings)
@@ -472,3 +482,39 @@ def calibrate(
                 times.append(time.perf_counter() - start)
         costs[level.name] = float(np.median(times)) / baseline
     return baseline, costs
+
+
+def render(
+    frame: Frame,
+    document: Document,
+    images: Mapping[str, np.ndarray],
+    lights: Sequence[Light] | None = None,
+    *,
+    passes: bool = False,
+    heights: str = "scan",
+    quality: Quality = FULL,
+) -> FrameResult:
+    """Render ``document`` on ``frame``; with ``passes`` also read every intermediate pass back.
+
+    ``heights``: ``scan`` (scans along rays, the default: within 1e-3 of the walk and
+    held to the renderer tests' bounds) or ``walk`` (the reference's per-pixel march).
+    ``quality``: the resolution of the light-dependent passes (``quality.py``).
+    One set-up and one frame of a :class:`Relighter`.
+    """
+    with Relighter(frame, document, images, heights=heights, quality=quality) as relighter:
+        return relighter.frame_result(lights, passes=passes)
+
+
+class _Clock:
+    """Wall time of each pass (the GL queue is drained first, so a lap is the pass's)."""
+
+    def __init__(self, frame: Frame) -> None:
+        self.frame = frame
+        self.laps: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        self.frame.finish()
+        now = time.perf_counter()
+        self.laps[name] = now - self._last
+        self._last = now

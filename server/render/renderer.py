@@ -18,7 +18,8 @@ from typing import TypeVar
 import numpy as np
 
 from server.render.context import create_context, renderer_string
-from server.render.frame import Frame, FrameResult
+from server.render.frame import Frame
+from server.render.relight import FrameResult, render
 from server.scene.model import Document, Light
 from server.scene.resize import resized
 
@@ -86,7 +87,7 @@ class GLRenderer:
         """Render ``document`` (straight RGBA float64, row 0 = top) and, if asked, its passes.
 
         ``size = (width, height)`` renders the same scene on a canvas of that size
-        (``scene.resize``), e.g. for thumbnails; ``heights`` as in ``Frame.render``.
+        (``scene.resize``), e.g. for thumbnails; ``heights`` as in ``relight.render``.
 
         Raises
         ------
@@ -100,7 +101,7 @@ class GLRenderer:
         if size is not None:
             document, lights = resized(document, images, lights, size)
         return self._submit(
-            lambda frame: frame.render(document, images, lights, passes=passes, heights=heights)
+            lambda frame: render(frame, document, images, lights, passes=passes, heights=heights)
         )
 
     def info(self) -> str:

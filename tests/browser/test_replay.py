@@ -11,6 +11,7 @@ import pytest
 from bench.browser import Chromium, ReplayError, record_baseline, renderer_word
 from server.render.frame import Frame
 from server.render.record import RecordingFrame
+from server.render.relight import render
 from server.scene.compose import unpremultiply
 from server.scene.fields import ring_shape
 from server.scene.model import Canvas, DirectionalLight, Document, Layer
@@ -45,10 +46,10 @@ def _edited(path: Path, edit: str, value: str) -> Path:
 def test_replay_frame_matches_moderngl(chromium: Chromium, gl_frame: Frame, tmp_path: Path) -> None:
     """A recorded Frame.render replayed in Chromium gives moderngl's image within 2/255 mean."""
     document, images = _document()
-    expected = gl_frame.render(document, images)
+    expected = render(gl_frame, document, images)
     recording = RecordingFrame(live=gl_frame)
     recording.mark("frame")
-    recording.render(document, images)
+    render(recording, document, images)
     result = chromium.replay(recording.write_plan(tmp_path), check=True)
     print(f"WebGL renderer: {result.renderer}")  # noqa: T201 - shown with -s and in CI logs
     got = unpremultiply(result.image("frame").astype(np.float64))

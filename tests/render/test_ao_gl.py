@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from server.render.frame import Frame
+from server.render.relight import render
 from server.scene.fields import constant_shape, dome_shape
 from server.scene.model import (
     Canvas,
@@ -51,7 +52,7 @@ def test_multiscale_ao_matches_the_reference(gl_frame: Frame) -> None:
     )
     reference = render_document(document, images)
     # the walk's heights, as the reference's: what is compared is the AO pass itself
-    gl = gl_frame.render(document, images, passes=True, heights="walk")
+    gl = render(gl_frame, document, images, passes=True, heights="walk")
     assert gl.passes is not None
     for layer, ao in enumerate(reference.ao):
         np.testing.assert_allclose(gl.passes.ao[layer], ao, atol=2e-3, err_msg=str(layer))

@@ -16,7 +16,9 @@ from collections.abc import Mapping
 import numpy as np
 import pytest
 
-from server.render.frame import Frame, FrameResult, GPULimitError
+from server.render.frame import Frame
+from server.render.limits import GPULimitError
+from server.render.relight import FrameResult, render
 from server.scene.demo import build_demo
 from server.scene.fields import constant_shape, dome_shape, ring_shape, rotational_shape
 from server.scene.model import (
@@ -93,7 +95,7 @@ def _reference(document: Document, images: Mapping[str, np.ndarray]) -> RenderRe
 def _both(
     frame: Frame, document: Document, images: dict[str, np.ndarray], heights: str
 ) -> tuple[FrameResult, RenderResult]:
-    gl = frame.render(document, images, passes=True, heights=heights)
+    gl = render(frame, document, images, passes=True, heights=heights)
     return gl, _reference(document, images)
 
 
@@ -224,17 +226,19 @@ def test_frame_refuses_more_than_the_gpu_supports(gl_frame: Frame) -> None:
     layers = [ground_layer().model_copy(update={"id": f"l{i}"}) for i in range(9)]
     many_layers = Document(id="m", canvas=Canvas(width=8, height=8), layers=layers)
     with pytest.raises(GPULimitError, match="at most 8 visible layers"):
-        gl_frame.render(many_layers, images)
+        render(gl_frame, many_layers, images)
     lights: list[Light] = [PointLight(position=(1.0, 1.0, float(i + 1))) for i in range(5)]
     with pytest.raises(GPULimitError, match="at most 4 lights"):
-        gl_frame.render(
-            many_layers.model_copy(update={"layers": layers[:1], "lights": lights}), images
+        render(
+            gl_frame,
+            many_layers.model_copy(update={"layers": layers[:1], "lights": lights}),
+            images,
         )
     rays = many_layers.model_copy(
         update={"layers": layers[:1], "render": RenderSettings(soft_shadow_rays=64)}
     )
     with pytest.raises(GPULimitError, match="soft_shadow_rays"):
-        gl_frame.render(rays, images)
+        render(gl_frame, rays, images)
 
 
 def test_mip_layout_fits_every_level() -> None:

@@ -14,7 +14,7 @@ import pytest
 
 from server.render.frame import Frame
 from server.render.quality import FULL, LEVELS, Quality, choose
-from server.render.relight import Relighter, calibrate
+from server.render.relight import Relighter, calibrate, render
 from server.scene.model import DirectionalLight, Light, PointLight
 from tests.scene.scenes import dome_document, shrink
 
@@ -28,14 +28,14 @@ def test_relighting_keeps_nothing_of_the_previous_light(gl_frame: Frame) -> None
     """Relit from A then B, a set-up document gives B's frame exactly (pooled targets are
     cleared, nothing light-dependent survives from one frame to the next)."""
     document, images = dome_document(48, A, radius=16.0, soft_shadows=False)
-    fresh = gl_frame.render(document, images, B, heights="scan").rgba
+    fresh = render(gl_frame, document, images, B, heights="scan").rgba
     with Relighter(gl_frame, document, images, heights="scan") as relighter:
         relighter.relight(A)
         relighter.relight(B)
         np.testing.assert_array_equal(relighter.read(), fresh)
         relighter.relight(A)
         np.testing.assert_array_equal(
-            relighter.read(), gl_frame.render(document, images, A, heights="scan").rgba
+            relighter.read(), render(gl_frame, document, images, A, heights="scan").rgba
         )
 
 
@@ -53,8 +53,8 @@ def test_reduced_levels_stay_close_to_the_full_frame(gl_frame: Frame, level: Qua
     shadow masks within 5 % of the judged pixels, the image within 3/255 on average."""
     over = [PointLight(position=(60.0, 40.0, 50.0))]  # band-scanned at the reduced levels
     document, images = dome_document(96, A + over + B, radius=30.0, soft_shadows=False)
-    full = gl_frame.render(document, images, heights="scan", passes=True)
-    reduced = gl_frame.render(document, images, heights="scan", passes=True, quality=level)
+    full = render(gl_frame, document, images, heights="scan", passes=True)
+    reduced = render(gl_frame, document, images, heights="scan", passes=True, quality=level)
     assert full.passes is not None and reduced.passes is not None
     for light in range(3):
         exact = full.passes.heights[light, 1]
@@ -144,9 +144,9 @@ def test_the_upsample_does_not_leak_across_the_rim(gl_frame: Frame) -> None:
     would be). They extrapolate the nearest inside samples instead, so on the rim they
     overshoot by at most the rim's slope (1 for this dome) times the 4 px between samples."""
     document, images = dome_document(96, B, radius=30.0, soft_shadows=False)
-    full = gl_frame.render(document, images, heights="scan", passes=True)
+    full = render(gl_frame, document, images, heights="scan", passes=True)
     quarter = Quality(scale=0.25, name="quarter")
-    reduced = gl_frame.render(document, images, heights="scan", passes=True, quality=quarter)
+    reduced = render(gl_frame, document, images, heights="scan", passes=True, quality=quarter)
     assert full.passes is not None and reduced.passes is not None
     exact, approx = full.passes.heights[0, 1][..., 0], reduced.passes.heights[0, 1][..., 0]
     domain = full.passes.heights[0, 1][..., 3] > 0.5

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from server.render.frame import Frame
+from server.render.relight import render
 from server.scene.demo import build_demo
 from server.scene.fields import dome_shape, ring_shape, rotational_shape
 from server.scene.model import (
@@ -47,7 +48,7 @@ def _heights(
         render=RenderSettings(shadows=False, ao="off"),
         layers=[layer],
     )
-    result = frame.render(document, images, passes=True, heights="scan")
+    result = render(frame, document, images, passes=True, heights="scan")
     exact = render_document(document, images).heights[0][0]
     assert result.passes is not None
     return result.passes.heights[0, 0][..., 0], exact.f0, exact.domain
@@ -120,8 +121,8 @@ def test_gl_scan_walks_quantised_depth(gl_frame: Frame) -> None:
         render=RenderSettings(shadows=False, ao="off"),
         layers=[layer],
     )
-    scanned = gl_frame.render(document, images, passes=True, heights="scan").passes
-    walked = gl_frame.render(document, images, passes=True, heights="walk").passes
+    scanned = render(gl_frame, document, images, passes=True, heights="scan").passes
+    walked = render(gl_frame, document, images, passes=True, heights="walk").passes
     assert scanned is not None and walked is not None
     np.testing.assert_array_equal(scanned.heights, walked.heights)
 
@@ -129,7 +130,7 @@ def test_gl_scan_walks_quantised_depth(gl_frame: Frame) -> None:
 def test_gl_scan_frame_of_the_demo(gl_frame: Frame) -> None:
     """The whole demo with scanned heights stays within 2/255 of the reference."""
     document, images = build_demo(64)
-    rgba = gl_frame.render(document, images, heights="scan").rgba
+    rgba = render(gl_frame, document, images, heights="scan").rgba
     reference = render_document(document, images).rgba
     assert np.abs(np.rint(rgba * 255) - np.rint(reference * 255)).mean() <= 2.0
 
@@ -138,7 +139,7 @@ def test_gl_heights_method_is_checked(gl_frame: Frame) -> None:
     """An unknown heights method is refused, naming it."""
     document, images = build_demo(32)
     with pytest.raises(ValueError, match="heights"):
-        gl_frame.render(document, images, heights="guess")
+        render(gl_frame, document, images, heights="guess")
 
 
 @pytest.mark.parametrize("case", ["dome", "board", "demo", "far point light"])
@@ -157,7 +158,7 @@ def test_gl_band_scan_shadows_match_the_march(gl_frame: Frame, case: str) -> Non
     else:
         demo, images = build_demo(96)
         document = demo.model_copy(update={"lights": [light]})
-    result = gl_frame.render(document, images, passes=True, heights="scan")
+    result = render(gl_frame, document, images, passes=True, heights="scan")
     reference = render_document(document, images)
     assert result.passes is not None
     for layer, marched in enumerate(reference.visibility[0]):
@@ -191,7 +192,7 @@ def test_gl_blend_lookup_matches_the_numpy_blend(
         layers=[layer],
     )
     level = Quality(oversample=1.0, angular=angular, edges="blend", name="blend")
-    result = gl_frame.render(document, images, passes=True, heights="scan", quality=level)
+    result = render(gl_frame, document, images, passes=True, heights="scan", quality=level)
     assert result.passes is not None
     ours = result.passes.heights[0, 0][..., 0]
     geometry = layer_geometry(layer, images)

@@ -1,0 +1,305 @@
+// @ts-check
+// The geometry passes of a frame, one function each (mirrors server/render/passes.py; see
+// frame.py for the atlases; shade_passes.js has the shading passes).
+
+import { MAX_LAYERS, MAX_LIGHTS } from './limits.js';
+import { SCAN_OVERSAMPLE } from './quality.js';
+import { scanHeightsInto } from './scan_passes.js';
+import { scanLightInto, scannable } from './shadow_passes.js';
+import { defaultDirection } from './scene/lights.js';
+import { padded } from './uniforms.js';
+
+/**
+ * @typedef {import('./frame.js').FrameBase & Object<string, any>} Frame
+ * @typedef {import('./frame.js').Texture} Texture
+ * @typedef {import('./frame.js').Framebuffer} Framebuffer
+ * @typedef {import('./uniforms.js').LayerInputs} LayerInputs
+ * @typedef {import('./scene/model.js').Document} Document
+ * @typedef {import('./scene/model.js').Light} Light
+ */
+
+/** @param {Light} light @returns {[number, number[]]} */
+function lightVec(light) {
+  if (light.kind === 'directional') return [1, light.direction];
+  return [0, light.position];
+}
+
+const DEG = Math.PI / 180; // math.radians multiplies by this constant
+
+/**
+ * The per-layer uniform arrays of lib/solids.glsl.
+ * @param {LayerInputs[]} layers @param {number} width @param {number} height
+ */
+export function layerArrays(layers, width, height) {
+  return {
+    u_canvas: [width, height],
+    u_layer_count: layers.length,
+    u_layer_z: padded(layers.map((i) => i.uniforms.u_z), MAX_LAYERS, 0.0),
+    u_layer_tilt: padded(layers.map((i) => i.uniforms.u_tilt), MAX_LAYERS, [0.0, 0.0]),
+    u_layer_centre: padded(layers.map((i) => i.uniforms.u_centre), MAX_LAYERS, [0.0, 0.0]),
+    u_layer_casts: padded(layers.map((i) => (i.layer.material.casts_shadows ? 1.0 : 0.0)),
+      MAX_LAYERS, 0.0),
+  };
+}
+
+/**
+ * The per-light uniform arrays of visibility.frag and paint.frag.
+ * @param {Document} document @param {Light[]} lights
+ */
+export function lightArrays(document, lights) {
+  const settings = document.render;
+  /** @type {number[]} */ const kinds = [];
+  /** @type {number[][]} */ const vectors = [];
+  /** @type {number[]} */ const radii = [];
+  /** @type {number[]} */ const rays = [];
+  /** @type {number[][]} */ const colors = [];
+  /** @type {number[]} */ const decays = [];
+  for (const light of lights) {
+    const [kind, vector] = lightVec(light);
+    kinds.push(kind);
+    vectors.push([...vector]);
+    let radius;
+    if (light.kind === 'point') {
+      radius = light.radius_px;
+      radii.push(radius);
+      decays.push(light.decay);
+    } else {
+      radius = light.angular_radius_deg;
+      radii.push(radius * DEG);
+      decays.push(0.0);
+    }
+    rays.push(settings.soft_shadows && radius > 0.0 ? settings.soft_shadow_rays : 1);
+    colors.push(light.color.map((c) => light.intensity * c));
+  }
+  return {
+    u_light_count: lights.length,
+    u_light_kinds: padded(kinds, MAX_LIGHTS, 0),
+    u_lights: padded(vectors, MAX_LIGHTS, [0.0, 0.0, 1.0]),
+    u_light_radii: padded(radii, MAX_LIGHTS, 0.0),
+    u_light_rays: padded(rays, MAX_LIGHTS, 1),
+    u_light_colors: padded(colors, MAX_LIGHTS, [0.0, 0.0, 0.0]),
+    u_light_decays: padded(decays, MAX_LIGHTS, 0.0),
+  };
+}
+
+/**
+ * @param {Frame} frame @param {LayerInputs[]} layers @param {Object<string, Texture>[]} uploads
+ * @param {Framebuffer} fbo @param {number} width @param {number} height
+ */
+export function preparePass(frame, layers, uploads, fbo, width, height) {
+  layers.forEach((inputs, index) => {
+    const origin = [index * width, 0];
+    const uniforms = { ...inputs.uniforms, u_origin: origin };
+    frame.draw('prepare', fbo, [origin[0], origin[1], width, height], uniforms,
+      { u_shape: uploads[index].shape });
+  });
+}
+
+/**
+ * The uniforms of lib/walk.glsl for one layer and light (besides the shape's own).
+ * @param {Document} document @param {LayerInputs} inputs @param {Light} light
+ */
+export function walkUniforms(document, inputs, light) {
+  const step = document.render.step_px;
+  const [kind, vector] = lightVec(light);
+  const material = inputs.layer.material;
+  const { rows, cols } = inputs.geometry.shape;
+  const m = inputs.geometry.toCanvas;
+  const scale = Math.sqrt(Math.abs(m[0][0] * m[1][1] - m[0][1] * m[1][0]));
+  return {
+    ...inputs.uniforms,
+    u_light_kind: kind,
+    u_light: [...vector],
+    u_default_dir: defaultDirection(document.default_ray_angle_deg),
+    u_step: step,
+    u_max_steps: Math.ceil((Math.hypot(rows, cols) * scale + 4.0) / step) + 2,
+    u_s0: material.s0,
+    u_s1: material.s1,
+    u_s2: material.s2,
+    u_n: material.n,
+  };
+}
+
+/**
+ * Heights of every layer for every light: by the walk, or by scans along rays.
+ * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
+ * @param {Object<string, Texture>[]} uploads @param {Light[]} lights @param {Framebuffer} fbo
+ * @param {number} width @param {number} height
+ * @param {{method?: string, oversample?: number, edges?: string, angular?: number}} [options]
+ */
+export function heightsPass(frame, document, layers, uploads, lights, fbo, width, height,
+  options = {}) {
+  const { method = 'walk', oversample = SCAN_OVERSAMPLE, edges = 'walk', angular = 1.0 } = options;
+  lights.forEach((light, row) => {
+    layers.forEach((inputs, index) => {
+      const origin = [index * width, row * height];
+      const uniforms = { ...walkUniforms(document, inputs, light), u_origin: origin };
+      const textures = uploads[index];
+      const samplers = { u_shape: textures.shape, u_depth: textures.depth || textures.shape };
+      /** @type {import('./frame.js').Rect} */
+      const rect = [origin[0], origin[1], width, height];
+      if (method === 'scan' && scanHeightsInto(frame, document, inputs, light, uniforms, samplers,
+        fbo, rect, oversample, edges, angular)) {
+        return;
+      }
+      frame.draw('heights', fbo, rect, uniforms, samplers);
+    });
+  });
+}
+
+/**
+ * Per light, the highest point of any casting layer's solid (as shadows.Blocker.highest):
+ * the visibility march stops once a segment is above it. One small readback.
+ * @param {Frame} frame @param {LayerInputs[]} layers @param {Light[]} lights
+ * @param {Texture} heights @param {number} width @param {number} height
+ */
+export function ceilings(frame, layers, lights, heights, width, height) {
+  const texels = frame.readTexture(heights);
+  const out = [];
+  for (let row = 0; row < lights.length; row += 1) {
+    let top = -1e30;
+    layers.forEach((inputs, index) => {
+      if (!inputs.layer.material.casts_shadows) return;
+      const [tx, ty] = inputs.uniforms.u_tilt;
+      const [cx, cy] = inputs.uniforms.u_centre;
+      let best = -Infinity;
+      for (let i = 0; i < height; i += 1) {
+        const base = (row * height + i) * texels.cols + index * width;
+        for (let j = 0; j < width; j += 1) {
+          const at = (base + j) * 4;
+          if (!(texels.data[at + 3] > 0.5)) continue;
+          const z = inputs.uniforms.u_z + tx * (j + 0.5 - cx) + ty * (i + 0.5 - cy);
+          best = Math.max(best, z + texels.data[at]);
+        }
+      }
+      // bilinear samples never exceed their corners; the tilt adds at most |t| per px
+      if (best > -Infinity) top = Math.max(top, best + Math.abs(tx) + Math.abs(ty));
+    });
+    out.push(top + 1e-3);
+  }
+  return out;
+}
+
+/**
+ * Visibility of every light on every layer: marched, or (scan) hard shadows by band scans
+ * along rays (shadow_passes.js) and the rest marched.
+ * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
+ * @param {Light[]} lights @param {Texture} heights @param {Framebuffer} fbo
+ * @param {number} width @param {number} height
+ * @param {{method?: string, oversample?: number, angular?: number}} [options]
+ */
+export function visibilityPass(frame, document, layers, lights, heights, fbo, width, height,
+  options = {}) {
+  const { method = 'walk', oversample = SCAN_OVERSAMPLE, angular = 1.0 } = options;
+  const useScan = lights.map((light) => method === 'scan' && document.render.shadows &&
+    scannable(frame, document, light, oversample, angular));
+  const marched = !useScan.every(Boolean);
+  const common = {
+    ...layerArrays(layers, width, height),
+    ...lightArrays(document, lights),
+    // the march stops above every solid; the ceilings cost a readback: only if marching
+    u_ceilings: padded(marched ? ceilings(frame, layers, lights, heights, width, height) : [],
+      MAX_LIGHTS, 1e30),
+    u_shadow_step: document.render.shadow_step_px,
+    u_light_skip: padded(useScan.map((flag) => (flag ? 1 : 0)), MAX_LIGHTS, 0),
+  };
+  layers.forEach((inputs, index) => {
+    /** @type {import('./frame.js').Rect} */
+    const rect = [index * width, 0, width, height];
+    const receives = lights.length && document.render.shadows &&
+      inputs.layer.material.receives_shadows;
+    if (!receives || !marched) {
+      // lit; scanned lights' channels are written by the band scans below
+      frame.clear(fbo, [1.0, 1.0, 1.0, 1.0], rect);
+      return;
+    }
+    const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
+    frame.draw('visibility', fbo, rect, uniforms, { u_heights: heights });
+  });
+  lights.forEach((light, row) => {
+    if (useScan[row]) {
+      scanLightInto(frame, layers, light, row, common, heights, fbo, width, height, oversample,
+        angular);
+    }
+  });
+}
+
+/**
+ * AO of every receiving layer; `maxSamples` caps the samples per direction.
+ * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
+ * @param {Texture} heights @param {Texture} prepared @param {Framebuffer} fbo
+ * @param {number} width @param {number} height @param {number | null} [maxSamples]
+ */
+export function aoPass(frame, document, layers, heights, prepared, fbo, width, height,
+  maxSamples = null) {
+  const settings = document.render;
+  const radius = settings.ao_radius * width;
+  let samples = Math.max(2, Math.min(16, Math.ceil(radius)));
+  if (maxSamples !== null) samples = Math.max(1, Math.min(samples, maxSamples));
+  const common = {
+    ...layerArrays(layers, width, height),
+    u_mode: settings.ao === 'divergence' ? 2 : 1,
+    u_radius: radius,
+    u_directions: settings.ao_directions,
+    u_samples: samples,
+    u_strength: settings.ao_strength,
+  };
+  /** @type {number[]} */
+  const receivers = [];
+  layers.forEach((inputs, index) => {
+    if (settings.ao !== 'off' && inputs.layer.material.receives_ao) receivers.push(index);
+  });
+  for (let index = 0; index < layers.length; index += 1) {
+    if (!receivers.includes(index)) frame.clear(fbo, [1.0, 1.0, 1.0, 1.0], [index * width, 0, width, height]);
+  }
+  if (settings.ao === 'multiscale' && receivers.length) {
+    multiscaleAo(frame, common, receivers, heights, fbo, width, height);
+    return;
+  }
+  for (const index of receivers) {
+    /** @type {import('./frame.js').Rect} */
+    const rect = [index * width, 0, width, height];
+    const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
+    frame.draw('ao', fbo, rect, uniforms, { u_heights: heights, u_prepared: prepared });
+  }
+}
+
+/**
+ * Multi-scale AO (scene/ao.py: multiscale_ao): the casting layers' upper envelope, its mip
+ * atlas, then one pass per receiving layer.
+ * @param {Frame} frame @param {Object<string, any>} common @param {number[]} receivers
+ * @param {Texture} heights @param {Framebuffer} fbo @param {number} width @param {number} height
+ */
+function multiscaleAo(frame, common, receivers, heights, fbo, width, height) {
+  const [textures, envelopeFbo] = frame.target(width, height);
+  frame.draw('ao_envelope', envelopeFbo, [0, 0, width, height], common, { u_heights: heights });
+  frame.release(envelopeFbo);
+  // the levels 2^k <= R_ao it reads (at least level 1), no more
+  const needed = 1 + Math.max(1, Math.floor(Math.log2(Math.max(common.u_radius, 1.0))));
+  const [atlas, levels] = frame.mipAtlas(textures[0], needed);
+  try {
+    for (const index of receivers) {
+      /** @type {import('./frame.js').Rect} */
+      const rect = [index * width, 0, width, height];
+      const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index,
+        u_envelope_levels: levels };
+      frame.draw('ao_multiscale', fbo, rect, uniforms, { u_heights: heights, u_envelope: atlas });
+    }
+  } finally {
+    frame.release(atlas, ...textures);
+  }
+}
+
+/**
+ * One layer and light of an atlas: (rows·H, columns·W, 4) texels → the (H, W, 4) block.
+ * @param {import('./frame.js').Texels} atlas @param {number} column @param {number} row
+ * @param {number} width @param {number} height @returns {import('./frame.js').Texels}
+ */
+export function atlasBlock(atlas, column, row, width, height) {
+  const data = new Float32Array(width * height * 4);
+  for (let i = 0; i < height; i += 1) {
+    const from = ((row * height + i) * atlas.cols + column * width) * 4;
+    data.set(atlas.data.subarray(from, from + width * 4), i * width * 4);
+  }
+  return { rows: height, cols: width, data };
+}

@@ -1,0 +1,489 @@
+// @ts-check
+// A document set up once on a frame and relit many times (mirrors server/render/relight.py,
+// whose header explains what is done once and what every frame).
+
+import { checkLimits } from './limits.js';
+import { aoPass, atlasBlock, heightsPass, preparePass, visibilityPass } from './passes.js';
+import { FULL, applyQuality } from './quality.js';
+import { backgroundPlane, environmentPyramid } from './scene/compose.js';
+import { OVERHEAD } from './scene/lights.js';
+import { resized, scaleLights } from './scene/resize.js';
+import { composePass, layerOrder, paintPass, surfacePass, transmits } from './shade_passes.js';
+import { layerInputs } from './uniforms.js';
+
+export const HEIGHTS_METHODS = ['walk', 'scan'];
+
+/**
+ * @typedef {import('./passes.js').Frame} Frame
+ * @typedef {import('./frame.js').Texture} Texture
+ * @typedef {import('./frame.js').Framebuffer} Framebuffer
+ * @typedef {import('./frame.js').Target} Target
+ * @typedef {import('./frame.js').Texels} Texels
+ * @typedef {import('./uniforms.js').LayerInputs} LayerInputs
+ * @typedef {import('./quality.js').Quality} Quality
+ * @typedef {import('./scene/model.js').Document} Document
+ * @typedef {import('./scene/model.js').Light} Light
+ * @typedef {Map<string, import('./scene/png.js').Image>} Images
+ * @typedef {{prepared: Texels[], heights: Texels[][], visibility: Texels[], ao: Texels[],
+ *   paint: Texels[][] | null}} FramePasses per layer (heights: per light, then layer)
+ */
+
+/** Wall time of each pass (the queue is drained first, so a lap is the pass's). */
+class Clock {
+  /** @param {Frame} frame */
+  constructor(frame) {
+    this.frame = frame;
+    /** @type {Object<string, number>} seconds */
+    this.laps = {};
+    this.last = performance.now();
+  }
+
+  /** @param {string} name */
+  lap(name) {
+    this.frame.finish();
+    const now = performance.now();
+    this.laps[name] = (now - this.last) / 1000;
+    this.last = now;
+  }
+}
+
+/**
+ * One resolution of a set-up document: its layers and prepared atlas, and the document (with
+ * the quality level's AO settings) its heights, shadows and AO are computed for.
+ */
+class Canvas {
+  /** @param {Frame} frame @param {Document} document @param {Images} images
+   *  @param {(Texture | Framebuffer)[]} owned */
+  constructor(frame, document, images, owned) {
+    this.document = document;
+    this.width = document.canvas.width;
+    this.height = document.canvas.height;
+    /** @type {LayerInputs[]} */
+    this.layers = document.layers.filter((layer) => layer.visible)
+      .map((layer) => layerInputs(layer, images, this.width, this.height));
+    this.prepared = frame.target(this.columns * this.width, this.height);
+    owned.push(...this.prepared[0], this.prepared[1]);
+  }
+
+  /** @param {Frame} frame @param {Object<string, Texture>[]} uploads */
+  prepare(frame, uploads) {
+    preparePass(frame, this.layers, uploads, this.prepared[1], this.width, this.height);
+  }
+
+  get columns() {
+    return Math.max(1, this.layers.length);
+  }
+}
+
+/**
+ * `document` set up on `frame` for frames under changing lights.
+ * heights: `walk` or `scan`; quality: the resolution of heights, shadows and AO.
+ */
+export class Relighter {
+  /**
+   * @param {Frame} frame @param {Document} document @param {Images} images
+   * @param {{heights?: string, quality?: Quality}} [options]
+   */
+  constructor(frame, document, images, options = {}) {
+    const { heights = 'scan', quality = FULL } = options;
+    if (!HEIGHTS_METHODS.includes(heights)) {
+      throw new RangeError(`heights: expected 'walk' or 'scan', got ${JSON.stringify(heights)}`);
+    }
+    checkLimits(document, document.lights, frame.maxTexture);
+    this.frame = frame;
+    this.document = document;
+    this.method = heights;
+    this.quality = quality;
+    /** @type {(Texture | Framebuffer)[]} */
+    this._setup = [];
+    /** @type {(Texture | Framebuffer)[]} */
+    this._last = [];
+    /** @type {Object<string, Target>} */
+    this._atlases = {};
+    /** @type {Light[]} */
+    this._lights = [];
+    this._fullPasses = true;
+    /** @type {Object<string, number>} the last frame's pass times (s) */
+    this._laps = {};
+    try {
+      this._setUp(images);
+    } catch (error) {
+      this.close();
+      throw error;
+    }
+  }
+
+  /** @param {Images} images */
+  _setUp(images) {
+    const { frame, document } = this;
+    const geometryDoc = applyQuality(this.quality, document); // paint keeps the document's own
+    this.full = new Canvas(frame, geometryDoc, images, this._setup);
+    this.uploads = this.full.layers.map((inputs) => Object.fromEntries(
+      Object.entries(inputs.images).map(([kind, texels]) => [kind, frame.upload(texels)])));
+    this._setup.push(...this.uploads.flatMap((u) => Object.values(u)));
+    this.full.prepare(frame, this.uploads);
+    const full = this.full;
+    this.surface = this._surface(4, false);
+    // nothing transmits and the order is the list's: each layer is painted straight onto the
+    // composite with "over" blending (no paint atlas, no compositing steps)
+    this.over = !transmits(full.layers) && layerOrder(document, full.layers) === 'list';
+    this.packed = this.over && this.quality.scale < 1.0 ? this._surface(1, true) : null;
+    this.small = this.full;
+    if (this.quality.scale < 1.0) {
+      const size = /** @type {[number, number]} */ ([
+        Math.max(1, Math.round(full.width * this.quality.scale)),
+        Math.max(1, Math.round(full.height * this.quality.scale)),
+      ]);
+      const { document: smallDoc } = resized(geometryDoc, images, null, size);
+      this.small = new Canvas(frame, smallDoc, images, this._setup);
+      this.small.prepare(frame, this.uploads);
+    }
+    this.k = this.small.width / full.width;
+    const pyramid = environmentPyramid(document, images);
+    const [env, levels] = frame.mipAtlasOf(pyramid);
+    this._setup.push(env);
+    /** @type {[Texture, number, [number, number]]} */
+    this.env = [env, levels, [pyramid[0].cols, pyramid[0].rows]];
+    const plane = backgroundPlane(document, images);
+    const data = Float32Array.from(plane.data);
+    this.background = frame.upload({ rows: plane.rows, cols: plane.cols, data });
+    this._setup.push(this.background);
+    this.plainBackground = document.background.image === null
+      ? [plane.data[0], plane.data[1], plane.data[2], plane.data[3]] : null;
+  }
+
+  /** The set-up's surface atlas (surface.frag; packed: surface_packed).
+   *  @param {number} attachments @param {boolean} packed @returns {Target} */
+  _surface(attachments, packed) {
+    const full = /** @type {Canvas} */ (this.full);
+    const made = this.frame.target(full.columns * full.width, full.height, attachments);
+    this._setup.push(...made[0], made[1]);
+    surfacePass(this.frame, this.document, full.layers, /** @type {any} */ (this.uploads),
+      full.prepared[0][0], made[1], full.width, full.height, packed);
+    return made;
+  }
+
+  /** Release every GL object of the document (the relighter is unusable after). */
+  close() {
+    this.frame.release(...this._last, ...this._setup);
+    this._last = [];
+    this._setup = [];
+  }
+
+  /** A frame's target of `canvas`'s atlas size.
+   *  @param {Canvas} canvas @param {number} [rows] @param {number} [attachments]
+   *  @param {import('./frame.js').TargetOptions} [options] @returns {Target} */
+  _target(canvas, rows = 1, attachments = 1, options = {}) {
+    const made = this.frame.target(canvas.columns * canvas.width, rows * canvas.height,
+      attachments, options);
+    this._last.push(...made[0], made[1]);
+    return made;
+  }
+
+  /**
+   * Draw one frame under `lights` (the document's by default) and keep it for read() (and,
+   * with fullPasses, passes()); the passes' wall times (s).
+   * @param {Light[] | null} [lights] @param {{fullPasses?: boolean}} [options]
+   */
+  relight(lights = null, options = {}) {
+    const steps = this.relightSteps(lights, options);
+    for (let step = steps.next(); !step.done; step = steps.next()) { /* all at once */ }
+    return this._laps;
+  }
+
+  /**
+   * relight() as slices (heights, visibility, AO, upsample, shading): each `next()` issues
+   * one and waits for it (Clock.lap), so that a page can spread a frame over animation
+   * frames and drop the rest when the light moves again. Not in relight.py: the server
+   * draws each frame in one go.
+   * @param {Light[] | null} [lights] @param {{fullPasses?: boolean}} [options]
+   * @returns {Generator<string, void, void>} the name of each slice done
+   */
+  * relightSteps(lights = null, options = {}) {
+    const { fullPasses = false } = options;
+    const lamps = [...(lights === null ? this.document.lights : lights)];
+    checkLimits(this.document, lamps, this.frame.maxTexture);
+    this.frame.release(...this._last);
+    this._last = [];
+    this._atlases = {};
+    this._lights = lamps;
+    const clock = new Clock(this.frame);
+    const rayLights = lamps.length ? lamps : [OVERHEAD];
+    const small = /** @type {Canvas} */ (this.small);
+    const scaled = scaleLights(lamps, /** @type {number} */ (this.k));
+    /** @type {Object<string, Target>} */
+    let geometry = {};
+    yield* this._geometry(small, scaled, clock, geometry);
+    /** @type {Object<string, Texture> | null} */
+    let smallTextures = null;
+    if (this.small !== this.full) {
+      if (fullPasses || !this.over) {
+        geometry = this._upsample(geometry, rayLights.length);
+        clock.lap('upsample');
+        yield 'upsample';
+      } else {
+        smallTextures = Object.fromEntries(
+          Object.entries(geometry).map(([name, target]) => [name, target[0][0]]));
+      }
+    }
+    this._fullPasses = smallTextures === null;
+    this._atlases = { prepared: /** @type {Canvas} */ (this.full).prepared, ...geometry };
+    this._shade(lamps, smallTextures);
+    clock.lap('shading+composite');
+    this._laps = clock.laps;
+    yield 'shading+composite';
+  }
+
+  /** Heights, visibility and AO of `canvas` under `lamps`, into `out`, a slice each.
+   *  @param {Canvas} canvas @param {Light[]} lamps @param {Clock} clock
+   *  @param {Object<string, Target>} out @returns {Generator<string, void, void>} */
+  * _geometry(canvas, lamps, clock, out) {
+    const frame = this.frame;
+    const document = canvas.document;
+    const rayLights = lamps.length ? lamps : [OVERHEAD];
+    const { width, height } = canvas;
+    out.heights = this._target(canvas, rayLights.length);
+    out.vis = this._target(canvas);
+    out.ao = this._target(canvas);
+    const uploads = /** @type {Object<string, Texture>[]} */ (this.uploads);
+    heightsPass(frame, document, canvas.layers, uploads, rayLights, out.heights[1], width, height,
+      { method: this.method, oversample: this.quality.oversample, edges: this.quality.edges,
+        angular: this.quality.angular });
+    clock.lap('heights');
+    yield 'heights';
+    const heights = out.heights[0][0];
+    visibilityPass(frame, document, canvas.layers, lamps, heights, out.vis[1], width, height,
+      { method: this.method, oversample: this.quality.oversample, angular: this.quality.angular });
+    clock.lap('visibility');
+    yield 'visibility';
+    aoPass(frame, document, canvas.layers, heights, canvas.prepared[0][0], out.ao[1], width, height,
+      this.quality.ao_samples);
+    clock.lap('ao');
+    yield 'ao';
+  }
+
+  /** One pass per layer and light row: heights, visibility and AO at once.
+   *  @param {Object<string, Target>} small @param {number} lightRows
+   *  @returns {Object<string, Target>} */
+  _upsample(small, lightRows) {
+    const full = /** @type {Canvas} */ (this.full);
+    const low = /** @type {Canvas} */ (this.small);
+    const { width, height } = full;
+    const [textures, fbo] = this._target(full, lightRows, 3);
+    for (let index = 0; index < full.layers.length; index += 1) {
+      for (let row = 0; row < lightRows; row += 1) {
+        const origin = [index * width, row * height];
+        const uniforms = {
+          u_origin: origin, u_layer: index, u_light: row, u_canvas: [width, height],
+          u_small_size: [low.width, low.height], u_k: this.k,
+        };
+        const samplers = {
+          u_small_heights: small.heights[0][0],
+          u_small_vis: small.vis[0][0],
+          u_small_ao: small.ao[0][0],
+          u_prepared: full.prepared[0][0],
+        };
+        this.frame.draw('upsample', fbo, [origin[0], origin[1], width, height], uniforms, samplers);
+      }
+    }
+    return { heights: [[textures[0]], fbo], vis: [[textures[1]], fbo], ao: [[textures[2]], fbo] };
+  }
+
+  /** Light 0's small heights, visibility and AO in one texture (merge.frag).
+   *  @param {Object<string, Texture>} small */
+  _merge(small) {
+    const low = /** @type {Canvas} */ (this.small);
+    const [textures, fbo] = this._target(low, 1, 1, { linear: true, cleared: false });
+    /** @type {Object<string, Texture>} */
+    const samplers = {};
+    for (const key of ['heights', 'vis', 'ao']) samplers[`u_small_${key}`] = small[key];
+    samplers.u_small_prepared = low.prepared[0][0];
+    this.frame.draw('merge', fbo, [0, 0, low.columns * low.width, low.height], {}, samplers);
+    return textures[0];
+  }
+
+  /** @param {Light[]} lamps @param {Object<string, Texture> | null} small */
+  _shade(lamps, small) {
+    const frame = this.frame;
+    const full = /** @type {Canvas} */ (this.full);
+    const low = /** @type {Canvas} */ (this.small);
+    const { width, height } = full;
+    /** @type {Object<string, Texture>} */
+    const atlases = Object.fromEntries(
+      Object.entries(this._atlases).map(([name, target]) => [name, target[0][0]]));
+    const [dark, light, normal, specular] = /** @type {Target} */ (this.surface)[0];
+    const reduced = { u_reduced: small !== null ? 1 : 0, u_small_size: [low.width, low.height],
+      u_k: this.k };
+    /** @type {Object<string, Texture>} */
+    const geometry = small ? { ...small }
+      : { heights: atlases.heights, vis: atlases.vis, ao: atlases.ao };
+    const merged = small !== null && lamps.length <= 1;
+    if (merged) geometry.merged = this._merge(geometry);
+    /** @type {Object<string, Texture>} */
+    const shading = {
+      u_small_heights: geometry.heights,
+      u_small_vis: geometry.vis,
+      u_small_ao: geometry.ao,
+      ...(merged ? { u_small_merged: geometry.merged } : {}),
+      ...(merged && this.packed ? { u_surface_packed: this.packed[0][0] } : {}),
+      u_prepared: atlases.prepared,
+      u_heights: atlases.heights,
+      u_vis: atlases.vis,
+      u_ao: atlases.ao,
+      u_surface_dark: dark,
+      u_surface_light: light,
+      u_surface_normal: normal,
+      u_surface_specular: specular,
+    };
+    // the over path's bottom layer, and present, write every pixel
+    const out = frame.target(width, height, 1, { cleared: false });
+    this._last.push(...out[0], out[1]);
+    this._atlases.presented = out;
+    /** @type {import('./frame.js').Rect} */
+    const rect = [0, 0, width, height];
+    const background = /** @type {Texture} */ (this.background);
+    const env = /** @type {[Texture, number, [number, number]]} */ (this.env);
+    if (this.over && full.layers.length) {
+      // each layer painted over the background in the rows the present pass would give
+      paintPass(frame, this.document, full.layers, lamps, shading, env, out[1], width, height,
+        { over: background, extra: reduced, merged, plainBackground: this.plainBackground });
+      return;
+    }
+    if (this.over) {
+      frame.draw('present', out[1], rect, {}, { u_source: background });
+      return;
+    }
+    const paint = this._target(full, 1, 3);
+    this._atlases.paint = paint;
+    paintPass(frame, this.document, full.layers, lamps, shading, env, paint[1], width, height);
+    const composed = {
+      u_prepared: atlases.prepared,
+      u_heights: atlases.heights,
+      u_paint_color: paint[0][0],
+      u_paint_reflect: paint[0][1],
+      u_paint_refract: paint[0][2],
+    };
+    const [final, made] = composePass(frame, this.document, full.layers, background, composed,
+      width, height);
+    this._last.push(...made);
+    frame.draw('present', out[1], rect, {}, { u_source: final });
+  }
+
+  /** The texture of the last frame as `present` laid it out (for Frame.show). */
+  presented() {
+    const target = this._atlases.presented;
+    if (!target) throw new Error('presented: no frame has been drawn yet (call relight first)');
+    return target[0][0];
+  }
+
+  /** The last frame: straight RGBA floats, row 0 = top. @returns {Texels} */
+  read() {
+    return unpremultiplied(this.readPremultiplied());
+  }
+
+  /** The last frame as drawn: premultiplied RGBA, row 0 = top. @returns {Texels} */
+  readPremultiplied() {
+    const target = this._atlases.presented;
+    if (!target) throw new Error('read: no frame has been drawn yet (call relight first)');
+    return this.frame.readPresented(target[1]);
+  }
+
+  /** The last frame's intermediate passes, read back. @returns {FramePasses} */
+  passes() {
+    if (!this._atlases.presented) {
+      throw new Error('passes: no frame has been drawn yet (call relight first)');
+    }
+    if (!this._fullPasses) {
+      throw new Error("passes: this frame's heights, visibility and AO are at the reduced size " +
+        '(call relight with fullPasses)');
+    }
+    const full = /** @type {Canvas} */ (this.full);
+    const { columns, width, height } = full;
+    const rows = (this._lights.length ? this._lights : [OVERHEAD]).length;
+    /** @param {string} name @param {number} [lightRows] @param {number} [attachment] */
+    const split = (name, lightRows = 1, attachment = 0) => {
+      const [textures, fbo] = this._atlases[name];
+      // vis and AO may share a framebuffer with the heights (the upsample's outputs)
+      const which = attachment === 0 && fbo.colorAttachments.length > 1
+        ? fbo.colorAttachments.indexOf(textures[0]) : attachment;
+      const data = this.frame.readTarget(fbo, which);
+      return Array.from({ length: lightRows }, (_, row) => Array.from({ length: columns },
+        (__, column) => atlasBlock(data, column, row, width, height)));
+    };
+    return {
+      prepared: split('prepared')[0],
+      heights: split('heights', rows),
+      visibility: split('vis')[0],
+      ao: split('ao')[0],
+      paint: 'paint' in this._atlases ? [0, 1, 2].map((k) => split('paint', 1, k)[0]) : null,
+    };
+  }
+}
+
+/** Premultiplied RGBA → straight, clipped to [0, 1] (scene/compose.py unpremultiply).
+ *  @param {Texels} texels @returns {Texels} */
+export function unpremultiplied(texels) {
+  const out = new Float32Array(texels.data.length);
+  const data = texels.data;
+  for (let i = 0; i < data.length; i += 4) {
+    const a = data[i + 3];
+    if (a > 0) {
+      for (let k = 0; k < 3; k += 1) out[i + k] = Math.min(Math.max(data[i + k] / a, 0), 1);
+    }
+    out[i + 3] = Math.min(Math.max(a, 0), 1);
+  }
+  return { rows: texels.rows, cols: texels.cols, data: out };
+}
+
+/**
+ * Render `document` on `frame`: one set-up and one frame of a Relighter (relight.py render).
+ * @param {Frame} frame @param {Document} document @param {Images} images
+ * @param {Light[] | null} [lights] @param {{heights?: string, quality?: Quality}} [options]
+ */
+export function render(frame, document, images, lights = null, options = {}) {
+  const relighter = new Relighter(frame, document, images, options);
+  try {
+    relighter.relight(lights);
+    return relighter.read();
+  } finally {
+    relighter.close();
+  }
+}
+
+/**
+ * Measure on `frame`'s device what each quality level costs for `document`: the baseline
+ * pass B (s) and each level's relight frame time in units of B (the median of `frames`
+ * frames after one warm-up), for quality.js choose().
+ * @param {Frame} frame @param {Document} document @param {Images} images
+ * @param {readonly Quality[]} levels @param {Light[] | null} [lights] @param {number} [frames]
+ * @returns {[number, Object<string, number>]}
+ */
+export function calibrate(frame, document, images, levels, lights = null, frames = 3) {
+  if (frames < 1) throw new RangeError(`frames: expected at least 1, got ${frames}`);
+  const baseline = frame.baselineS(document.canvas.width, document.canvas.height);
+  /** @type {Object<string, number>} */
+  const costs = {};
+  for (const level of levels) {
+    const relighter = new Relighter(frame, document, images, { heights: 'scan', quality: level });
+    try {
+      relighter.relight(lights);
+      const times = [];
+      for (let k = 0; k < frames; k += 1) {
+        const start = performance.now();
+        relighter.relight(lights); // ends with a finish (Clock.lap)
+        times.push((performance.now() - start) / 1000);
+      }
+      costs[level.name] = median(times) / baseline;
+    } finally {
+      relighter.close();
+    }
+  }
+  return [baseline, costs];
+}
+
+/** @param {number[]} values */
+export function median(values) {
+  const sorted = [...values].sort((a, b) => a - b);
+  const mid = Math.floor(sorted.length / 2);
+  return sorted.length % 2 ? sorted[mid] : (sorted[mid - 1] + sorted[mid]) / 2;
+}

@@ -1,0 +1,147 @@
+// @ts-check
+// Hard shadows on the GPU by band scans along rays (web/shaders/band_*.frag); mirrors
+// server/render/shadow_passes.py, whose header explains the method.
+
+import { SCAN_OVERSAMPLE } from './quality.js';
+import { GRID_ROUND } from './scan_passes.js';
+import { rayFamily } from './scene/shadow_scan.js';
+
+/**
+ * @typedef {import('./passes.js').Frame} Frame
+ * @typedef {import('./frame.js').Texture} Texture
+ * @typedef {import('./frame.js').Framebuffer} Framebuffer
+ * @typedef {import('./uniforms.js').LayerInputs} LayerInputs
+ * @typedef {import('./scene/model.js').Document} Document
+ * @typedef {import('./scene/model.js').Light} Light
+ */
+
+/**
+ * Whether this light's shadows come from the band scan: hard directional lights (not
+ * overhead) and hard point lights off the canvas; at one sample per pixel point lights
+ * over the canvas too (shadow_passes.py: scannable says why).
+ * @param {Frame} frame @param {Document} document @param {Light} light
+ * @param {number} [oversample] @param {number} [angular]
+ */
+export function scannable(frame, document, light, oversample = SCAN_OVERSAMPLE, angular = 1.0) {
+  const { width, height } = document.canvas;
+  let wanted;
+  if (light.kind === 'point') {
+    const [x, y] = light.position;
+    const onCanvas = x >= 0.0 && x <= width && y >= 0.0 && y <= height;
+    const hard = !(document.render.soft_shadows && light.radius_px > 0.0);
+    wanted = hard && (!onCanvas || oversample <= 1.0);
+  } else {
+    const hard = !(document.render.soft_shadows && light.angular_radius_deg > 0.0);
+    wanted = hard && Math.hypot(light.direction[0], light.direction[1]) >= 1e-6;
+  }
+  if (!wanted) return false;
+  const family = rayFamily(light, width, height, oversample, angular);
+  // rays beyond the texture size: the march serves the light after all
+  return Math.max(family.rays, family.samples) <= frame.maxTexture;
+}
+
+/**
+ * @param {Light} light @param {number} width @param {number} height
+ * @param {number} oversample @param {number} angular
+ * @returns {[Object<string, any>, number, number]}
+ */
+function familyUniforms(light, width, height, oversample, angular) {
+  const family = rayFamily(light, width, height, oversample, angular);
+  const uniforms = {
+    u_parallel: family.kind === 'parallel' ? 1 : 0,
+    u_foot: [family.foot[0], family.foot[1]],
+    u_theta0: family.theta0,
+    u_wrap: family.wrap ? 1 : 0,
+    u_dtheta: family.dtheta,
+    u_r0: family.s0,
+    u_ray_dir: [family.d[0], family.d[1]],
+    u_ray_normal: [family.normal[0], family.normal[1]],
+    u_u0: family.u0,
+    u_v0: family.v0,
+    u_h: family.h,
+    u_light_z: Number.isFinite(family.z) ? family.z : 0.0,
+    u_tan: family.tan,
+    u_rays: family.rays,
+    u_samples: family.samples,
+  };
+  return [uniforms, family.rays, family.samples];
+}
+
+/**
+ * The segmented band scan (band_step) over the rows of band_warp's `warp`: Hillis–Steele
+ * steps ping-ponging between two targets made once (the first step reads `warp`).
+ * @param {Frame} frame @param {Texture} warp @param {import('./frame.js').Rect} rect
+ * @param {(Texture | Framebuffer)[]} owned
+ */
+function scan(frame, warp, rect, owned) {
+  const [, , samples, rays] = rect;
+  const options = { roundTo: GRID_ROUND, cleared: false };
+  const pair = [frame.target(samples, rays, 1, options), frame.target(samples, rays, 1, options)];
+  owned.push(...pair.flatMap(([textures, fbo]) => [...textures, fbo]));
+  let source = warp;
+  let offset = 1;
+  let turn = 0;
+  for (;;) {
+    const [textures, fbo] = pair[turn];
+    const step = source === warp ? 'band_first' : 'band_step';
+    frame.draw(step, fbo, rect, { u_offset: offset }, { u_source: source });
+    source = textures[0];
+    offset *= 4;
+    turn = 1 - turn;
+    if (offset >= samples) return source;
+  }
+}
+
+/**
+ * Write light `row`'s hard-shadow visibility of every receiving layer into its channel of
+ * the visibility atlas (for a light that is scannable()).
+ * @param {Frame} frame @param {LayerInputs[]} layers @param {Light} light @param {number} row
+ * @param {Object<string, any>} common @param {Texture} heights @param {Framebuffer} visFbo
+ * @param {number} width @param {number} height @param {number} [oversample] @param {number} [angular]
+ */
+export function scanLightInto(frame, layers, light, row, common, heights, visFbo, width, height,
+  oversample = SCAN_OVERSAMPLE, angular = 1.0) {
+  const [family, rays, samples] = familyUniforms(light, width, height, oversample, angular);
+  const uniforms = { ...common, ...family, u_light_row: row };
+  /** @type {import('./frame.js').Rect} */
+  const rect = [0, 0, samples, rays];
+  /** @type {(Texture | Framebuffer)[]} */
+  const owned = [];
+  /** @type {number[]} */
+  const receivers = [];
+  layers.forEach((inputs, i) => {
+    if (inputs.layer.material.receives_shadows) receivers.push(i);
+  });
+  try {
+    /** @type {Map<number, [Texture, Framebuffer]>} */
+    const blocked = new Map();
+    for (const r of receivers) {
+      const [textures, fbo] = frame.target(width, height);
+      owned.push(...textures, fbo);
+      blocked.set(r, [textures[0], fbo]);
+    }
+    layers.forEach((inputs, k) => {
+      if (!inputs.layer.material.casts_shadows) return;
+      const [warp, warpFbo] = frame.target(samples, rays, 1, { roundTo: GRID_ROUND, cleared: false });
+      owned.push(...warp, warpFbo);
+      frame.draw('band_warp', warpFbo, rect, { ...uniforms, u_layer: k }, { u_heights: heights });
+      const bands = scan(frame, warp[0], rect, owned);
+      frame.blendMax(() => {
+        for (const [r, [, fbo]] of blocked) {
+          const query = { ...uniforms, u_layer: k, u_receiver: r };
+          frame.draw('band_query', fbo, [0, 0, width, height], query,
+            { u_heights: heights, u_bands: bands });
+        }
+      });
+    });
+    frame.colorMask(visFbo, [row === 0, row === 1, row === 2, row === 3], () => {
+      for (const [r, [texture]] of blocked) {
+        const origin = [r * width, 0];
+        frame.draw('band_merge', visFbo, [origin[0], origin[1], width, height],
+          { u_origin: origin }, { u_blocked: texture });
+      }
+    });
+  } finally {
+    frame.release(...owned);
+  }
+}

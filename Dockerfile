@@ -4,6 +4,13 @@
 #   docker run -p 8000:8000 -v mock3d-data:/data mock3d
 #
 # Untested here: the machines this project is built on have no Docker engine (README).
+
+# The viewer's npm modules (package-lock.json, runtime packages only): the wheel carries them.
+FROM node:20-bookworm-slim AS web
+WORKDIR /web
+COPY package.json package-lock.json ./
+RUN npm ci --omit=dev --no-audit --no-fund
+
 FROM python:3.11-slim-bookworm
 
 # Mesa EGL + llvmpipe for the headless GL renderer (scripts/system-deps.sh, less the test
@@ -16,15 +23,20 @@ WORKDIR /app
 ENV PIP_DISABLE_PIP_VERSION_CHECK=1 PIP_NO_CACHE_DIR=1 PYTHONUNBUFFERED=1
 
 # The pinned dependencies first, in their own layer: a source change does not reinstall them.
+# (With no web/ folder the build step of tools/wheel_web.py copies nothing.)
 COPY pyproject.toml README.md ./
+COPY tools ./tools
 RUN mkdir server && touch server/__init__.py \
     && pip install . && pip uninstall -y mock3d && rm -rf server build
 
-# The source. Editable, because the renderer reads the GLSL from web/shaders in this tree.
+# The source, installed as a wheel: it carries web/ (the viewer and the GLSL) and the npm
+# modules in server/_web, so the tree is not needed afterwards.
 COPY server ./server
 COPY web ./web
-RUN pip install --no-deps -e . && useradd --system --uid 10001 mock3d \
-    && mkdir /data && chown mock3d /data
+COPY package.json ./
+COPY --from=web /web/node_modules ./node_modules
+RUN pip install --no-deps . && rm -rf build server web node_modules package.json \
+    && useradd --system --uid 10001 mock3d && mkdir /data && chown mock3d /data
 
 USER mock3d
 VOLUME /data

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # Create .venv (Python 3.11) and install mock3d into it; with --dev also the test tools.
+# Install the npm packages of package-lock.json into node_modules/ (the viewer's modules,
+# tsc) when node_modules is missing or older than the lock file.
 # Idempotent: a second run only checks that everything is installed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -26,3 +28,12 @@ fi
 extras=""
 [ "${1:-}" = "--dev" ] && extras="[dev]"
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -e ".${extras}"
+
+stamp=node_modules/.package-lock.json  # npm rewrites it on every install
+if [ ! -f "$stamp" ] || [ package-lock.json -nt "$stamp" ]; then
+    if command -v npm >/dev/null; then
+        npm ci --no-audit --no-fund --loglevel=error >/dev/null
+    else
+        echo "setup: no npm; /static/vendor will have nothing to serve until npm ci runs" >&2
+    fi
+fi

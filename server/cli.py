@@ -96,7 +96,10 @@ def _naming(path: Path, verb: str = "read") -> Iterator[None]:
     except ValueError as exc:
         raise CliError(f"{path}: {exc}") from exc
     except OSError as exc:
-        raise CliError(f"cannot {verb} {path}: {_reason(exc)}") from exc
+        # a read names the file the OS failed on: under a render that may be a shader file,
+        # not the document (a write keeps ``path``: the OS would name the temporary file)
+        name = exc.filename if verb == "read" and exc.filename is not None else path
+        raise CliError(f"cannot {verb} {name}: {_reason(exc)}") from exc
 
 
 def _three_numbers(text: str) -> tuple[float, float, float] | None:

@@ -243,6 +243,24 @@ def test_render_unwritable_output(
     assert str(out) in _error_line(capsys)
 
 
+def test_render_missing_shader_names_the_shader(
+    dome_bundle: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A file the renderer cannot read (a shader) is named in the error, not the document."""
+    shader = tmp_path / "web" / "shaders" / "programs.json"
+
+    def missing_shaders(*args: object, **kwargs: object) -> None:
+        shader.read_text()  # what server.render.shaders does when the folder is not there
+
+    monkeypatch.setattr("server.cli.render_with", missing_shaders)
+    assert main(["render", str(dome_bundle), "--out", str(tmp_path / "o.png")]) == 2
+    line = _error_line(capsys)
+    assert f"cannot read {shader}: " in line and str(dome_bundle) not in line
+
+
 @pytest.mark.parametrize(
     "spec", ["pont:1,2,3", "point:1,2", "point:a,b,c", "point:1,2,nan", "dir:0,0,-1", "dir:0,0,0"]
 )

@@ -26,7 +26,9 @@ from server.api.routes import (
     mesh_builds,
     pages,
     renders,
+    shaders,
     shapemaps,
+    static,
     transfers,
 )
 from server.api.settings import Settings, get_settings
@@ -85,9 +87,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.retry_after_s = settings.retry_after_s
     install_handlers(app)
     modules = (documents, transfers, layers, channels, lights, renders, shapemaps, mesh_builds)
-    for module in (*modules, health):
+    for module in (*modules, shaders, health):
         app.include_router(module.router, prefix=API_PREFIX)
     app.include_router(pages.router)
+    app.include_router(static.router)
     app.add_middleware(BodyLimit, limit_for=_limits(settings))
     if settings.cors_origins:
         app.add_middleware(

@@ -396,6 +396,9 @@ def _program(name: str) -> dict[str, Any]:
     }
 
 
+program_entry = _program  # public: GET /api/v1/shaders serves these entries
+
+
 class _Lease:
     """The parts of one recorded target, and which of them are still lent."""
 

@@ -1,7 +1,8 @@
 """The shader files of ``web/shaders``: read them, and assemble registered programs.
 
 The only module of `server.render` that reads shader files; `server.render.glsl` does the
-string work on what is read here.
+string work on what is read here. The folder is found by `server.webroot`: ``web/shaders`` of
+the checkout, or the copy an installed wheel carries in ``server/_web/web/shaders``.
 """
 
 from __future__ import annotations
@@ -12,10 +13,11 @@ from typing import Literal
 
 from server.render.glsl import Assembled, ShaderSourceError, assemble
 from server.render.registry import Registry, load_registry
+from server.webroot import assets_root
 
 __all__ = ["SHADER_ROOT", "program_source", "read_sources", "registry"]
 
-SHADER_ROOT = Path(__file__).resolve().parents[2] / "web" / "shaders"
+SHADER_ROOT = assets_root() / "web" / "shaders"
 _PATTERNS = ("*.vert", "*.frag", "lib/*.glsl")
 
 
@@ -25,7 +27,7 @@ def read_sources(root: Path = SHADER_ROOT) -> dict[str, str]:
     Parameters
     ----------
     root : Path
-        The shader folder; `SHADER_ROOT` (``web/shaders`` of this checkout) by default.
+        The shader folder; `SHADER_ROOT` (``web/shaders`` of the checkout or the wheel) by default.
 
     Returns
     -------

@@ -218,6 +218,14 @@ class Chromium:
     def __exit__(self, *exc: object) -> None:
         self._stack.close()
 
+    def new_page(self, viewport: tuple[int, int] | None = None) -> Any:
+        """A fresh page (and so a fresh WebGL context) of this browser, its viewport
+        ``(width, height)`` CSS px if given; close it after use."""
+        page = self._context.new_page()
+        if viewport is not None:
+            page.set_viewport_size({"width": viewport[0], "height": viewport[1]})
+        return page
+
     def replay(self, plan_path: Path, *, timeout_s: float = 120.0, check: bool = False) -> Replay:
         """Replay ``plan_path`` (a ``plan.json`` with its upload files beside it).
 

@@ -20,10 +20,18 @@ class LiveServer:
     """``python [launcher] -m server.cli serve --port 0`` on ``data_dir``; the port is read
     from its first line of output. Use as a context manager; :meth:`kill` sends SIGKILL."""
 
-    def __init__(self, data_dir: Path, *, launcher: Path | None = None, demo: bool = False) -> None:
+    def __init__(
+        self,
+        data_dir: Path,
+        *,
+        launcher: Path | None = None,
+        demo: bool = False,
+        env: dict[str, str] | None = None,
+    ) -> None:
         self.data_dir = data_dir
         self.launcher = launcher
         self.demo = demo
+        self.env = env or {}  # overrides of the settings below
         self.process: subprocess.Popen[bytes] | None = None
         self.url = ""
         # a file, not a pipe: nobody drains a pipe once the server runs, and a full pipe
@@ -40,6 +48,7 @@ class LiveServer:
             "MOCK3D_DEMO_SIZE": "32",
             "MOCK3D_MAX_RENDER_PX": "64",  # numpy renders stay in milliseconds
             "PYTHONUNBUFFERED": "1",
+            **self.env,
         }
         self.log.parent.mkdir(parents=True, exist_ok=True)
         with self.log.open("wb") as output:

@@ -41,6 +41,7 @@ function layout(document, inputs, light, oversample, angular) {
       u_full: 0,
     }];
   }
+  /** @type {[number, number]} */
   const foot = [light.position[0], light.position[1]];
   const polar = polarLayout(geometry, foot, oversample, angular);
   return [polar, true, {

@@ -1,0 +1,113 @@
+// @ts-check
+// One WebGL2 context for every viewer of a page, in the model-viewer manner: browsers keep
+// only a handful of live contexts (Chromium 16), and programs compiled once serve all.
+// Each viewer relights on the shared Frame, then the frame is copied into the viewer's own
+// 2D canvas in the same task (while the drawing buffer is still valid).
+//
+// A lost context is announced to every viewer, and when it is restored the Frame is made
+// again and every viewer rebuilds its document on it and renders again.
+
+import { Frame } from '../render/frame.js';
+import { probe } from './probe.js';
+
+/**
+ * @typedef {{lost: () => void, restored: () => void}} Listener
+ * @typedef {import('./probe.js').Capabilities} Capabilities
+ */
+
+/** @type {Promise<Object<string, import('../render/gl.js').ProgramSpec>> | null} */
+let shadersPromise = null;
+
+/**
+ * The assembled webgl2 programs: window.MOCK3D_SHADERS (the offline HTML inlines them) or
+ * GET /api/v1/shaders on the origin the document comes from (fetched once per page).
+ * @param {string} base a URL of the API's origin
+ */
+export function shaderPrograms(base) {
+  const inline = /** @type {any} */ (globalThis).MOCK3D_SHADERS;
+  if (inline) return Promise.resolve(inline.programs || inline);
+  if (!shadersPromise) {
+    const url = new URL('/api/v1/shaders', base);
+    shadersPromise = fetch(url).then(async (response) => {
+      if (!response.ok) throw new Error(`${url}: HTTP ${response.status}`);
+      return (await response.json()).programs;
+    });
+    shadersPromise.catch(() => { shadersPromise = null; }); // a later viewer may retry
+  }
+  return shadersPromise;
+}
+
+export class SharedRenderer {
+  /** @param {Object<string, import('../render/gl.js').ProgramSpec>} programs */
+  constructor(programs) {
+    this.programs = programs;
+    this.canvas = document.createElement('canvas');
+    this.canvas.width = 1;
+    this.canvas.height = 1;
+    /** @type {Set<Listener>} */
+    this.listeners = new Set();
+    this.lost = false;
+    this.canvas.addEventListener('webglcontextlost', (event) => {
+      event.preventDefault(); // without this the browser never restores the context
+      this.lost = true;
+      this.listeners.forEach((listener) => listener.lost());
+    });
+    this.canvas.addEventListener('webglcontextrestored', () => {
+      this._start();
+      this.listeners.forEach((listener) => listener.restored());
+    });
+    this._start();
+  }
+
+  _start() {
+    const gl = this.canvas.getContext('webgl2', {
+      antialias: false, depth: false, stencil: false, alpha: true, premultipliedAlpha: true,
+      preserveDrawingBuffer: false,
+    });
+    if (!gl) throw Object.assign(new Error('WebGL2 is not available in this browser'), { unsupported: true });
+    this.gl = gl;
+    const forceHalf = Boolean(/** @type {any} */ (globalThis).MOCK3D_FORCE_HALF);
+    /** @type {Capabilities} */
+    this.caps = probe(gl, { forceHalf });
+    this.frame = new Frame(gl, this.programs, { targetFormat: this.caps.targetFormat });
+    this.lost = false;
+  }
+
+  /** The lose/restore extension (tests force a loss with it). */
+  loseContextExtension() {
+    return /** @type {WebGL2RenderingContext} */ (this.gl).getExtension('WEBGL_lose_context');
+  }
+
+  /**
+   * Copy a presented texture of width × height into `target` (a viewer's 2D context).
+   * @param {import('../render/frame.js').Texture} texture
+   * @param {number} width @param {number} height @param {CanvasRenderingContext2D} target
+   */
+  show(texture, width, height, target) {
+    if (this.canvas.width < width || this.canvas.height < height) {
+      this.canvas.width = Math.max(this.canvas.width, width);
+      this.canvas.height = Math.max(this.canvas.height, height);
+    }
+    const frame = /** @type {Frame} */ (this.frame);
+    frame.show(texture, width, height);
+    // the default framebuffer's row 0 is the bottom: the frame sits in the canvas's bottom rows
+    target.clearRect(0, 0, width, height);
+    target.drawImage(this.canvas, 0, this.canvas.height - height, width, height, 0, 0, width, height);
+  }
+}
+
+/** @type {Promise<SharedRenderer> | null} */
+let shared = null;
+
+/**
+ * The page's renderer, made on first use.
+ * @param {string} base a URL of the API's origin (for the shaders)
+ * @returns {Promise<SharedRenderer>}
+ */
+export function sharedRenderer(base) {
+  if (!shared) {
+    shared = shaderPrograms(base).then((programs) => new SharedRenderer(programs));
+    shared.catch(() => { shared = null; });
+  }
+  return shared;
+}

@@ -12,7 +12,9 @@ reference) and ``numpy-scan``; on moderngl (llvmpipe here) ``gl`` (the renderer 
 per-pixel walk), ``gl-scan`` (scans along rays at full quality) and ``gl-rt`` (one row per
 real-time quality level of server/render/quality.py); ``browser*``: the same GL work
 recorded (server/render/record.py) and replayed in headless Chromium (SwiftShader WebGL2,
-bench/browser.py), timed in the page.
+bench/browser.py), timed in the page; ``viewer`` and ``viewer-rt``: the viewer itself, a
+``<mock3d-viewer>`` at each level in the page (bench/viewer.py; ``passes`` shows its JS
+time per frame and the time from its start to its first frame).
 
 Per row: the baseline pass B of that back end (one dependent full-canvas texel copy: a
 ping-pong chain of copies ending in a finish on GL and in the page, a bilinear copy in
@@ -71,6 +73,8 @@ BACKENDS = [
     "browser",
     "browser-scan",
     "browser-rt",
+    "viewer",
+    "viewer-rt",
 ]
 Case = tuple[Document, dict[str, np.ndarray], int, str]
 
@@ -319,6 +323,14 @@ def bench_case(
     browser_kinds = [b for b in backends if b.startswith("browser")]
     if browser_kinds and frame is not None and chromium is not None:
         rows += browser_rows(chromium, frame, case, browser_kinds, frames, reference)
+    if chromium is not None and any(b.startswith("viewer") for b in backends):
+        from viewer import viewer_rows  # bench/viewer.py, beside this file
+
+        for kind, names in (("viewer", ["full"]), ("viewer-rt", [q.name for q in LEVELS[1:]])):
+            if kind in backends:
+                count = max(1, min(frames, 3)) if kind == "viewer" else frames
+                steps = [moved(list(document.lights), step) for step in range(1, count + 1)]
+                rows += viewer_rows(chromium, case, names, steps)
     return rows
 
 
@@ -337,7 +349,7 @@ def main() -> None:
     parser.add_argument("--reference", choices=["numpy", "gl-walk"], default="numpy")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    browsers = any(b.startswith("browser") for b in args.backends)
+    browsers = any(b.startswith(("browser", "viewer")) for b in args.backends)
     # the browser rows record the GL frame: their plan needs a live frame (record.py)
     needs_gl = (
         browsers or args.reference == "gl-walk" or any(b.startswith("gl") for b in args.backends)

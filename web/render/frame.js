@@ -208,6 +208,8 @@ export class Frame extends FrameBase {
     this._last = null;
     this._scratch = gl.createFramebuffer();
     this._pixel = new Float32Array(4);
+    /** @type {(WebGLTexture | null)[]} the texture bound to each unit (draw() binds only changes) */
+    this._bound = [];
     /** milliseconds spent in finish() waiting for the GPU, summed */
     this.waitedMs = 0;
   }
@@ -225,6 +227,7 @@ export class Frame extends FrameBase {
     const gl = this.gl;
     const handle = /** @type {WebGLTexture} */ (gl.createTexture());
     gl.bindTexture(gl.TEXTURE_2D, handle);
+    this._bound = []; // the active unit now holds this texture: draw() binds afresh
     gl.texStorage2D(gl.TEXTURE_2D, 1, format, size[0], size[1]);
     const filter = linear ? gl.LINEAR : gl.NEAREST;
     gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, filter);
@@ -508,17 +511,24 @@ export class Frame extends FrameBase {
     gl.useProgram(compiled.program);
     Object.entries(textures).forEach(([sampler, texture], unit) => {
       if (!texture.handle) throw glError(`draw ${name}: ${sampler} was released`);
-      gl.activeTexture(gl.TEXTURE0 + unit);
-      gl.bindTexture(gl.TEXTURE_2D, texture.handle);
+      if (this._bound[unit] !== texture.handle) {
+        gl.activeTexture(gl.TEXTURE0 + unit);
+        gl.bindTexture(gl.TEXTURE_2D, texture.handle);
+        this._bound[unit] = texture.handle;
+      }
       const where = uniformLocation(gl, compiled, sampler);
-      if (where) gl.uniform1i(where, unit);
+      if (where && compiled.units.get(sampler) !== unit) {
+        gl.uniform1i(where, unit);
+        compiled.units.set(sampler, unit);
+      }
     });
     for (const [key, value] of Object.entries(uniforms)) {
       const spec = compiled.uniforms[key];
       if (!spec || spec.type === 'sampler2D') continue; // set_uniforms skips what was dropped
       const where = uniformLocation(gl, compiled, key);
       if (where) {
-        setUniform(gl, where, spec, compiled.sizes.get(key) || 1, value, `draw ${name}: ${key}`);
+        setUniform(gl, where, spec, compiled.sizes.get(key) || 1, value, `draw ${name}: ${key}`,
+          compiled.last, key);
       }
     }
     this._bind(fbo);

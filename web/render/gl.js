@@ -9,7 +9,9 @@
  * @typedef {{vertex: string, fragment: string, uniforms: Object<string, UniformSpec>,
  *   files?: {vertex: string[], fragment: string[]}}} ProgramSpec
  * @typedef {{name: string, program: WebGLProgram, uniforms: Object<string, UniformSpec>,
- *   sizes: Map<string, number>, locations: Map<string, WebGLUniformLocation | null>}} Compiled
+ *   sizes: Map<string, number>, locations: Map<string, WebGLUniformLocation | null>,
+ *   last: Map<string, Float32Array | Int32Array>, units: Map<string, number>}} Compiled
+ *   (last, units: the values and texture units set, per uniform)
  */
 
 /**
@@ -113,7 +115,8 @@ export function compilePrograms(gl, specs, names = Object.keys(specs)) {
       const active = /** @type {WebGLActiveInfo} */ (gl.getActiveUniform(program, i));
       sizes.set(active.name.replace(/\[0\]$/, ''), active.size);
     }
-    programs.set(name, { name, program, uniforms: spec.uniforms, sizes, locations: new Map() });
+    programs.set(name, { name, program, uniforms: spec.uniforms, sizes, locations: new Map(),
+      last: new Map(), units: new Map() });
   }
   return programs;
 }
@@ -137,29 +140,66 @@ const COMPONENTS = {
 };
 
 /**
- * Set one uniform by its registry type (arrays `u_x[N]` take N values at once).
+ * Write `value` (a number, a boolean or nested arrays of them) into `out` from `at`;
+ * returns the next free index, or -1 where it does not fit.
+ * @param {any} value @param {Float32Array | Int32Array} out @param {number} at
+ * @returns {number}
+ */
+function pack(value, out, at) {
+  if (typeof value === 'number' || typeof value === 'boolean') {
+    if (at >= out.length) return -1;
+    out[at] = Number(value);
+    return at + 1;
+  }
+  let next = at;
+  for (let i = 0; i < value.length && next >= 0; i += 1) next = pack(value[i], out, next);
+  return next;
+}
+
+/** @type {WeakMap<UniformSpec, Float32Array | Int32Array>} one buffer per uniform, reused */
+const BUFFERS = new WeakMap();
+
+/**
+ * Set one uniform by its registry type (arrays `u_x[N]` take N values at once). Values are
+ * packed into a buffer kept per uniform: a frame sets thousands of them, and allocating
+ * arrays for each was most of the orchestrator's own time per frame.
  * @param {WebGL2RenderingContext} gl
  * @param {WebGLUniformLocation} location
  * @param {UniformSpec} spec
  * @param {number} active the elements the compiler kept (1 for a plain uniform)
  * @param {any} value
  * @param {string} where
+ * @param {Map<string, Float32Array | Int32Array>} [last] the values set before, by uniform
+ *   name (a program keeps its uniforms): an unchanged value is not sent again
+ * @param {string} [name]
  */
-export function setUniform(gl, location, spec, active, value, where) {
-  const all = [value].flat(Infinity).map(Number);
+export function setUniform(gl, location, spec, active, value, where, last, name) {
   const size = COMPONENTS[/** @type {keyof COMPONENTS} */ (spec.type)];
   if (!size) throw glError(`${where}: unknown uniform type ${spec.type}`);
-  if (all.length === 0 || all.length % size || all.length > size * (spec.array || 1)) {
-    throw glError(`${where}: ${all.length} values do not fit ${spec.type}` +
+  const t = spec.type;
+  const ints = t === 'int' || t === 'bool' || t === 'sampler2D' || t.startsWith('ivec');
+  let buffer = BUFFERS.get(spec);
+  if (!buffer) {
+    const length = size * (spec.array || 1);
+    buffer = ints ? new Int32Array(length) : new Float32Array(length);
+    BUFFERS.set(spec, buffer);
+  }
+  const count = pack(value, buffer, 0);
+  if (count <= 0 || count % size) {
+    throw glError(`${where}: ${count < 0 ? 'too many' : count} values do not fit ${spec.type}` +
       (spec.array ? `[${spec.array}]` : ''));
   }
-  const flat = all.slice(0, size * active);
-  const t = spec.type;
+  const flat = buffer.subarray(0, Math.min(count, size * active));
+  if (last && name !== undefined) {
+    const before = last.get(name);
+    if (before && before.length === flat.length && before.every((v, i) => v === flat[i])) return;
+    last.set(name, flat.slice());
+  }
   if (t === 'float') gl.uniform1fv(location, flat);
   else if (t === 'vec2') gl.uniform2fv(location, flat);
   else if (t === 'vec3') gl.uniform3fv(location, flat);
   else if (t === 'vec4') gl.uniform4fv(location, flat);
-  else if (t === 'int' || t === 'bool' || t === 'sampler2D') gl.uniform1iv(location, flat);
+  else if (ints && size === 1) gl.uniform1iv(location, flat);
   else if (t === 'ivec2') gl.uniform2iv(location, flat);
   else if (t === 'ivec3') gl.uniform3iv(location, flat);
   else if (t === 'ivec4') gl.uniform4iv(location, flat);

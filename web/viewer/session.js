@@ -15,7 +15,9 @@ import { resized, scaleLights } from '../render/scene/resize.js';
  * @typedef {Map<string, import('../render/scene/png.js').Image>} Images
  * @typedef {{shadows: boolean, ao: boolean, specular: boolean, reflection: boolean,
  *   refraction: boolean}} Effects
- * @typedef {{level: string, ms: number, jsMs: number}} Drawn
+ * @typedef {{level: string, ms: number, jsMs: number, showMs: number}} Drawn frame time, the
+ *   relight's own time on the main thread (its waits for the GPU left out), and the copy
+ *   into the viewer's canvas
  */
 
 /** The frame budget while the light moves (s). */
@@ -105,9 +107,11 @@ export class Session {
     const waited = this.frame.waitedMs;
     const start = performance.now();
     relighter.relight(this.scaled(lights));
+    const relit = performance.now();
     this.renderer.show(relighter.presented(), this.size[0], this.size[1], target);
     const ms = performance.now() - start;
-    return { level: name, ms, jsMs: ms - (this.frame.waitedMs - waited) };
+    return { level: name, ms, jsMs: relit - start - (this.frame.waitedMs - waited),
+      showMs: performance.now() - relit };
   }
 
   /**
@@ -134,8 +138,10 @@ export class Session {
         if (step.done) break;
         yield null;
       }
+      const shown = performance.now();
       this.renderer.show(relighter.presented(), this.size[0], this.size[1], target);
-      yield { level: name, ms, jsMs: ms - waited };
+      const showMs = performance.now() - shown;
+      yield { level: name, ms: ms + showMs, jsMs: ms - waited, showMs };
     }
   }
 

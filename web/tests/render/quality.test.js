@@ -1,0 +1,44 @@
+// @ts-check
+// Quality levels and the budget choice (web/render/quality.js mirrors server/render/quality.py).
+
+import assert from 'node:assert/strict';
+import { test } from 'node:test';
+
+import { FULL, LEVELS, applyQuality, choose, level, quality } from '../../render/quality.js';
+import { python } from '../python.js';
+
+test('the levels are the Python ones, field for field', () => {
+  const theirs = python(`
+import dataclasses, json
+from server.render.quality import LEVELS
+print(json.dumps([dataclasses.asdict(level) for level in LEVELS]))`);
+  assert.deepEqual(LEVELS.map((l) => ({ ...l })), theirs);
+});
+
+test('choose takes the best level that fits, else the cheapest', () => {
+  const costs = { full: 400, half: 60, 'half-multiscale-ao': 30, quarter: 12 };
+  assert.equal(choose(1.0, 0.001, costs).name, 'full');
+  assert.equal(choose(0.05, 0.001, costs).name, 'half-multiscale-ao');
+  assert.equal(choose(0.001, 0.001, costs).name, 'quarter');
+  assert.equal(choose(0.05, 0.001, { half: 60 }).name, 'half');
+  assert.throws(() => choose(0, 0.001, costs), /budget_s, baseline_s/);
+  assert.throws(() => choose(1, 0.001, {}), /no cost/);
+});
+
+test('a level applies its AO and shadow step only where they are coarser', () => {
+  /** @type {any} */
+  const document = { render: { ao: 'horizon', ao_directions: 16, shadow_step_px: 0.5 } };
+  const out = applyQuality(level('quarter'), document);
+  assert.deepEqual(out.render, { ao: 'multiscale', ao_directions: 16, shadow_step_px: 1.0 });
+  assert.equal(applyQuality(FULL, document), document);
+  assert.deepEqual(applyQuality(level('half'), document).render.ao_directions, 8);
+});
+
+test('bad knobs and unknown names are refused with the field named', () => {
+  assert.throws(() => quality({ scale: 0 }), /scale: expected a fraction/);
+  assert.throws(() => quality({ oversample: 8 }), /oversample/);
+  assert.throws(() => quality({ angular: 2 }), /angular/);
+  assert.throws(() => quality({ shadow_step: 9 }), /shadow_step/);
+  assert.throws(() => quality({ ao_samples: 0 }), /ao_samples/);
+  assert.throws(() => level('ultra'), /unknown level "ultra"; known: full, half/);
+});

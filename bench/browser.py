@@ -206,6 +206,8 @@ class Chromium:
             self._site = temp / "site"
             self._site.mkdir()
             (self._site / "page").symlink_to(PAGE, target_is_directory=True)
+            # the replay imports the viewer's GL helpers (web/render/gl.js)
+            (self._site / "web").symlink_to(PAGE.parents[1] / "web", target_is_directory=True)
             self._base = stack.enter_context(_serve(self._site))
             playwright = stack.enter_context(sync_playwright())
             self._context = playwright.chromium.launch_persistent_context(

@@ -1,11 +1,11 @@
 // @ts-check
-// WebGL2 helpers of the plan replay: the context (float32 targets or a loud failure),
-// programs compiled from the plan's assembled `webgl2` text, uniforms set by registry type.
+// WebGL2 helpers of the plan replay: the context (float32 targets or a loud failure); the
+// programs and uniforms are the viewer's own (web/render/gl.js, served beside the page as
+// /web/ by bench/browser.py), so that a replay runs the same GL code as the viewer.
 
-/**
- * @typedef {{type: string, array: number | null}} UniformSpec
- * @typedef {{vertex: string, fragment: string, uniforms: Object<string, UniformSpec>}} ProgramSpec
- */
+export { compilePrograms, setUniform } from '../../web/render/gl.js';
+
+/** @typedef {import('../../web/render/gl.js').ProgramSpec} ProgramSpec */
 
 /**
  * An Error with the fields the driver (bench/browser.py) reports.
@@ -43,88 +43,3 @@ export function createContext(canvas, blends, filters = false) {
     maxTexture: Number(gl.getParameter(gl.MAX_TEXTURE_SIZE)),
   };
 }
-
-/**
- * @param {WebGL2RenderingContext} gl
- * @param {number} type
- * @param {string} source
- * @param {string} program
- * @param {string} stage
- */
-function compileShader(gl, type, source, program, stage) {
-  const shader = /** @type {WebGLShader} */ (gl.createShader(type));
-  gl.shaderSource(shader, source);
-  gl.compileShader(shader);
-  if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) {
-    const log = gl.getShaderInfoLog(shader) || '(no log)';
-    throw replayError(`program '${program}': ${stage} shader (webgl2) failed to compile\n${log}`,
-      { program, stage, log });
-  }
-  return shader;
-}
-
-/**
- * Compile and link every program of the plan; throws naming the program and stage.
- * @param {WebGL2RenderingContext} gl
- * @param {Object<string, ProgramSpec>} specs
- */
-export function compilePrograms(gl, specs) {
-  const programs = new Map();
-  for (const [name, spec] of Object.entries(specs)) {
-    const program = /** @type {WebGLProgram} */ (gl.createProgram());
-    gl.attachShader(program, compileShader(gl, gl.VERTEX_SHADER, spec.vertex, name, 'vertex'));
-    gl.attachShader(program, compileShader(gl, gl.FRAGMENT_SHADER, spec.fragment, name, 'fragment'));
-    gl.linkProgram(program);
-    if (!gl.getProgramParameter(program, gl.LINK_STATUS)) {
-      const log = gl.getProgramInfoLog(program) || '(no log)';
-      throw replayError(`program '${name}': link failed (webgl2)\n${log}`,
-        { program: name, stage: 'link', log });
-    }
-    // compilers trim arrays to the elements used: set_uniforms sends only those, so do we
-    const sizes = new Map();
-    for (let i = 0; i < gl.getProgramParameter(program, gl.ACTIVE_UNIFORMS); i += 1) {
-      const active = /** @type {WebGLActiveInfo} */ (gl.getActiveUniform(program, i));
-      sizes.set(active.name.replace(/\[0\]$/, ''), active.size);
-    }
-    programs.set(name, { name, program, uniforms: spec.uniforms, sizes, locations: new Map() });
-  }
-  return programs;
-}
-
-const COMPONENTS = {
-  float: 1, int: 1, bool: 1, sampler2D: 1, vec2: 2, vec3: 3, vec4: 4,
-  ivec2: 2, ivec3: 3, ivec4: 4, mat2: 4, mat3: 9, mat4: 16,
-};
-
-/**
- * Set one uniform by its registry type (arrays `u_x[N]` take N values at once).
- * @param {WebGL2RenderingContext} gl
- * @param {WebGLUniformLocation} location
- * @param {UniformSpec} spec
- * @param {number} active the elements the compiler kept (1 for a plain uniform)
- * @param {any} value
- * @param {string} where
- */
-export function setUniform(gl, location, spec, active, value, where) {
-  const all = [value].flat(Infinity).map(Number);
-  const size = COMPONENTS[/** @type {keyof COMPONENTS} */ (spec.type)];
-  if (!size) throw replayError(`${where}: unknown uniform type ${spec.type}`);
-  if (all.length === 0 || all.length % size || all.length > size * (spec.array || 1)) {
-    throw replayError(`${where}: ${all.length} values do not fit ${spec.type}` +
-      (spec.array ? `[${spec.array}]` : ''));
-  }
-  const flat = all.slice(0, size * active);
-  const t = spec.type;
-  if (t === 'float') gl.uniform1fv(location, flat);
-  else if (t === 'vec2') gl.uniform2fv(location, flat);
-  else if (t === 'vec3') gl.uniform3fv(location, flat);
-  else if (t === 'vec4') gl.uniform4fv(location, flat);
-  else if (t === 'int' || t === 'bool' || t === 'sampler2D') gl.uniform1iv(location, flat);
-  else if (t === 'ivec2') gl.uniform2iv(location, flat);
-  else if (t === 'ivec3') gl.uniform3iv(location, flat);
-  else if (t === 'ivec4') gl.uniform4iv(location, flat);
-  else if (t === 'mat2') gl.uniformMatrix2fv(location, false, flat);
-  else if (t === 'mat3') gl.uniformMatrix3fv(location, false, flat);
-  else gl.uniformMatrix4fv(location, false, flat);
-}
-

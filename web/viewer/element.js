@@ -266,7 +266,9 @@ export class Mock3dViewer extends HTMLElement {
     const { width, height } = document.canvas;
     const shown = this.getBoundingClientRect().width || width;
     const ratio = Math.min(window.devicePixelRatio || 1, MAX_PIXEL_RATIO);
-    let w = Math.max(1, Math.min(Math.round(shown * ratio), MAX_WORKING_PX));
+    // no more pixels than the document has (× the pixel ratio): its images hold no more
+    let w = Math.max(1, Math.min(Math.round(shown * ratio), Math.round(width * ratio),
+      MAX_WORKING_PX));
     const aspect = height / width;
     const caps = /** @type {import('./renderer.js').SharedRenderer} */ (this._renderer).caps;
     const layers = document.layers.filter((layer) => layer.visible).length;

@@ -1,0 +1,136 @@
+"""The share page and the offline HTML in Chromium: they relight, make no stray request and
+log no error; screenshots of the share page at desktop and phone sizes go to artifacts/."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx2
+import numpy as np
+import pytest
+
+from bench.browser import ARGS, CHROMIUM, Chromium
+from tests.api.live import LiveServer
+from tests.browser.viewer_pages import PageProblems
+
+pytestmark = [pytest.mark.browser, pytest.mark.gl]
+
+ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts" / "browser"
+WAIT_LOAD = """() => new Promise((resolve) => {
+  const viewer = document.getElementById('viewer');
+  if (viewer.document) { resolve('load'); return; }
+  viewer.addEventListener('load', () => resolve('load'), { once: true });
+  viewer.addEventListener('error', (event) => resolve(JSON.stringify(event.detail)), { once: true });
+})"""
+
+
+@pytest.fixture(scope="module")
+def share(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, str]]:
+    """A served 64² demo (the pages' behaviour, not the renderer's accuracy, is tested here)."""
+    data = tmp_path_factory.mktemp("pages") / "data"
+    env = {"MOCK3D_RENDER_BACKEND": "gl", "MOCK3D_DEMO_SIZE": "64", "MOCK3D_MAX_RENDER_PX": "256"}
+    with LiveServer(data, demo=True, env=env) as server:
+        demo = json.loads((data / "demo.json").read_text(encoding="utf-8"))["id"]
+        yield server.url, demo
+
+
+def _viewer_bytes(page: Any) -> np.ndarray:
+    data = page.evaluate(
+        "() => Array.from(document.getElementById('viewer').shadowRoot"
+        ".querySelector('canvas.frame').getContext('2d').getImageData(0, 0, 64, 64).data)"
+    )
+    return np.array(data, dtype=np.uint8)
+
+
+def _move_and_settle(page: Any, fraction: float) -> None:
+    box = page.locator("#viewer").bounding_box()
+    page.mouse.move(box["x"] + fraction * box["width"], box["y"] + 0.5 * box["height"], steps=3)
+    page.evaluate("() => document.getElementById('viewer').renderFull()")
+
+
+@pytest.mark.parametrize("size", [(1280, 800), (390, 844)], ids=["desktop", "phone"])
+def test_share_page_relights_and_keeps_the_lights_in_its_url(
+    chromium: Chromium, share: tuple[str, str], size: tuple[int, int]
+) -> None:
+    """/d/{id} relights under the pointer, shows where the light is, puts it in the URL's
+    fragment, and a copied link reopens with that lighting; screenshots kept as artifacts."""
+    url, demo = share
+    page = chromium.new_page(size)
+    try:
+        problems = PageProblems(page)
+        page.goto(f"{url}/d/{demo}")
+        assert page.evaluate(WAIT_LOAD) == "load"
+        before = _viewer_bytes(page)
+        readout = page.locator("#controls").inner_text()
+        _move_and_settle(page, 0.9)
+        after = _viewer_bytes(page)
+        assert np.abs(before.astype(int) - after.astype(int)).mean() > 1.0
+        assert page.locator("#controls").inner_text() != readout  # the readout follows
+        fragment = page.evaluate("() => location.hash")
+        assert fragment.startswith("#lights="), fragment
+        lights = page.evaluate("() => document.getElementById('viewer').lights")
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / f"share-{size[0]}x{size[1]}.png"), full_page=True)
+        problems.check()
+        reopened = chromium.new_page(size)
+        try:
+            again = PageProblems(reopened)
+            reopened.goto(f"{url}/d/{demo}{fragment}")
+            assert reopened.evaluate(WAIT_LOAD) == "load"
+            same = reopened.evaluate("() => document.getElementById('viewer').lights")
+            for ours, theirs in zip(same, lights, strict=True):
+                key = "position" if ours["kind"] == "point" else "direction"
+                assert np.allclose(ours[key], theirs[key], atol=0.1)
+            again.check()
+        finally:
+            reopened.close()
+    finally:
+        page.close()
+
+
+def test_offline_html_relights_from_file_with_the_network_refused(share: tuple[str, str]) -> None:
+    """export.html opened from file:// with every request refused loads, relights under the
+    pointer, asks for nothing and logs no error."""
+    from playwright.sync_api import sync_playwright
+
+    url, demo = share
+    html = httpx2.get(f"{url}/api/v1/documents/{demo}/export.html", timeout=120)
+    assert html.status_code == 200
+    with tempfile.TemporaryDirectory() as temp, sync_playwright() as playwright:
+        path = Path(temp) / "demo.html"
+        path.write_bytes(html.content)
+        context = playwright.chromium.launch_persistent_context(
+            str(Path(temp) / "profile"),
+            executable_path=CHROMIUM,
+            headless=True,
+            args=ARGS,
+            offline=True,
+        )
+        try:
+            refused: list[str] = []
+
+            def refuse(route: Any) -> None:
+                if route.request.url.startswith(("file:", "data:")):
+                    route.continue_()
+                else:
+                    refused.append(route.request.url)
+                    route.abort()
+
+            context.route("**/*", refuse)
+            page = context.new_page()
+            page.set_viewport_size({"width": 800, "height": 700})
+            problems = PageProblems(page)
+            page.goto(path.as_uri())
+            assert page.evaluate(WAIT_LOAD) == "load"
+            before = _viewer_bytes(page)
+            _move_and_settle(page, 0.9)
+            after = _viewer_bytes(page)
+            assert np.abs(before.astype(int) - after.astype(int)).mean() > 1.0
+            assert refused == []
+            problems.check()
+        finally:
+            context.close()

@@ -131,9 +131,10 @@ def test_story_html_export_is_offline_and_escaped(client):
     html = page.text
     assert hostile not in html and "<img src=x" not in html
     assert "&lt;/script&gt;&lt;img src=x onerror=alert(1)&gt;" in html  # the <h1>, escaped
-    assert html.count("</script>") == 1  # only the data block's own end tag
+    assert html.count("</script>") == len(re.findall(r"<script[ >]", html))  # none injected
     urls = _urls(html)
-    assert urls and all(url.startswith("data:") for url in urls), urls
+    # data: URIs, and in-page links (#controls), which request nothing
+    assert urls and all(url.startswith(("data:", "#")) for url in urls), urls
     assert "default-src 'none'" in html
     assert not re.search(r"(?:https?|wss?|ftp):", html)  # base64 has no colon
 

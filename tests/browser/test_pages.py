@@ -4,7 +4,6 @@ log no error; screenshots of the share page at desktop and phone sizes go to art
 from __future__ import annotations
 
 import json
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -13,7 +12,7 @@ import httpx2
 import numpy as np
 import pytest
 
-from bench.browser import ARGS, CHROMIUM, Chromium
+from bench.browser import Chromium
 from tests.api.live import LiveServer
 from tests.browser.viewer_pages import PageProblems
 
@@ -22,7 +21,7 @@ pytestmark = [pytest.mark.browser, pytest.mark.gl]
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts" / "browser"
 WAIT_LOAD = """() => new Promise((resolve) => {
   const viewer = document.getElementById('viewer');
-  if (viewer.document) { resolve('load'); return; }
+  if (viewer.loaded) { resolve('load'); return; }
   viewer.addEventListener('load', () => resolve('load'), { once: true });
   viewer.addEventListener('error', (event) => resolve(JSON.stringify(event.detail)), { once: true });
 })"""
@@ -70,6 +69,7 @@ def test_share_page_relights_and_keeps_the_lights_in_its_url(
         after = _viewer_bytes(page)
         assert np.abs(before.astype(int) - after.astype(int)).mean() > 1.0
         assert page.locator("#controls").inner_text() != readout  # the readout follows
+        page.wait_for_timeout(400)  # the page writes the fragment at most every 250 ms
         fragment = page.evaluate("() => location.hash")
         assert fragment.startswith("#lights="), fragment
         lights = page.evaluate("() => document.getElementById('viewer').lights")
@@ -84,7 +84,11 @@ def test_share_page_relights_and_keeps_the_lights_in_its_url(
             same = reopened.evaluate("() => document.getElementById('viewer').lights")
             for ours, theirs in zip(same, lights, strict=True):
                 key = "position" if ours["kind"] == "point" else "direction"
-                assert np.allclose(ours[key], theirs[key], atol=0.1)
+                assert np.allclose(ours[key], theirs[key], atol=0.06), (
+                    ours[key],
+                    theirs[key],
+                    fragment,
+                )
             again.check()
         finally:
             reopened.close()
@@ -92,45 +96,37 @@ def test_share_page_relights_and_keeps_the_lights_in_its_url(
         page.close()
 
 
-def test_offline_html_relights_from_file_with_the_network_refused(share: tuple[str, str]) -> None:
+def test_offline_html_relights_from_file_with_the_network_refused(
+    chromium: Chromium, share: tuple[str, str], tmp_path: Path
+) -> None:
     """export.html opened from file:// with every request refused loads, relights under the
-    pointer, asks for nothing and logs no error."""
-    from playwright.sync_api import sync_playwright
-
+    pointer, asks for nothing but its own file and logs no error."""
     url, demo = share
     html = httpx2.get(f"{url}/api/v1/documents/{demo}/export.html", timeout=120)
     assert html.status_code == 200
-    with tempfile.TemporaryDirectory() as temp, sync_playwright() as playwright:
-        path = Path(temp) / "demo.html"
-        path.write_bytes(html.content)
-        context = playwright.chromium.launch_persistent_context(
-            str(Path(temp) / "profile"),
-            executable_path=CHROMIUM,
-            headless=True,
-            args=ARGS,
-            offline=True,
-        )
-        try:
-            refused: list[str] = []
+    path = tmp_path / "demo.html"
+    path.write_bytes(html.content)
+    page = chromium.new_page((800, 700))
+    try:
+        asked: list[str] = []
+        page.on("request", lambda request: asked.append(request.url))
 
-            def refuse(route: Any) -> None:
-                if route.request.url.startswith(("file:", "data:")):
-                    route.continue_()
-                else:
-                    refused.append(route.request.url)
-                    route.abort()
+        def refuse(route: Any) -> None:
+            if route.request.url.startswith(("file:", "data:")):
+                route.continue_()
+            else:
+                route.abort()
 
-            context.route("**/*", refuse)
-            page = context.new_page()
-            page.set_viewport_size({"width": 800, "height": 700})
-            problems = PageProblems(page)
-            page.goto(path.as_uri())
-            assert page.evaluate(WAIT_LOAD) == "load"
-            before = _viewer_bytes(page)
-            _move_and_settle(page, 0.9)
-            after = _viewer_bytes(page)
-            assert np.abs(before.astype(int) - after.astype(int)).mean() > 1.0
-            assert refused == []
-            problems.check()
-        finally:
-            context.close()
+        page.route("**/*", refuse)
+        problems = PageProblems(page)
+        page.goto(path.as_uri())
+        assert page.evaluate(WAIT_LOAD) == "load"
+        before = _viewer_bytes(page)
+        _move_and_settle(page, 0.9)
+        after = _viewer_bytes(page)
+        assert np.abs(before.astype(int) - after.astype(int)).mean() > 1.0
+        stray = [u for u in asked if not u.startswith(("data:", path.as_uri()))]
+        assert stray == [], stray
+        problems.check()
+    finally:
+        page.close()

@@ -28,11 +28,13 @@ export const HEIGHTS_METHODS = ['walk', 'scan'];
  *   paint: Texels[][] | null}} FramePasses per layer (heights: per light, then layer)
  */
 
-/** Wall time of each pass (the queue is drained first, so a lap is the pass's). */
+/** Wall time of each pass (the queue is drained first, so a lap is the pass's; with
+ *  `timed` false nothing waits, and a lap is only the time to issue the pass). */
 class Clock {
-  /** @param {Frame} frame */
-  constructor(frame) {
+  /** @param {Frame} frame @param {boolean} [timed] */
+  constructor(frame, timed = true) {
     this.frame = frame;
+    this.timed = timed;
     /** @type {Object<string, number>} seconds */
     this.laps = {};
     this.last = performance.now();
@@ -40,7 +42,7 @@ class Clock {
 
   /** @param {string} name */
   lap(name) {
-    this.frame.finish();
+    if (this.timed) this.frame.finish();
     const now = performance.now();
     this.laps[name] = (now - this.last) / 1000;
     this.last = now;
@@ -196,18 +198,20 @@ export class Relighter {
    * one and waits for it (Clock.lap), so that a page can spread a frame over animation
    * frames and drop the rest when the light moves again. Not in relight.py: the server
    * draws each frame in one go.
-   * @param {Light[] | null} [lights] @param {{fullPasses?: boolean}} [options]
-   * @returns {Generator<string, void, void>} the name of each slice done
+   * `timed: false` leaves out the waits (a page then learns when a slice is done from a
+   * fence instead of blocking on it).
+   * @param {Light[] | null} [lights] @param {{fullPasses?: boolean, timed?: boolean}} [options]
+   * @returns {Generator<string, void, void>} the name of each slice issued
    */
   * relightSteps(lights = null, options = {}) {
-    const { fullPasses = false } = options;
+    const { fullPasses = false, timed = true } = options;
     const lamps = [...(lights === null ? this.document.lights : lights)];
     checkLimits(this.document, lamps, this.frame.maxTexture);
     this.frame.release(...this._last);
     this._last = [];
     this._atlases = {};
     this._lights = lamps;
-    const clock = new Clock(this.frame);
+    const clock = new Clock(this.frame, timed);
     const rayLights = lamps.length ? lamps : [OVERHEAD];
     const small = /** @type {Canvas} */ (this.small);
     const scaled = scaleLights(lamps, /** @type {number} */ (this.k));

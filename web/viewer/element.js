@@ -86,6 +86,8 @@ export class Mock3dViewer extends HTMLElement {
     this._revealed = false;
     this._lost = false;
     /** @type {((value?: any) => void) | null} */ this._firstFrame = null;
+    this._caption = '';
+    this._loaded = false;
     this._listener = { lost: () => this._onLost(), restored: () => this._onRestored() };
     this._bindInteraction();
   }
@@ -122,6 +124,9 @@ export class Mock3dViewer extends HTMLElement {
   get inspect() { return this.getAttribute('inspect') || 'none'; }
   set inspect(value) { this.setAttribute('inspect', value); }
 
+  /** Whether `load` has fired (the first frame is shown). */
+  get loaded() { return this._loaded; }
+
   /** The loaded document (its own lights; `lights` has the current ones), null before load. */
   get document() { return this._document; }
 
@@ -151,6 +156,9 @@ export class Mock3dViewer extends HTMLElement {
     this._effects = next;
     this._rebuild();
   }
+
+  /** The caption of the inspection view shown ('' without one). */
+  get inspectCaption() { return this.inspect === 'none' ? '' : this._caption; }
 
   /** A short line on how this device renders (half floats, a lowered size, …). */
   get statusText() { return this._status.textContent || ''; }
@@ -236,6 +244,7 @@ export class Mock3dViewer extends HTMLElement {
     this._progress(0.9);
     await first;
     this._progress(1);
+    this._loaded = true;
     this.dispatchEvent(new CustomEvent('load', { detail: { document } }));
   }
 
@@ -483,12 +492,13 @@ export class Mock3dViewer extends HTMLElement {
       const session = this._session;
       if (!session || this.inspect !== mode) return;
       const ctx = /** @type {CanvasRenderingContext2D} */ (this._overlay.getContext('2d'));
-      drawInspection(ctx, mode, {
+      this._caption = drawInspection(ctx, mode, {
         passes: session.relighter('full').passes(),
         layers: session.relighter('full').full?.layers ?? [],
         canvas: { width: session.size[0], height: session.size[1] },
         selected: this._selected[0] ?? 0,
       });
+      this.dispatchEvent(new CustomEvent('inspect', { detail: { mode, caption: this._caption } }));
     }).catch((error) => this._fail(error));
   }
 

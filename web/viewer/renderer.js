@@ -73,6 +73,23 @@ export class SharedRenderer {
     this.lost = false;
   }
 
+  /**
+   * A fence after the work issued so far; the function it gives says whether the GPU is
+   * done with it (never blocking: a page polls it in later animation frames).
+   * @returns {() => boolean}
+   */
+  fence() {
+    const gl = /** @type {WebGL2RenderingContext} */ (this.gl);
+    const sync = gl.fenceSync(gl.SYNC_GPU_COMMANDS_COMPLETE, 0);
+    gl.flush();
+    return () => {
+      if (!sync || gl.isContextLost()) return true;
+      const done = gl.getSyncParameter(sync, gl.SYNC_STATUS) === gl.SIGNALED;
+      if (done) gl.deleteSync(sync);
+      return done;
+    };
+  }
+
   /** The lose/restore extension (tests force a loss with it). */
   loseContextExtension() {
     return /** @type {WebGL2RenderingContext} */ (this.gl).getExtension('WEBGL_lose_context');

@@ -116,7 +116,9 @@ export class Session {
 
   /**
    * A frame of each level better than `from`, up to full, as slices; each level is shown as
-   * it completes (its Drawn is the generator's value at that step).
+   * it completes (its Drawn is the generator's value at that step). A slice's passes are
+   * issued without waiting, and the generator yields until a fence says the GPU is done with
+   * them: the page stays responsive while a software rasteriser works for seconds.
    * @param {string} from @param {Light[]} lights @param {CanvasRenderingContext2D} target
    * @param {boolean} fixed only `from` itself (a fixed quality)
    * @returns {Generator<Drawn | null, void, void>}
@@ -128,20 +130,24 @@ export class Session {
       const relighter = this.relighter(name);
       let ms = 0;
       let waited = 0;
-      const steps = relighter.relightSteps(this.scaled(lights));
+      const steps = relighter.relightSteps(this.scaled(lights), { timed: false });
+      const begun = performance.now();
       for (;;) {
         const before = this.frame.waitedMs;
         const start = performance.now();
         const step = steps.next();
         ms += performance.now() - start;
-        waited += this.frame.waitedMs - before;
+        waited += this.frame.waitedMs - before; // mid-frame reads still wait
         if (step.done) break;
-        yield null;
+        const done = this.renderer.fence();
+        while (!done()) yield null;
       }
+      const js = ms - waited;
+      ms = performance.now() - begun; // issue to done, across animation frames
       const shown = performance.now();
       this.renderer.show(relighter.presented(), this.size[0], this.size[1], target);
       const showMs = performance.now() - shown;
-      yield { level: name, ms: ms + showMs, jsMs: ms - waited, showMs };
+      yield { level: name, ms: ms + showMs, jsMs: js, showMs };
     }
   }
 

@@ -48,7 +48,8 @@ def export_bundle(record: ReadableDep, store: StoreDep) -> Response:
 def export_page(
     record: ReadableDep, store: StoreDep, renderer: RendererDep, settings: SettingsDep
 ) -> Response:
-    """The document as one offline HTML file: the server's render and the document data."""
+    """The document as one offline HTML file: the viewer relighting it (its modules, shaders
+    and images inline), the server's render where WebGL2 is missing; no network request."""
     document = record.document
     images = store.images(document)
     size = render_size(document, None, settings.max_render_px)

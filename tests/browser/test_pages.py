@@ -3,6 +3,7 @@ log no error; screenshots of the share page at desktop and phone sizes go to art
 
 from __future__ import annotations
 
+import base64
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 from bench.browser import Chromium
+from server.storage.codecs import decode_png
 from tests.api.live import LiveServer
 from tests.browser.viewer_pages import PageProblems
 
@@ -38,11 +40,12 @@ def share(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, str]]
 
 
 def _viewer_bytes(page: Any) -> np.ndarray:
+    """The viewer's visible canvas as RGBA bytes."""
     data = page.evaluate(
-        "() => Array.from(document.getElementById('viewer').shadowRoot"
-        ".querySelector('canvas.frame').getContext('2d').getImageData(0, 0, 64, 64).data)"
+        "() => document.getElementById('viewer').shadowRoot.querySelector('canvas.frame')"
+        ".toDataURL('image/png')"
     )
-    return np.array(data, dtype=np.uint8)
+    return decode_png(base64.b64decode(data.split(",", 1)[1]))
 
 
 def _move_and_settle(page: Any, fraction: float) -> None:

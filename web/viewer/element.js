@@ -66,7 +66,10 @@ export class Mock3dViewer extends HTMLElement {
     this._overlay = /** @type {HTMLCanvasElement} */ (root.querySelector('canvas.inspect'));
     this._poster = /** @type {HTMLImageElement} */ (root.querySelector('img.poster'));
     this._status = /** @type {HTMLElement} */ (root.querySelector('.status'));
-    this._ctx = /** @type {CanvasRenderingContext2D} */ (this._canvas.getContext('2d'));
+    // a frame arrives as an ImageBitmap (renderer.js); a 2D context where that is missing
+    this._ctx = /** @type {ImageBitmapRenderingContext | CanvasRenderingContext2D} */ (
+      typeof OffscreenCanvas === 'undefined'
+        ? this._canvas.getContext('2d') : this._canvas.getContext('bitmaprenderer'));
     /** @type {Document | null} */ this._document = null;
     /** @type {Images | null} */ this._images = null;
     /** @type {Light[]} */ this._lights = [];

@@ -1,8 +1,10 @@
 // @ts-check
 // One WebGL2 context for every viewer of a page, in the model-viewer manner: browsers keep
 // only a handful of live contexts (Chromium 16), and programs compiled once serve all.
-// Each viewer relights on the shared Frame, then the frame is copied into the viewer's own
-// 2D canvas in the same task (while the drawing buffer is still valid).
+// Each viewer relights on the shared Frame (on an OffscreenCanvas where there is one), then
+// the frame is handed to the viewer's own canvas as an ImageBitmap (its "bitmaprenderer"
+// context: no copy through a 2D canvas, which cost 25 ms a frame at 1024² on SwiftShader);
+// elsewhere it is drawn into a 2D canvas in the same task.
 //
 // A lost context is announced to every viewer, and when it is restored the Frame is made
 // again and every viewer rebuilds its document on it and renders again.
@@ -41,7 +43,9 @@ export class SharedRenderer {
   /** @param {Object<string, import('../render/gl.js').ProgramSpec>} programs */
   constructor(programs) {
     this.programs = programs;
-    this.canvas = document.createElement('canvas');
+    /** @type {HTMLCanvasElement | OffscreenCanvas} */
+    this.canvas = typeof OffscreenCanvas === 'undefined'
+      ? document.createElement('canvas') : new OffscreenCanvas(1, 1);
     this.canvas.width = 1;
     this.canvas.height = 1;
     /** @type {Set<Listener>} */
@@ -60,10 +64,10 @@ export class SharedRenderer {
   }
 
   _start() {
-    const gl = this.canvas.getContext('webgl2', {
+    const gl = /** @type {WebGL2RenderingContext | null} */ (this.canvas.getContext('webgl2', {
       antialias: false, depth: false, stencil: false, alpha: true, premultipliedAlpha: true,
       preserveDrawingBuffer: false,
-    });
+    }));
     if (!gl) throw Object.assign(new Error('WebGL2 is not available in this browser'), { unsupported: true });
     this.gl = gl;
     const forceHalf = Boolean(/** @type {any} */ (globalThis).MOCK3D_FORCE_HALF);
@@ -96,20 +100,27 @@ export class SharedRenderer {
   }
 
   /**
-   * Copy a presented texture of width × height into `target` (a viewer's 2D context).
+   * Put a presented texture of width × height on a viewer's canvas (`target`: its
+   * bitmaprenderer context, or a 2D one where OffscreenCanvas is missing).
    * @param {import('../render/frame.js').Texture} texture
-   * @param {number} width @param {number} height @param {CanvasRenderingContext2D} target
+   * @param {number} width @param {number} height
+   * @param {ImageBitmapRenderingContext | CanvasRenderingContext2D} target
    */
   show(texture, width, height, target) {
-    if (this.canvas.width < width || this.canvas.height < height) {
-      this.canvas.width = Math.max(this.canvas.width, width);
-      this.canvas.height = Math.max(this.canvas.height, height);
+    const canvas = this.canvas;
+    if (canvas.width !== width || canvas.height !== height) {
+      canvas.width = width;
+      canvas.height = height;
     }
     const frame = /** @type {Frame} */ (this.frame);
-    frame.show(texture, width, height);
-    // the default framebuffer's row 0 is the bottom: the frame sits in the canvas's bottom rows
-    target.clearRect(0, 0, width, height);
-    target.drawImage(this.canvas, 0, this.canvas.height - height, width, height, 0, 0, width, height);
+    frame.show(texture, width, height); // row 0 of the default framebuffer is the bottom
+    if ('transferToImageBitmap' in canvas && 'transferFromImageBitmap' in target) {
+      target.transferFromImageBitmap(canvas.transferToImageBitmap());
+      return;
+    }
+    const flat = /** @type {CanvasRenderingContext2D} */ (target);
+    flat.clearRect(0, 0, width, height);
+    flat.drawImage(/** @type {HTMLCanvasElement} */ (canvas), 0, 0);
   }
 }
 

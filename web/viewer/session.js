@@ -99,7 +99,8 @@ export class Session {
 
   /**
    * Draw one frame of `name` under `lights` into `target` at once.
-   * @param {string} name @param {Light[]} lights @param {CanvasRenderingContext2D} target
+   * @param {string} name @param {Light[]} lights
+   * @param {ImageBitmapRenderingContext | CanvasRenderingContext2D} target
    * @returns {Drawn}
    */
   draw(name, lights, target) {
@@ -119,7 +120,8 @@ export class Session {
    * it completes (its Drawn is the generator's value at that step). A slice's passes are
    * issued without waiting, and the generator yields until a fence says the GPU is done with
    * them: the page stays responsive while a software rasteriser works for seconds.
-   * @param {string} from @param {Light[]} lights @param {CanvasRenderingContext2D} target
+   * @param {string} from @param {Light[]} lights
+   * @param {ImageBitmapRenderingContext | CanvasRenderingContext2D} target
    * @param {boolean} fixed only `from` itself (a fixed quality)
    * @returns {Generator<Drawn | null, void, void>}
    */

@@ -133,3 +133,54 @@ def test_offline_html_relights_from_file_with_the_network_refused(
         problems.check()
     finally:
         page.close()
+
+
+MANY = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>three viewers</title>
+<script type="importmap">%(importmap)s</script>
+<script type="module" src="/static/viewer/element.js"></script>
+<style>mock3d-viewer { width: 64px; display: inline-block; }</style></head><body>
+<mock3d-viewer src="%(src)s" alt="one"></mock3d-viewer>
+<mock3d-viewer src="%(src)s" alt="two" quality="quarter"></mock3d-viewer>
+<mock3d-viewer src="%(src)s" alt="three" loading="lazy"></mock3d-viewer>
+</body></html>"""
+
+
+def test_several_viewers_share_one_context(chromium: Chromium, share: tuple[str, str]) -> None:
+    """Three viewers on a page all load and draw, on one WebGL2 context between them."""
+    url, demo = share
+    importmap = httpx2.get(f"{url}/static/importmap.json", timeout=30).text
+    html = MANY % {"importmap": importmap, "src": f"/api/v1/documents/{demo}"}
+    page = chromium.new_page((400, 300))
+    try:
+        problems = PageProblems(page)
+        contexts: list[str] = []
+        page.add_init_script(
+            "(() => { const get = HTMLCanvasElement.prototype.getContext;"
+            " const off = globalThis.OffscreenCanvas && OffscreenCanvas.prototype.getContext;"
+            " window.webglContexts = 0;"
+            " HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {"
+            "   if (String(kind).startsWith('webgl')) window.webglContexts += 1;"
+            "   return get.call(this, kind, ...rest); };"
+            " if (off) OffscreenCanvas.prototype.getContext = function (kind, ...rest) {"
+            "   if (String(kind).startsWith('webgl')) window.webglContexts += 1;"
+            "   return off.call(this, kind, ...rest); }; })()"
+        )
+        page.route(
+            f"{url}/__many__", lambda route: route.fulfill(body=html, content_type="text/html")
+        )
+        page.goto(f"{url}/__many__")
+        page.wait_for_function(
+            "() => [...document.querySelectorAll('mock3d-viewer')].every((v) => v.loaded)",
+            timeout=120_000,
+        )
+        contexts.append(str(page.evaluate("() => window.webglContexts")))
+        assert contexts == ["1"]
+        shown = page.evaluate(
+            """() => [...document.querySelectorAll('mock3d-viewer')].map((v) =>
+                v.shadowRoot.querySelector('canvas.frame').toDataURL('image/png').length)"""
+        )
+        assert all(length > 2000 for length in shown), shown  # each holds a frame
+        problems.check()
+    finally:
+        page.close()

@@ -184,3 +184,32 @@ def test_several_viewers_share_one_context(chromium: Chromium, share: tuple[str,
         problems.check()
     finally:
         page.close()
+
+
+def test_a_viewer_of_a_missing_document_says_why(
+    chromium: Chromium, share: tuple[str, str]
+) -> None:
+    """A src that is no document gives an 'error' event of type loadfailure naming the answer,
+    and the viewer's status line says it could not show the document."""
+    url, _ = share
+    importmap = httpx2.get(f"{url}/static/importmap.json", timeout=30).text
+    html = MANY.split("<mock3d-viewer")[0] % {"importmap": importmap, "src": ""} + (
+        '<mock3d-viewer src="/api/v1/documents/nothing-here" alt="missing"></mock3d-viewer>'
+        # a classic script runs before the element module: no event can come before it
+        "<script>document.querySelector('mock3d-viewer').addEventListener('error',"
+        " (event) => { window.lastError = event.detail; });</script></body></html>"
+    )
+    page = chromium.new_page((400, 300))
+    try:
+        page.route(
+            f"{url}/__missing__", lambda route: route.fulfill(body=html, content_type="text/html")
+        )
+        page.goto(f"{url}/__missing__")
+        page.wait_for_function("() => window.lastError", timeout=60_000)
+        detail = page.evaluate("() => window.lastError")
+        assert detail["type"] == "loadfailure"
+        assert "HTTP 404" in detail["message"] and "nothing-here" in detail["message"]
+        status = page.evaluate("() => document.querySelector('mock3d-viewer').statusText")
+        assert status.startswith("Could not show this document")
+    finally:
+        page.close()

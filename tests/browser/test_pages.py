@@ -16,7 +16,7 @@ import pytest
 from bench.browser import Chromium
 from server.storage.codecs import decode_png
 from tests.api.live import LiveServer
-from tests.browser.viewer_pages import PageProblems
+from tests.browser.viewer_pages import PageProblems, open_html
 
 pytestmark = [pytest.mark.browser, pytest.mark.gl]
 
@@ -166,10 +166,7 @@ def test_several_viewers_share_one_context(chromium: Chromium, share: tuple[str,
             "   if (String(kind).startsWith('webgl')) window.webglContexts += 1;"
             "   return off.call(this, kind, ...rest); }; })()"
         )
-        page.route(
-            f"{url}/__many__", lambda route: route.fulfill(body=html, content_type="text/html")
-        )
-        page.goto(f"{url}/__many__")
+        open_html(page, url, "__many__", html)
         page.wait_for_function(
             "() => [...document.querySelectorAll('mock3d-viewer')].every((v) => v.loaded)",
             timeout=120_000,
@@ -201,10 +198,7 @@ def test_a_viewer_of_a_missing_document_says_why(
     )
     page = chromium.new_page((400, 300))
     try:
-        page.route(
-            f"{url}/__missing__", lambda route: route.fulfill(body=html, content_type="text/html")
-        )
-        page.goto(f"{url}/__missing__")
+        open_html(page, url, "__missing__", html)
         page.wait_for_function("() => window.lastError", timeout=60_000)
         detail = page.evaluate("() => window.lastError")
         assert detail["type"] == "loadfailure"

@@ -37,13 +37,13 @@ HARNESS = """<!doctype html>
     const frame = new Frame(gl, await shaderPrograms(location.href), { targetFormat: caps.targetFormat });
     const relighter = new Relighter(frame, document, images, { quality: level(quality) });
     relighter.relight(lights, { fullPasses: true });
-    const rgba = relighter.read();
+    const rgba = relighter.read(); // straight float64, sent as float32 as the test reads it
     const passes = relighter.passes();
     const error = gl.getError();
     relighter.close();
     frame.drain();
     gl.getExtension('WEBGL_lose_context')?.loseContext();
-    return { rows: rgba.rows, cols: rgba.cols, rgba: b64(rgba.data), error,
+    return { rows: rgba.rows, cols: rgba.cols, rgba: b64(Float32Array.from(rgba.data)), error,
       format: caps.targetFormat,
       heights: passes.heights[0].map((block) => b64(block.data)),
       visibility: passes.visibility.map((block) => b64(block.data)),
@@ -115,15 +115,18 @@ class PageProblems:
         assert not self.seen, "\n".join(self.seen)
 
 
+def open_html(page: Any, base: str, name: str, html: str) -> None:
+    """Open ``html`` as ``{base}/{name}``: on the server's origin, answered by the test
+    (playwright's routing), so that the page reaches /static and the API as the share page does."""
+    page.route(f"{base}/{name}", lambda route: route.fulfill(body=html, content_type="text/html"))
+    page.goto(f"{base}/{name}")
+
+
 def open_harness(page: Any, served: Served) -> PageProblems:
     """The harness page on the server's origin (served by the test itself through routing)."""
     problems = PageProblems(page)
     html = HARNESS % {"importmap": served.importmap}
-    page.route(
-        f"{served.url}/__harness__",
-        lambda route: route.fulfill(body=html, content_type="text/html"),
-    )
-    page.goto(f"{served.url}/__harness__")
+    open_html(page, served.url, "__harness__", html)
     page.wait_for_function("() => window.harnessReady === true", timeout=60_000)
     return problems
 
@@ -137,10 +140,7 @@ def open_viewer(page: Any, served: Served, *, width: int, quality: str = "auto")
         "src": served.document_url,
         "quality": quality,
     }
-    page.route(
-        f"{served.url}/__viewer__", lambda route: route.fulfill(body=html, content_type="text/html")
-    )
-    page.goto(f"{served.url}/__viewer__")
+    open_html(page, served.url, "__viewer__", html)
     page.wait_for_function(
         "() => (window.viewerEvents || []).some((e) => e.name === 'load' || e.name === 'error')",
         timeout=120_000,

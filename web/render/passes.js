@@ -7,6 +7,7 @@ import { SCAN_OVERSAMPLE } from './quality.js';
 import { scanHeightsInto } from './scan_passes.js';
 import { scanLightInto, scannable } from './shadow_passes.js';
 import { defaultDirection } from './scene/lights.js';
+import { hypot } from './scene/numeric.js'; // CPython's math.hypot, bit for bit
 import { padded } from './uniforms.js';
 
 /**
@@ -112,7 +113,7 @@ export function walkUniforms(document, inputs, light) {
     u_light: [...vector],
     u_default_dir: defaultDirection(document.default_ray_angle_deg),
     u_step: step,
-    u_max_steps: Math.ceil((Math.hypot(rows, cols) * scale + 4.0) / step) + 2,
+    u_max_steps: Math.ceil((hypot(rows, cols) * scale + 4.0) / step) + 2,
     u_s0: material.s0,
     u_s1: material.s1,
     u_s2: material.s2,

@@ -146,17 +146,18 @@ export class RecordingFrame extends FrameBase {
 
   /** @template T @param {() => T} body @returns {T} */
   blendMax(body) {
-    this._op({ op: 'blend', mode: 'max' });
-    try {
-      return body();
-    } finally {
-      this._op({ op: 'blend', mode: 'none' });
-    }
+    return this._blend('max', body);
   }
 
   /** @template T @param {() => T} body @returns {T} */
   blendOver(body) {
-    this._op({ op: 'blend', mode: 'over' });
+    return this._blend('over', body);
+  }
+
+  /** Blending `mode` for the draws inside, then none again.
+   *  @template T @param {string} mode @param {() => T} body @returns {T} */
+  _blend(mode, body) {
+    this._op({ op: 'blend', mode });
     try {
       return body();
     } finally {

@@ -5,7 +5,7 @@
 import { checkLimits } from './limits.js';
 import { aoPass, atlasBlock, heightsPass, preparePass, visibilityPass } from './passes.js';
 import { FULL, applyQuality } from './quality.js';
-import { backgroundPlane, environmentPyramid } from './scene/compose.js';
+import { backgroundPlane, environmentPyramid, unpremultiply } from './scene/compose.js';
 import { OVERHEAD } from './scene/lights.js';
 import { resized, scaleLights } from './scene/resize.js';
 import { composePass, layerOrder, paintPass, surfacePass, transmits } from './shade_passes.js';
@@ -380,16 +380,11 @@ export class Relighter {
     return target[0][0];
   }
 
-  /** The last frame: straight RGBA floats, row 0 = top. @returns {Texels} */
+  /** The last frame: straight RGBA floats (float64, as relight.py's read), row 0 = top. */
   read() {
-    return unpremultiplied(this.readPremultiplied());
-  }
-
-  /** The last frame as drawn: premultiplied RGBA, row 0 = top. @returns {Texels} */
-  readPremultiplied() {
     const target = this._atlases.presented;
     if (!target) throw new Error('read: no frame has been drawn yet (call relight first)');
-    return this.frame.readPresented(target[1]);
+    return unpremultiply(this.frame.readPresented(target[1]));
   }
 
   /** The last frame's intermediate passes, read back. @returns {FramePasses} */
@@ -422,21 +417,6 @@ export class Relighter {
       paint: 'paint' in this._atlases ? [0, 1, 2].map((k) => split('paint', 1, k)[0]) : null,
     };
   }
-}
-
-/** Premultiplied RGBA → straight, clipped to [0, 1] (scene/compose.py unpremultiply).
- *  @param {Texels} texels @returns {Texels} */
-export function unpremultiplied(texels) {
-  const out = new Float32Array(texels.data.length);
-  const data = texels.data;
-  for (let i = 0; i < data.length; i += 4) {
-    const a = data[i + 3];
-    if (a > 0) {
-      for (let k = 0; k < 3; k += 1) out[i + k] = Math.min(Math.max(data[i + k] / a, 0), 1);
-    }
-    out[i + 3] = Math.min(Math.max(a, 0), 1);
-  }
-  return { rows: texels.rows, cols: texels.cols, data: out };
 }
 
 /**

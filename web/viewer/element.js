@@ -11,6 +11,7 @@
 import { encode } from 'fast-png';
 
 import { checkDocument } from '../render/scene/model.js';
+import { roundHalfEven } from '../render/scene/numeric.js';
 import { checkedLight, followPointer, keyAction, raised, toCanvas } from './interaction.js';
 import { decodedImages, loadSource } from './loader.js';
 import { fittedWidth } from './probe.js';
@@ -42,12 +43,6 @@ canvas.inspect { position: absolute; inset: 0; pointer-events: none; }
 .status { margin: 0.25rem 0 0; font: 13px/1.4 system-ui, sans-serif; color: #555; }
 .status:empty { display: none; }
 `;
-
-/** np.rint: round half to even (how the server writes 8-bit PNGs). @param {number} v */
-function rint(v) {
-  const r = Math.round(v);
-  return Math.abs(v % 1) === 0.5 && r % 2 !== 0 ? r - 1 : r;
-}
 
 export class Mock3dViewer extends HTMLElement {
   static get observedAttributes() {
@@ -454,18 +449,10 @@ export class Mock3dViewer extends HTMLElement {
     await this.renderFull();
     const session = this._session;
     if (!session) throw new Error('toBlob: no document is shown');
-    const texels = session.relighter(this.quality === 'auto' ? 'full' : this.quality)
-      .readPremultiplied();
-    const { rows, cols, data } = texels;
-    const bytes = new Uint8Array(rows * cols * 4);
-    for (let i = 0; i < data.length; i += 4) {
-      const a = data[i + 3];
-      for (let k = 0; k < 3; k += 1) {
-        const v = a > 0 ? Math.min(Math.max(data[i + k] / a, 0), 1) : 0;
-        bytes[i + k] = rint(v * 255);
-      }
-      bytes[i + 3] = rint(Math.min(Math.max(a, 0), 1) * 255);
-    }
+    const { rows, cols, data } = session.relighter(this.quality === 'auto' ? 'full' : this.quality)
+      .read();
+    // rint(255·v), half to even, as the server writes render.png
+    const bytes = Uint8Array.from(data, (v) => roundHalfEven(v * 255));
     const type = options.type || 'image/png';
     if (type === 'image/png') {
       const png = encode({ width: cols, height: rows, data: bytes, channels: 4, depth: 8 });

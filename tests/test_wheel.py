@@ -167,6 +167,9 @@ def test_installed_wheel_renders_the_demo_on_gl(installed: Path, tmp_path: Path)
         tmp_path,
     )
     if rendered.returncode != 0 and "--backend gl: " in rendered.stderr:
+        # CI installs Mesa's EGL (scripts/system-deps.sh): missing there is a failure
+        if os.environ.get("CI"):
+            pytest.fail(f"no headless OpenGL in CI: {rendered.stderr.strip()}")
         pytest.skip(f"no headless OpenGL here: {rendered.stderr.strip()}")
     assert rendered.returncode == 0, rendered.stderr
     assert _png_size(tmp_path / "demo.png") == (DEMO_PX, DEMO_PX)

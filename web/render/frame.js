@@ -210,6 +210,16 @@ export class Frame extends FrameBase {
     this._pixel = new Float32Array(4);
     /** @type {(WebGLTexture | null)[]} the texture bound to each unit (draw() binds only changes) */
     this._bound = [];
+    // GL state as last set here, so that a frame's few hundred calls hold no repeats (each
+    // WebGL call costs microseconds of the page's main thread); only this Frame touches them
+    this._unit = 0; // the active texture unit
+    /** @type {WebGLProgram | null} */
+    this._program = null;
+    /** @type {WebGLFramebuffer | null | undefined} the draw framebuffer (undefined: unknown) */
+    this._drawing = undefined;
+    this._mask = 'rgba';
+    this._viewport = '';
+    this._scissor = false;
     /** milliseconds spent in finish() waiting for the GPU, summed */
     this.waitedMs = 0;
   }
@@ -238,17 +248,36 @@ export class Frame extends FrameBase {
     return /** @type {Texture} */ ({ kind: 'texture', id: this._ids, size, handle });
   }
 
-  /** @param {Framebuffer} fbo */
+  /** Draw (and clear) into `fbo` from now on, with its channel mask.
+   *  @param {Framebuffer} fbo */
   _bind(fbo) {
     const gl = this.gl;
-    gl.bindFramebuffer(gl.FRAMEBUFFER, fbo.handle || null);
-    gl.colorMask(...fbo.mask);
+    const handle = fbo.handle || null;
+    if (this._drawing !== handle) {
+      gl.bindFramebuffer(gl.DRAW_FRAMEBUFFER, handle);
+      this._drawing = handle;
+    }
+    const [r, g, b, a] = fbo.mask;
+    const mask = `${r ? 'r' : ''}${g ? 'g' : ''}${b ? 'b' : ''}${a ? 'a' : ''}`;
+    if (this._mask !== mask) {
+      gl.colorMask(r, g, b, a);
+      this._mask = mask;
+    }
     this._last = fbo;
+  }
+
+  /** @param {boolean} on */
+  _scissorTest(on) {
+    if (this._scissor === on) return;
+    if (on) this.gl.enable(this.gl.SCISSOR_TEST);
+    else this.gl.disable(this.gl.SCISSOR_TEST);
+    this._scissor = on;
   }
 
   /** @param {Lent} lent */
   _clearWhole(lent) {
     this._bind(lent.fbo);
+    this._scissorTest(false);
     lent.textures.forEach((_, i) => this.gl.clearBufferfv(this.gl.COLOR, i, [0, 0, 0, 0]));
   }
 
@@ -286,14 +315,15 @@ export class Frame extends FrameBase {
     const format = this.targetFormat === 'rgba16f' ? gl.RGBA16F : gl.RGBA32F;
     const textures = Array.from({ length: attachments }, () => this._texture(size, linear, format));
     const handle = /** @type {WebGLFramebuffer} */ (gl.createFramebuffer());
-    gl.bindFramebuffer(gl.FRAMEBUFFER, handle);
+    gl.bindFramebuffer(gl.DRAW_FRAMEBUFFER, handle);
+    this._drawing = handle;
     const buffers = textures.map((texture, i) => {
       gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0 + i, gl.TEXTURE_2D,
         /** @type {WebGLTexture} */ (texture.handle), 0);
       return gl.COLOR_ATTACHMENT0 + i;
     });
     gl.drawBuffers(buffers);
-    const status = gl.checkFramebufferStatus(gl.FRAMEBUFFER);
+    const status = gl.checkFramebufferStatus(gl.DRAW_FRAMEBUFFER);
     if (status !== gl.FRAMEBUFFER_COMPLETE && !gl.isContextLost()) {
       throw glError(`target ${key} (${this.targetFormat}): framebuffer incomplete ` +
         `(0x${status.toString(16)})`);
@@ -348,6 +378,7 @@ export class Frame extends FrameBase {
   /** @param {Lent} lent */
   _destroy(lent) {
     if (this._last === lent.fbo) this._last = null;
+    if (this._drawing === lent.fbo.handle) this._drawing = undefined; // GL unbinds it
     for (const part of lent.parts) {
       this._owners.delete(part.id);
       if (part.kind === 'texture') this.gl.deleteTexture(/** @type {WebGLTexture} */ (part.handle));
@@ -367,12 +398,9 @@ export class Frame extends FrameBase {
   clear(fbo, rgba = [0, 0, 0, 0], rect = null) {
     const gl = this.gl;
     this._bind(fbo);
-    if (rect) {
-      gl.enable(gl.SCISSOR_TEST);
-      gl.scissor(rect[0], rect[1], rect[2], rect[3]);
-    }
+    this._scissorTest(Boolean(rect));
+    if (rect) gl.scissor(rect[0], rect[1], rect[2], rect[3]);
     fbo.colorAttachments.forEach((_, i) => gl.clearBufferfv(gl.COLOR, i, rgba));
-    gl.disable(gl.SCISSOR_TEST);
   }
 
   /** Draws inside `body` combine with what is there by MAX (per channel).
@@ -508,11 +536,17 @@ export class Frame extends FrameBase {
         compilePrograms(gl, this.specs, [name]).get(name));
       this.programs.set(name, compiled);
     }
-    gl.useProgram(compiled.program);
+    if (this._program !== compiled.program) {
+      gl.useProgram(compiled.program);
+      this._program = compiled.program;
+    }
     Object.entries(textures).forEach(([sampler, texture], unit) => {
       if (!texture.handle) throw glError(`draw ${name}: ${sampler} was released`);
       if (this._bound[unit] !== texture.handle) {
-        gl.activeTexture(gl.TEXTURE0 + unit);
+        if (this._unit !== unit) {
+          gl.activeTexture(gl.TEXTURE0 + unit);
+          this._unit = unit;
+        }
         gl.bindTexture(gl.TEXTURE_2D, texture.handle);
         this._bound[unit] = texture.handle;
       }
@@ -532,7 +566,12 @@ export class Frame extends FrameBase {
       }
     }
     this._bind(fbo);
-    gl.viewport(rect[0], rect[1], rect[2], rect[3]);
+    this._scissorTest(false);
+    const viewport = `${rect[0]} ${rect[1]} ${rect[2]} ${rect[3]}`;
+    if (this._viewport !== viewport) {
+      gl.viewport(rect[0], rect[1], rect[2], rect[3]);
+      this._viewport = viewport;
+    }
     gl.drawArrays(gl.TRIANGLES, 0, 3);
   }
 

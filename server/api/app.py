@@ -20,6 +20,7 @@ from server.api.rendering import RenderService
 from server.api.routes import (
     channels,
     documents,
+    editor,
     health,
     layers,
     lights,
@@ -90,6 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for module in (*modules, shaders, health):
         app.include_router(module.router, prefix=API_PREFIX)
     app.include_router(pages.router)
+    app.include_router(editor.router)
     app.include_router(static.router)
     app.add_middleware(BodyLimit, limit_for=_limits(settings))
     if settings.cors_origins:

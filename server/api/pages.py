@@ -29,7 +29,15 @@ from server.api.esm import inline_import_map
 from server.scene.model import Document, Light, PointLight
 from server.webroot import assets_root
 
-__all__ = ["EXPORT_CSP", "Share", "data_uri", "export_html", "share_page"]
+__all__ = [
+    "EXPORT_CSP",
+    "Share",
+    "data_uri",
+    "editor_page",
+    "export_html",
+    "share_page",
+    "start_page",
+]
 
 TEMPLATES = Path(__file__).parent / "templates"
 _environment = jinja2.Environment(
@@ -200,4 +208,17 @@ def export_html(document: Document, png: bytes, images: Mapping[str, bytes]) -> 
         import_map=inline_import_map(EXPORT_ENTRIES),
         shaders=shader_programs(),
         payload=_payload(document, images),
+    )
+
+
+def start_page() -> str:
+    """The start page ``/`` (web/editor/start.js fills it from the API and the browser's
+    stored tokens)."""
+    return _environment.get_template("start.html").render(import_map=import_map())
+
+
+def editor_page(document_id: str) -> str:
+    """The editor of document ``document_id`` (web/editor/editor.js)."""
+    return _environment.get_template("editor.html").render(
+        import_map=import_map(), document_id=document_id
     )

@@ -224,6 +224,38 @@ export class Mock3dViewer extends HTMLElement {
     }
   }
 
+  /**
+   * Show a changed document at once (an editor's): its images are the ones shown unless
+   * `images` are given (keys missing there are taken from the shown ones); its lights
+   * replace the shown lights. Quicker than load(): the renderer, the size and the
+   * calibration are kept, and the next frame is a real-time one (refined at rest).
+   * @param {Document} document
+   * @param {Map<string, Uint8Array | import('../render/scene/png.js').Image>} [images]
+   */
+  update(document, images) {
+    if (!this._images || !this._renderer) throw new Error('update: no document is shown yet (load one first)');
+    /** @type {Images} */
+    const merged = new Map(this._images);
+    if (images) decodedImages(images).forEach((image, key) => merged.set(key, image));
+    checkDocument(document);
+    this._document = document;
+    this._images = merged;
+    this._lights = document.lights.map((light) => ({ ...light }));
+    this._selected = this._selected.filter((i) => i < this._lights.length);
+    if (!this._selected.length && this._lights.length) this._selected = [0];
+    this._effects = effectsOf(document);
+    this._version += 1;
+    const calibration = this._session?.calibration ?? null;
+    const size = this._session?.size;
+    this._rebuild();
+    const session = this._session;
+    if (session && calibration && size && size[0] === session.size[0]) session.calibration = calibration;
+    this._moved = true;
+  }
+
+  /** The images the viewer shows (decoded), by key. */
+  get images() { return this._images ? new Map(this._images) : null; }
+
   /** @param {Document} document @param {Images} images */
   async _open(document, images) {
     checkDocument(document);

@@ -205,7 +205,7 @@ export class Client {
   /**
    * A new layer on top from image files by channel kind (`shape`, `albedo`, …, or
    * `artwork` alone: the server builds its shape map).
-   * @param {string} id @param {Object<string, Blob>} files @param {{name?: string}} fields
+   * @param {string} id @param {Object<string, Blob>} files @param {{name?: string, id?: string}} fields
    * @param {string} etag @param {Transfer} [transfer]
    * @returns {Promise<{layer: any, etag: string}>}
    */
@@ -213,6 +213,7 @@ export class Client {
     const form = new FormData();
     for (const [kind, file] of Object.entries(files)) form.append(kind, file, `${kind}.png`);
     if (fields.name) form.append('name', fields.name);
+    if (fields.id) form.append('id', fields.id);
     const { body, etag: tag } = await this._upload(`/documents/${id}/layers`, form, etag, transfer);
     return { layer: body, etag: tag };
   }

@@ -195,6 +195,8 @@ class Chromium:
         self._base = ""
         self._plans = 0
         self._context: Any = None
+        self._playwright: Any = None
+        self._isolated: Any = None
 
     def __enter__(self) -> Chromium:
         if problem := chromium_problem():
@@ -210,6 +212,7 @@ class Chromium:
             (self._site / "web").symlink_to(PAGE.parents[1] / "web", target_is_directory=True)
             self._base = stack.enter_context(_serve(self._site))
             playwright = stack.enter_context(sync_playwright())
+            self._playwright = playwright
             self._context = playwright.chromium.launch_persistent_context(
                 str(temp / "profile"), executable_path=CHROMIUM, headless=True, args=ARGS
             )
@@ -227,6 +230,18 @@ class Chromium:
         if viewport is not None:
             page.set_viewport_size({"width": viewport[0], "height": viewport[1]})
         return page
+
+    def isolated_page(self, viewport: tuple[int, int] | None = None) -> Any:
+        """A page in a browser context of its own (its own storage: no localStorage or
+        IndexedDB shared with new_page's), as a visitor on another machine sees the site;
+        close its context (``page.context.close()``) after use."""
+        if self._isolated is None:
+            self._isolated = self._playwright.chromium.launch(
+                executable_path=CHROMIUM, headless=True, args=ARGS
+            )
+            self._stack.callback(self._isolated.close)
+        size = {"width": viewport[0], "height": viewport[1]} if viewport else None
+        return self._isolated.new_context(viewport=size).new_page()
 
     def replay(self, plan_path: Path, *, timeout_s: float = 120.0, check: bool = False) -> Replay:
         """Replay ``plan_path`` (a ``plan.json`` with its upload files beside it).

@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Iterable, Mapping
+from dataclasses import dataclass
 from typing import Annotated
 
 from fastapi import Depends, File, Request, UploadFile
 
 from server.api.errors import ApiProblem
 from server.api.settings import Settings
+from server.scene.artwork import ARTWORK_CHANNEL, inflated_shape
+from server.scene.builders.base import BuildError
 from server.scene.model import CHANNEL_KINDS
-from server.storage.codecs import ImageDecodeError, ImageTooLargeError, UnsupportedFormatError
+from server.storage.codecs import (
+    ImageDecodeError,
+    ImageTooLargeError,
+    UnsupportedFormatError,
+    encode_png,
+)
 from server.storage.images import (
     ChannelMismatchError,
     Upload,
@@ -21,6 +29,7 @@ from server.storage.images import (
 )
 
 _FORMATS = "PNG, JPEG or WebP (8- or 16-bit PNG)"
+ARTWORK_FIELD = "artwork"
 
 
 def read_file(file: UploadFile, field: str, limit: int) -> bytes:
@@ -85,10 +94,9 @@ def _check_size(kind: str, size: tuple[int, int], shape: tuple[int, int]) -> Non
         raise ApiProblem(422, "channel-mismatch", str(error), field="form.shape") from error
 
 
-async def _known_fields(request: Request) -> None:
-    """422 naming any form field that is not a channel kind (or ``name``/``id``)."""
-    form = await request.form()
-    unknown = sorted(set(form.keys()) - {*CHANNEL_KINDS, "name", "id"})
+def _check_fields(names: Iterable[str], allowed: Collection[str]) -> None:
+    """422 naming the first form field that is not in ``allowed``."""
+    unknown = sorted(set(names) - set(allowed))
     if unknown:
         raise ApiProblem(
             422,
@@ -99,8 +107,17 @@ async def _known_fields(request: Request) -> None:
         )
 
 
-def channel_files(
-    _: Annotated[None, Depends(_known_fields)],
+async def _channel_fields(request: Request) -> None:
+    """422 naming any form field that is not a channel kind (or ``name``/``id``)."""
+    _check_fields((await request.form()).keys(), {*CHANNEL_KINDS, "name", "id"})
+
+
+async def _layer_fields(request: Request) -> None:
+    """As :func:`_channel_fields`, ``artwork`` allowed too (a new layer's)."""
+    _check_fields((await request.form()).keys(), {*CHANNEL_KINDS, "name", "id", ARTWORK_FIELD})
+
+
+def _files(
     shape: Annotated[UploadFile | None, File(description="RGBA shape map")] = None,
     dark: Annotated[UploadFile | None, File(description="painting in shadow")] = None,
     light: Annotated[UploadFile | None, File(description="painting in light")] = None,
@@ -122,4 +139,85 @@ def channel_files(
     return {kind: file for kind, file in files.items() if file is not None}
 
 
+def channel_files(
+    _: Annotated[None, Depends(_channel_fields)],
+    files: Annotated[dict[str, UploadFile], Depends(_files)],
+) -> dict[str, UploadFile]:
+    """The channel files of a multipart request, by kind (nothing else allowed)."""
+    return files
+
+
+@dataclass(frozen=True)
+class LayerFiles:
+    """A new layer's files: its channels by kind, and an artwork (or None)."""
+
+    channels: dict[str, UploadFile]
+    artwork: UploadFile | None
+
+
+def layer_files(
+    _: Annotated[None, Depends(_layer_fields)],
+    files: Annotated[dict[str, UploadFile], Depends(_files)],
+    artwork: Annotated[
+        UploadFile | None,
+        File(
+            description="an image with alpha: without shape, the shape map is inflated from "
+            "its silhouette; in any case it is the layer's albedo"
+        ),
+    ] = None,
+) -> LayerFiles:
+    """A new layer's files."""
+    return LayerFiles(files, artwork)
+
+
+def read_layer_files(files: LayerFiles, settings: Settings) -> dict[str, Upload]:
+    """Decode a new layer's uploads; an artwork becomes its ``albedo`` and, without a
+    ``shape``, its shape map by inflation (server/scene/artwork.py)."""
+    if "shape" not in files.channels and files.artwork is None:
+        raise ApiProblem(
+            422,
+            "missing-shape",
+            "a new layer needs a shape map or an artwork",
+            field="form.shape",
+        )
+    if files.artwork is None:
+        return read_channels(files.channels, settings, {})
+    colours = sorted({"albedo", "dark", "light"} & files.channels.keys())
+    if colours:
+        raise ApiProblem(
+            422,
+            "artwork-conflict",
+            f"the artwork is the layer's {ARTWORK_CHANNEL}: send it or {', '.join(colours)}, "
+            "not both",
+            field="form.artwork",
+        )
+    artwork = read_image(files.artwork, "form.artwork", settings)
+    uploads = read_channels(files.channels, settings, {}) if files.channels else {}
+    if "shape" not in uploads:
+        uploads["shape"] = _inflated(artwork, settings)
+        for kind, upload in uploads.items():
+            _check(kind, upload, uploads["shape"].size, f"form.{kind}")
+    _check(ARTWORK_CHANNEL, artwork, uploads["shape"].size, "form.artwork")
+    return {**uploads, ARTWORK_CHANNEL: artwork}
+
+
+def _inflated(artwork: Upload, settings: Settings) -> Upload:
+    rows, cols = artwork.size
+    if rows * cols > settings.max_build_pixels:
+        raise ApiProblem(
+            413,
+            "too-many-pixels",
+            f"the artwork has {rows * cols} pixels; inflating takes at most "
+            f"{settings.max_build_pixels} (send a shape map with it, or a smaller artwork)",
+            field="form.artwork",
+        )
+    try:
+        shape = inflated_shape(artwork.array)
+    except BuildError as error:
+        detail = f"cannot inflate the artwork: {str(error).removeprefix('images[0]: ')}"
+        raise ApiProblem(422, "unbuildable", detail, field="form.artwork") from error
+    return Upload(shape, encode_png(shape))
+
+
 ChannelFilesDep = Annotated[dict[str, UploadFile], Depends(channel_files)]
+LayerFilesDep = Annotated[LayerFiles, Depends(layer_files)]

@@ -16,10 +16,10 @@ from server.api.deps import (
     etag,
 )
 from server.api.edits import add_layer, delete_layer, find_layer, reorder_layers, update_layer
-from server.api.errors import READ_ERRORS, WRITE_ERRORS, ApiProblem, problems
+from server.api.errors import READ_ERRORS, WRITE_ERRORS, problems
 from server.api.schemas import LayerOrder, LayersPublic, LayerUpdate
 from server.api.security import new_document_id
-from server.api.uploads import ChannelFilesDep, read_channels
+from server.api.uploads import LayerFilesDep, read_layer_files
 from server.api.views import commit
 from server.scene.model import Layer
 
@@ -38,17 +38,18 @@ def list_layers(record: ReadableDep, response: Response) -> LayersPublic:
 @router.post("", status_code=status.HTTP_201_CREATED, responses=UPLOAD_ERRORS)
 def create_layer(
     record: WritableDep,
-    files: ChannelFilesDep,
+    files: LayerFilesDep,
     store: StoreDep,
     settings: SettingsDep,
     response: Response,
     name: Annotated[str, Form(max_length=200)] = "",
     layer_id: Annotated[str | None, Form(alias="id", pattern=ID_PATTERN)] = None,
 ) -> Layer:
-    """Add a layer on top: multipart with its shape map (``shape``) and other channels."""
-    if "shape" not in files:
-        raise ApiProblem(422, "missing-shape", "a new layer needs a shape map", field="form.shape")
-    uploads = read_channels(files, settings, {})
+    """Add a layer on top: multipart with its shape map (``shape``) and other channels, or
+    an ``artwork`` (an image with alpha) alone: the server inflates its silhouette into the
+    shape map (the ``inflate`` builder's defaults) and keeps the artwork as ``albedo``; with
+    ``shape`` too, that shape map is used and the artwork is the ``albedo``."""
+    uploads = read_layer_files(files, settings)
     new_id = layer_id or new_document_id()
     keys = {kind: upload.key for kind, upload in uploads.items()}
     document = add_layer(record.document, new_id, name, keys)  # validated before storing

@@ -6,6 +6,7 @@ Commands (``mock3d COMMAND --help`` for each)::
     mock3d heights SHAPE.png --light SPEC --out OUT.npz [material and ray options]
     mock3d shapemap BUILDER INPUT... --out OUT.png [--PARAM VALUE]...
     mock3d demo --out DEMO.mock3d [--size 128]
+    mock3d import FILE.psd|FILE.ora --out DOC.mock3d
     mock3d serve [--host 127.0.0.1] [--port 8000] [--data-dir PATH] [--demo-size 256]
     mock3d start …    (the same as serve)
 
@@ -28,6 +29,7 @@ from typing import TypeVar
 import numpy as np
 from pydantic import ValidationError
 
+from server.cli_import import add_import
 from server.cli_shapemap import add_shapemap
 from server.render.backend import BACKENDS, Backend, render_with
 from server.render.context import GLUnavailableError
@@ -438,13 +440,15 @@ def _add_serve(
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with its subcommands."""
     parser = argparse.ArgumentParser(
-        prog=PROG, description="Mock-3D documents: render, heights, shape maps, demo, serve."
+        prog=PROG,
+        description="Mock-3D documents: render, heights, shape maps, demo, import, serve.",
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_render(commands)
     _add_heights(commands)
     add_shapemap(commands, _command)
     _add_demo(commands)
+    add_import(commands, _command)
     _add_serve(commands, "serve", "run the web service (the demo document on first start)")
     _add_serve(commands, "start", "the same as serve (what run.sh starts)")
     return parser

@@ -1,10 +1,13 @@
-"""Export (a ``.mock3d`` bundle, a self-contained HTML file) and import (a bundle)."""
+"""Export (a ``.mock3d`` bundle, a self-contained HTML file) and import (a bundle, or a
+layered PSD or OpenRaster file: one layer per visible pixel layer, each inflated)."""
 
 from __future__ import annotations
 
 import io
+from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 from fastapi import APIRouter, Depends, File, Form, Response, UploadFile, status
 
 from server.api.deps import ReadableDep, RendererDep, SettingsDep, StoreDep, check_api_key
@@ -14,9 +17,18 @@ from server.api.routes.documents import issue, optional_owner
 from server.api.routes.renders import render_size
 from server.api.schemas import ImportResult
 from server.api.security import new_document_id
+from server.api.settings import Settings
 from server.api.uploads import read_file
+from server.scene.artwork import ArtworkError, layered_document
+from server.scene.model import Canvas, Document
 from server.storage.base import Visibility
 from server.storage.bundle import BundleError, read_bundle, write_bundle
+from server.storage.layered import (
+    LayeredFileError,
+    LayeredTooLargeError,
+    read_layered,
+    sniff_layered,
+)
 
 router = APIRouter(prefix="/documents", tags=["transfer"])
 BUNDLE = body("application/zip", "the .mock3d bundle")
@@ -67,20 +79,48 @@ def export_page(
     responses=problems(401, 403, 413, 422),
 )
 def import_bundle(
-    file: Annotated[UploadFile, File(description="a .mock3d bundle")],
+    file: Annotated[
+        UploadFile,
+        File(description="a .mock3d bundle, a PSD or an OpenRaster (.ora) file (sniffed)"),
+    ],
     store: StoreDep,
     settings: SettingsDep,
     response: Response,
     token: Annotated[str | None, Depends(optional_owner)],
     visibility: Annotated[Visibility, Form(description="of the new document")] = "unlisted",
 ) -> ImportResult:
-    """Create a document from a ``.mock3d`` bundle (a new id; a new token unless sent)."""
+    """Create a document from a ``.mock3d`` bundle, or from a PSD or OpenRaster file: one
+    layer per visible pixel layer, back to front, placed at its offset, its shape map
+    inflated, its pixels the ``albedo``; the canvas is the file's (a new id; a new token
+    unless sent). The format is sniffed from the bytes."""
     data = read_file(file, "form.file", settings.max_import_bytes)
-    try:
-        document, images = read_bundle(data, max_pixels=settings.max_pixels)
-    except BundleError as error:
-        raise ApiProblem(422, "invalid-bundle", str(error), field="form.file") from error
+    if sniff_layered(data) is not None:
+        document, images = _layered(data, settings, Path(file.filename or "").stem)
+    else:
+        try:
+            document, images = read_bundle(data, max_pixels=settings.max_pixels)
+        except BundleError as error:
+            raise ApiProblem(422, "invalid-bundle", str(error), field="form.file") from error
     mapping = store.put_images(images)
     fresh = document.rekeyed(mapping).model_copy(update={"id": new_document_id()})
     created = issue(store, fresh, visibility, token, response)
     return ImportResult(**created.model_dump())
+
+
+def _layered(data: bytes, settings: Settings, title: str) -> tuple[Document, dict[str, np.ndarray]]:
+    """A PSD or OpenRaster file as a document; each layer within the build limit."""
+    try:
+        layered = read_layered(
+            data,
+            max_pixels=settings.max_pixels,
+            max_layer_pixels=min(settings.max_pixels, settings.max_build_pixels),
+            max_total_pixels=settings.max_pixels,
+        )
+        canvas = Canvas(width=layered.width, height=layered.height)
+        return layered_document(new_document_id(), canvas, layered.layers, title=title)
+    except LayeredTooLargeError as error:
+        raise ApiProblem(413, "too-many-pixels", str(error), field="form.file") from error
+    except LayeredFileError as error:
+        raise ApiProblem(422, "invalid-layered-file", str(error), field="form.file") from error
+    except ArtworkError as error:
+        raise ApiProblem(422, "unbuildable", str(error), field="form.file") from error

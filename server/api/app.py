@@ -18,6 +18,7 @@ from server.api.errors import install_handlers
 from server.api.middleware import BodyLimit
 from server.api.rendering import RenderService
 from server.api.routes import (
+    backdrops,
     channels,
     documents,
     editor,
@@ -87,7 +88,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.retry_after_s = settings.retry_after_s
     install_handlers(app)
-    modules = (documents, transfers, layers, channels, lights, renders, shapemaps, mesh_builds)
+    modules = (
+        documents,
+        transfers,
+        layers,
+        channels,
+        lights,
+        backdrops,
+        renders,
+        shapemaps,
+        mesh_builds,
+    )
     for module in (*modules, shaders, health):
         app.include_router(module.router, prefix=API_PREFIX)
     app.include_router(pages.router)
@@ -107,9 +118,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
 def _limits(settings: Settings) -> Callable[[Scope], int]:
     # a layer upload carries up to one file per channel kind, a build up to 8 images (the
-    # body limit bounds a photometric set), an import one bundle
+    # body limit bounds a photometric set), an import one bundle, a background one image
     uploads = 8 * settings.max_upload_bytes + JSON_BODY_BYTES
     imports = settings.max_import_bytes + JSON_BODY_BYTES
+    image = settings.max_upload_bytes + JSON_BODY_BYTES
 
     def limit_for(scope: Scope) -> int:
         path: str = scope.get("path", "")
@@ -117,6 +129,8 @@ def _limits(settings: Settings) -> Callable[[Scope], int]:
             return imports
         if "/layers" in path or "/shape-maps" in path:
             return uploads
+        if path.endswith(("/background", "/environment")):
+            return image
         return JSON_BODY_BYTES
 
     return limit_for

@@ -220,3 +220,25 @@ class Health(_Schema):
     status: Literal["ok"] = "ok"
     schema_version: int
     renderer: Literal["gl", "numpy", "not yet used"]
+
+
+class BackgroundColorPut(_Schema):
+    """``PUT …/background`` as JSON: the colour (RGBA in [0, 1]) behind every layer, shown
+    where there is no background image or where it is transparent; an image stays."""
+
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"color": [0.1, 0.1, 0.12, 1.0]}]}
+    )
+
+    color: Rgba
+
+
+class EnvironmentColorPut(_Schema):
+    """``PUT …/environment`` as JSON: the reflected colour (RGB in [0, 1]) where there is no
+    environment image; an image stays."""
+
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"color": [0.55, 0.6, 0.7]}]}
+    )
+
+    color: Rgb

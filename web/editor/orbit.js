@@ -246,6 +246,7 @@ export async function recordOrbit(viewer, options = {}) {
     await sleep(start + seconds * 1000 - performance.now(), signal);
     recorder.stop();
     await stopped;
+    onProgress?.(1);
   } catch (error) {
     if (recorder.state !== 'inactive') recorder.stop();
     throw error;

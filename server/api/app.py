@@ -20,6 +20,7 @@ from server.api.rendering import RenderService
 from server.api.routes import (
     backdrops,
     channels,
+    docs,
     documents,
     editor,
     health,
@@ -82,7 +83,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         description=DESCRIPTION,
         lifespan=_lifespan(settings),
         openapi_url=f"{API_PREFIX}/openapi.json",
-        docs_url=f"{API_PREFIX}/docs",
+        docs_url=None,  # routes/docs.py: Swagger UI from this server, not a CDN
         redoc_url=None,
     )
     app.state.settings = settings
@@ -99,7 +100,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         shapemaps,
         mesh_builds,
     )
-    for module in (*modules, shaders, health):
+    for module in (*modules, shaders, health, docs):
         app.include_router(module.router, prefix=API_PREFIX)
     app.include_router(pages.router)
     app.include_router(editor.router)

@@ -120,8 +120,16 @@ def test_neither_shape_nor_artwork_is_422_naming_form_shape(doc):
         ({"artwork": encode_png(artwork(3, 3))}, 422, "unbuildable"),
         ({"artwork": encode_png(artwork(48, 48))}, 413, "too-many-pixels"),
         ({"artwork": bomb_png()}, 413, "too-many-pixels"),
-        ({"artwork": encode_png(artwork()), "albedo": encode_png(artwork())}, 422, "artwork-conflict"),
-        ({"artwork": encode_png(artwork(SIZE, 2 * SIZE)), "shape": shape_png(SIZE)}, 422, "channel-mismatch"),
+        (
+            {"artwork": encode_png(artwork()), "albedo": encode_png(artwork())},
+            422,
+            "artwork-conflict",
+        ),
+        (
+            {"artwork": encode_png(artwork(SIZE, 2 * SIZE)), "shape": shape_png(SIZE)},
+            422,
+            "channel-mismatch",
+        ),
     ],
     ids=["text", "transparent", "tiny", "over-build-limit", "bomb", "with-albedo", "other-aspect"],
 )

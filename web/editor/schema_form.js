@@ -56,6 +56,7 @@
 
 const UNIT_SUFFIXES = /** @type {const} */ ([['_px', 'px'], ['_deg', 'deg'], ['_pct', '%'], ['_percent', '%']]);
 const ACRONYMS = new Set(['ao', 'rgb', 'ior', 'gl', 'dx', 'px', 'deg', 'ui', 'id']);
+const WORDS = new Map([['dir', 'direction'], ['dirs', 'directions'], ['env', 'environment']]);
 
 /** @param {Schema} root @param {Schema} node @returns {Schema} the node with $ref and a
  *  one-element allOf followed (its own title, description and default kept) */
@@ -92,7 +93,7 @@ function labelOf(key, unit) {
   if (unit && words.length > 1 && ['px', 'deg', 'pct', 'percent'].includes(words[words.length - 1])) {
     words = words.slice(0, -1);
   }
-  const text = words.map((w) => (ACRONYMS.has(w) ? w.toUpperCase() : w)).join(' ');
+  const text = words.map((w) => (ACRONYMS.has(w) ? w.toUpperCase() : WORDS.get(w) ?? w)).join(' ');
   return text ? text[0].toUpperCase() + text.slice(1) : key;
 }
 
@@ -101,7 +102,8 @@ function labelOf(key, unit) {
 export function unitOf(key, description) {
   for (const [suffix, unit] of UNIT_SUFFIXES) if (key.endsWith(suffix)) return unit;
   if (/percentile|percent/.test(key)) return '%';
-  if (/\bpixels\b(?!\s+per\b)/i.test(description) || /\bpx\b/.test(description)) return 'px';
+  // "in pixels", "in canvas pixels": a unit; "keyed pixels go …", "pixels per unit": not
+  if (/\bin (?:canvas |image )?pixels\b/i.test(description) || /\bpx\b/.test(description)) return 'px';
   if (/\bdeg(?:rees?)?\b|°/i.test(description)) return 'deg';
   if (/%|\bper ?cent\b|\bpercentile\b/i.test(description)) return '%';
   return null;
@@ -726,7 +728,7 @@ export function renderForm(doc, fields, values, options = {}) {
       const box = make('fieldset', 'sf-field sf-choice');
       box.dataset.field = f.name;
       box.append(make('legend', '', f.label));
-      const label = make('label', 'sf-label', `${f.label}: kind`);
+      const label = make('label', 'sf-label', 'Kind'); // read with the legend: "Light, Kind"
       label.htmlFor = id;
       const select = make('select');
       select.id = id;

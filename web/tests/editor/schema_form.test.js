@@ -112,6 +112,10 @@ test('vectors, nullable tuples, lists, groups and unions are described', () => {
   assert.equal(find(extract, 'material.shininess').default, 50);
   assert.equal(find(extract, 'render.ao_directions').label, 'AO directions');
   assert.equal(find(extract, 'dark_factor').exclusiveMax, true);
+  assert.equal(find(extract, 'dark_factor').unit, null); // "an unlit pixel" names no unit
+  assert.equal(find(inflate, 'softness').unit, null);
+  assert.equal(find(extract, 'material.env_distance_px').label, 'Environment distance');
+  assert.equal(dirs.label, 'Light directions');
 
   const mesh = fields('mesh');
   const width = find(mesh, 'width_px');
@@ -128,6 +132,8 @@ test('units are read from names and descriptions, not guessed from a word in pas
   assert.equal(unitOf('strength', 'height in canvas pixels of a white pixel'), 'px');
   assert.equal(unitOf('detail', 'bright strokes bulge by about `detail` pixels per unit of luminance'), null);
   assert.equal(unitOf('tolerance', 'up to which a pixel is background'), null);
+  assert.equal(unitOf('softness', 'the ramp over which keyed pixels go from transparent to opaque'), null);
+  assert.equal(unitOf('blur', 'Gaussian blur (sigma, in pixels) of the luminance'), 'px');
   assert.equal(unitOf('spread', 'an angle in degrees'), 'deg');
   assert.equal(unitOf('share', 'a share in %'), '%');
 });
@@ -148,7 +154,7 @@ test('out-of-range and wrong-type values give a message naming the field', () =>
   assert.deepEqual(check(inflate, { key_color: null }), {});
   assert.match(check(inflate, { background: 'green' }).background, /Background must be one of alpha, key/);
   const photometric = fields('photometric');
-  assert.match(check(photometric, {}).light_dirs, /Light dirs is required/);
+  assert.match(check(photometric, {}).light_dirs, /Light directions is required/);
   assert.match(check(photometric, { light_dirs: [[0, 0, 1]] }).light_dirs, /at least 3/);
   const extract = fields('extract');
   const light = { kind: 'point', position: [1, 2, 3] };

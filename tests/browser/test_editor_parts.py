@@ -60,7 +60,7 @@ VIEWER = """<!doctype html><html lang="en"><head><meta charset="utf-8"><title>or
     let text = '';
     for (let i = 0; i < bytes.length; i += 0x8000) text += String.fromCharCode.apply(null, bytes.subarray(i, i + 0x8000));
     return { type: blob.type, data: btoa(text), ms, progress, renders: renders.length,
-      restored: same(viewer.lights, before), frames: await frames(blob, [0.2, 0.9]) };
+      restored: same(viewer.lights, before), frames: await frames(blob, [0.2, 0.8 * (options.seconds || 4)]) };
   };
   // the video's pictures at those times, decoded by the browser: [mean, spread] of their RGB
   // and how far each lies from the first
@@ -319,8 +319,9 @@ def test_start_page_hands_a_picked_picture_to_the_editor(
 
 
 def test_light_orbit_video_is_a_webm(chromium: Chromium, served: tuple[str, str]) -> None:
-    """recordOrbit records a 1.5 s orbit of the demo as a WebM (EBML magic) of some KB,
-    puts the lights back, and stops with an AbortError (lights back too) when cancelled."""
+    """recordOrbit records a 1.5 s orbit of the demo as a WebM (EBML magic) of some KB whose
+    decoded frames show the picture lit differently, puts the lights back, records through a
+    2D copy too, and stops with an AbortError (lights back too) when cancelled."""
     url, demo = served
     importmap = httpx2.get(f"{url}/static/importmap.json", timeout=30).text
     page = chromium.new_page((300, 300))
@@ -346,6 +347,10 @@ def test_light_orbit_video_is_a_webm(chromium: Chromium, served: tuple[str, str]
         assert early["spread"] > 10 and late["spread"] > 10, result["frames"]
         assert late["moved"] > 2, result["frames"]
         assert 1400 < result["ms"] < 8000, result
+        # through a 2D copy of each frame (where the viewer's canvas cannot be captured)
+        copied = page.evaluate("() => window.orbit({ seconds: 1, fps: 8, copy: true })")
+        assert base64.b64decode(copied["data"])[:4] == b"\x1a\x45\xdf\xa3"
+        assert copied["frames"][1]["moved"] > 2 and copied["restored"], copied["frames"]
         assert page.evaluate("() => window.orbitAborted()") == "AbortError true"
         problems.check()
     finally:

@@ -109,14 +109,18 @@ def test_share_page_has_the_viewer_with_src_and_poster(client, document):
 
 
 def test_share_page_import_map_and_modules(client, document):
-    """An inline import map (the viewer's) comes first; the module script loads the element
-    and the page's wiring from /static, and those files are served."""
+    """An inline import map (the viewer's) comes first; the module script loads the element,
+    the page's wiring and its "make an editable copy" from /static, and those are served."""
     page = _share(client, document[0])
     assert json.loads(page.script("importmap")) == import_map()
     boot = page.script("module")
     modules = re.findall(r"from '([^']+)'|import '([^']+)'", boot)
     paths = sorted(a or b for a, b in modules)
-    assert paths == ["/static/viewer/element.js", "/static/viewer/share.js"]
+    assert paths == [
+        "/static/editor/copy.js",
+        "/static/viewer/element.js",
+        "/static/viewer/share.js",
+    ]
     for path in [*paths, "/static/viewer/share.css", "/static/viewer/fragment.js"]:
         assert client.get(path).status_code == 200, path
     assert page.all("link", rel="stylesheet", href="/static/viewer/share.css")

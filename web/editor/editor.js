@@ -12,7 +12,7 @@ import { layerHandles } from './handles.js';
 import { History, indexedDbKeeper } from './history.js';
 import { MATERIAL, RENDER, hexOf, rgbOf } from './labels.js';
 import { applyOp, inverseOf, layerOf, merged, unchanged } from './ops.js';
-import { fieldsOf, renderForm } from './schema_form.js';
+import { errorsFrom, fieldsOf, renderForm } from './schema_form.js';
 import { rememberToken, tokenFor } from './tokens.js';
 
 /**
@@ -432,7 +432,11 @@ export class Editor {
     }
     const name = (/** @type {any} */ (file).name || 'Layer').replace(/\.[a-z0-9]+$/i, '').slice(0, 200);
     const id = `l${Date.now().toString(36)}${Math.floor(Math.random() * 1e6).toString(36)}`;
-    const layer = { id, name };
+    // centred on the canvas (the API places a new layer at the top-left corner)
+    const { width, height } = await pngSize(png);
+    const placement = { x: (this.document.canvas.width - width) / 2, y: (this.document.canvas.height - height) / 2,
+      scale: 1, rotation_deg: 0, flip_x: false, flip_y: false };
+    const layer = { id, name, placement };
     progress.hidden = false;
     progress.value = 0;
     await this._edit(`Add layer ${name}`, { kind: 'addLayer', layer, index: -1, files: { artwork: png } }, 'add-image', {
@@ -690,16 +694,19 @@ export class Editor {
     const help = h(doc, 'p', { class: 'help', id: 'builder-help' });
     /** @type {ReturnType<typeof renderForm> | null} */
     let form = null;
+    /** @type {import('./schema_form.js').Field[]} */
+    let fields = [];
     const showForm = () => {
       const builder = usable.find((b) => b.name === select.value);
       help.textContent = builder ? builder.summary : '';
-      form = builder ? renderForm(doc, fieldsOf(builder.params), {}, { idPrefix: 'param-' }) : null;
+      fields = builder ? fieldsOf(builder.params) : [];
+      form = builder ? renderForm(doc, fields, {}, { idPrefix: 'param-' }) : null;
       formSlot.replaceChildren(...(form ? [form.element] : []));
     };
     select.addEventListener('change', showForm);
     const source = layer.channels.albedo ? 'albedo' : layer.channels.light ? 'light' : 'shape';
     const progress = /** @type {HTMLProgressElement} */ (h(doc, 'progress', { id: 'build-progress', hidden: true, 'aria-label': 'Build progress' }));
-    const buildButton = h(doc, 'button', { type: 'button', id: 'build-preview', onclick: () => form && this.buildPreview(select.value, source, form, progress) }, ['Preview']);
+    const buildButton = h(doc, 'button', { type: 'button', id: 'build-preview', onclick: () => form && this.buildPreview(select.value, source, form, fields, progress) }, ['Preview']);
     const keepButton = h(doc, 'button', { type: 'button', id: 'build-keep', disabled: !this.preview, onclick: () => this.keepPreview() }, ['Keep']);
     const cancelButton = h(doc, 'button', { type: 'button', id: 'build-cancel', onclick: () => this.cancelPreview() }, ['Cancel']);
     const channelRows = CHANNELS.map((kind) => {
@@ -738,9 +745,10 @@ export class Editor {
   /**
    * Build a shape map from the layer's image and show it in place (nothing stored).
    * @param {string} builder @param {string} source the channel kind the image comes from
-   * @param {ReturnType<typeof renderForm>} form @param {HTMLProgressElement} progress
+   * @param {ReturnType<typeof renderForm>} form @param {import('./schema_form.js').Field[]} fields
+   * @param {HTMLProgressElement} progress
    */
-  async buildPreview(builder, source, form, progress) {
+  async buildPreview(builder, source, form, fields, progress) {
     const layer = layerOf(this.document, /** @type {string} */ (this.layer));
     const { params, errors } = form.values();
     this._clearError('build');
@@ -777,7 +785,7 @@ export class Editor {
       if (error instanceof DOMException && error.name === 'AbortError') {
         this._status('Build cancelled: nothing changed.');
       } else {
-        if (error instanceof ApiError) form.showErrors(Object.fromEntries(error.errors.map((e) => [e.field.replace(/^form\.params\.?/, '').replace(/^params\./, ''), e.detail])));
+        if (error instanceof ApiError) form.showErrors(errorsFrom(error, fields));
         this._showError('build', error instanceof ApiError ? this._fieldMessage(error) : said(error));
         this._status(`The ${builder} build failed: ${said(error)}`, true);
       }
@@ -989,7 +997,8 @@ export class Editor {
     const openDetails = [...this.panel.querySelectorAll('details[open]')].map((e) => e.closest('section')?.id);
     this.titleInput.value = d.title;
     // the whole canvas in view: as wide as the stage, no taller than the window
-    this.viewer.style.width = `min(100%, calc((100vh - 9rem) * ${d.canvas.width / d.canvas.height}))`;
+    const wrap = /** @type {HTMLElement} */ (this.viewer.parentElement);
+    wrap.style.width = `min(100%, calc((100vh - 9rem) * ${d.canvas.width / d.canvas.height}))`;
     this.meta.textContent = `${d.canvas.width}×${d.canvas.height} px · ${d.layers.length} layer${d.layers.length === 1 ? '' : 's'} · version ${d.version}`;
     this.undoButton.disabled = !this.history.nextUndo;
     this.undoButton.title = this.history.nextUndo ? `Undo: ${this.history.nextUndo.label}` : 'Nothing to undo';

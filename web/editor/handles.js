@@ -55,6 +55,7 @@ function svg(tag, attrs) {
  * @param {import('./editor.js').Editor} editor @param {SVGSVGElement} overlay
  */
 export function layerHandles(editor, overlay) {
+  if (overlay.dataset.dragging) return; // redrawn when the drag ends (the dragged shape keeps its capture)
   const d = editor.document;
   const viewer = editor.viewer;
   const box = viewer.getBoundingClientRect();
@@ -75,6 +76,7 @@ export function layerHandles(editor, overlay) {
       const e = /** @type {PointerEvent} */ (event);
       e.preventDefault();
       el.setPointerCapture(e.pointerId);
+      overlay.dataset.dragging = 'yes';
       const origin = overlay.getBoundingClientRect();
       const at = (/** @type {PointerEvent} */ p) => /** @type {[number, number]} */ ([(p.clientX - origin.left) / k, (p.clientY - origin.top) / k]);
       const start = at(e);
@@ -84,7 +86,9 @@ export function layerHandles(editor, overlay) {
         el.removeEventListener('pointermove', move);
         el.removeEventListener('pointerup', up);
         el.removeEventListener('pointercancel', up);
+        delete overlay.dataset.dragging;
         if (last[0] !== start[0] || last[1] !== start[1]) save([start, last]);
+        else layerHandles(editor, overlay);
       };
       el.addEventListener('pointermove', move);
       el.addEventListener('pointerup', up);

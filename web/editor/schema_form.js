@@ -636,8 +636,8 @@ export function errorsFrom(error, fields, prefix = 'form.params') {
  * Labelled controls for `fields`, showing `values` (missing ones: the defaults): number
  * inputs with min/max/step, checkboxes, selects, vectors and unions in fieldsets, groups in
  * a disclosure; each with its description as help text and an error slot beside it, both
- * named by aria-describedby. A control's error shows when it is committed (change) and goes
- * as soon as it is mended; `showErrors` shows others (the server's, by field name: see
+ * named by aria-describedby. A control's error shows when it is committed (change) or typed
+ * far enough to judge (it holds a digit), and goes as soon as it is mended; `showErrors` shows others (the server's, by field name: see
  * errorsFrom). `values()` gives the parameters and every message (coercion and check).
  * @param {Document} doc @param {Field[]} fields @param {Object<string, any>} values
  * @param {FormOptions} [options] @returns {Form}
@@ -867,7 +867,10 @@ export function renderForm(doc, fields, values, options = {}) {
     const { parsed, errors } = current();
     const box = /** @type {HTMLElement} */ (event.target).closest('[data-field]');
     const name = box instanceof HTMLElement ? box.dataset.field || '' : '';
-    if (committed) mark(name, errors[name] || '');
+    // committed, or typed far enough to judge (a digit in it): shown while typing, so that
+    // no message appears at blur and moves the button the pointer is pressing
+    const typed = /** @type {HTMLInputElement} */ (event.target).value;
+    if (committed || (typeof typed === 'string' && /\d/.test(typed))) mark(name, errors[name] || '');
     for (const [other, slot] of slots) if (slot.error.textContent && !errors[other]) mark(other, '');
     options.onInput?.(parsed, errors);
   };

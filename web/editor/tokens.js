@@ -27,7 +27,7 @@ function write(tokens, storage) {
   storage.setItem(KEY, JSON.stringify(tokens));
 }
 
-/** The token of a document (its own, else the browser's). @param {string} id
+/** The token this browser holds for a document (null: none). @param {string} id
  *  @param {KeyValue} [storage] @returns {string | null} */
 export function tokenFor(id, storage = globalThis.localStorage) {
   const tokens = readTokens(storage);

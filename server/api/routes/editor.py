@@ -10,6 +10,7 @@ from fastapi import APIRouter, Path
 from fastapi.responses import HTMLResponse
 
 from server.api.deps import ID_PATTERN
+from server.api.errors import problems
 from server.api.pages import editor_page, start_page
 
 router = APIRouter(tags=["pages"])
@@ -22,7 +23,7 @@ def start() -> HTMLResponse:
     return HTMLResponse(start_page(), headers=HEADERS)
 
 
-@router.get("/edit/{document_id}", response_class=HTMLResponse)
+@router.get("/edit/{document_id}", response_class=HTMLResponse, responses=problems(422))
 def edit(document_id: str = Path(pattern=ID_PATTERN, max_length=64)) -> HTMLResponse:
     """The editor of one document (its edit token comes from the browser's storage)."""
     return HTMLResponse(editor_page(document_id), headers=HEADERS)

@@ -1,0 +1,356 @@
+"""The editor in Chromium, through its UI only: from a new document and a dropped picture to a
+shared, relightable document; two tabs in conflict; bad input. Every step is checked on the
+canvas pixels or on the stored document (the API), not only on the page's DOM."""
+
+from __future__ import annotations
+
+import base64
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx2
+import numpy as np
+import pytest
+
+from bench.browser import Chromium
+from server.storage.codecs import decode_png, encode_png
+from tests.api.live import LiveServer
+from tests.browser.viewer_pages import PageProblems
+
+pytestmark = [pytest.mark.browser, pytest.mark.gl]
+
+ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts" / "browser"
+SIZE = 64
+SETTLE = """async () => {
+  const editor = window.mock3dEditor;
+  for (let i = 0; i < 3; i += 1) await editor.queue; // writes queued while waiting
+  await document.getElementById('viewer').renderFull();
+}"""
+DROP = """([data, name, type]) => {
+  const bytes = Uint8Array.from(atob(data), (c) => c.charCodeAt(0));
+  const transfer = new DataTransfer();
+  transfer.items.add(new File([bytes], name, { type }));
+  document.getElementById('stage').dispatchEvent(
+    new DragEvent('drop', { dataTransfer: transfer, bubbles: true, cancelable: true }));
+}"""
+WAIT_LOAD = """() => new Promise((resolve) => {
+  const viewer = document.getElementById('viewer');
+  if (viewer.loaded) { resolve('load'); return; }
+  viewer.addEventListener('load', () => resolve('load'), { once: true });
+  viewer.addEventListener('error', (event) => resolve(JSON.stringify(event.detail)), { once: true });
+})"""
+
+
+def disk(size: int = 40) -> bytes:
+    """An orange disk on transparency (an artwork with alpha), brighter towards its middle
+    (so that the ``height`` builder reads a dome from it), as PNG."""
+    r, c = np.mgrid[0:size, 0:size]
+    d2 = ((r - size / 2 + 0.5) ** 2 + (c - size / 2 + 0.5) ** 2) / (0.42 * size) ** 2
+    dome = np.sqrt(np.clip(1.0 - d2, 0.0, 1.0))
+    image = np.zeros((size, size, 4), np.uint8)
+    for channel, value in enumerate((230, 140, 60)):
+        image[..., channel] = np.rint(value * (0.35 + 0.65 * dome))
+    image[..., 3] = np.where(d2 <= 1.0, 255, 0)
+    return encode_png(image)
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
+    data = tmp_path_factory.mktemp("editor") / "data"
+    env = {"MOCK3D_MAX_RENDER_PX": "128", "MOCK3D_MAX_PIXELS": "40000"}
+    with LiveServer(data, env=env) as live:
+        yield live.url
+
+
+def stored(url: str, ident: str) -> dict[str, Any]:
+    """The document as the API stores it."""
+    answer = httpx2.get(f"{url}/api/v1/documents/{ident}", timeout=30)
+    answer.raise_for_status()
+    return dict(answer.json()["document"])
+
+
+def canvas(page: Any) -> np.ndarray:
+    """The viewer's canvas as RGBA bytes."""
+    data = page.evaluate(
+        "() => document.getElementById('viewer').shadowRoot.querySelector('canvas.frame')"
+        ".toDataURL('image/png')"
+    )
+    return decode_png(base64.b64decode(data.split(",", 1)[1]))
+
+
+def settle(page: Any) -> None:
+    page.evaluate(SETTLE)
+
+
+def set_value(page: Any, selector: str, value: str) -> None:
+    """Type a value into a control and release it (input, then change, as a person does)."""
+    page.fill(selector, value)
+    page.press(selector, "Tab")  # the browser's own change event, once
+    settle(page)
+
+
+def open_editor(page: Any, url: str, ident: str) -> None:
+    page.goto(f"{url}/edit/{ident}")
+    page.wait_for_function(
+        "() => window.mock3dEditor?.document && document.getElementById('viewer').loaded",
+        timeout=120_000,
+    )
+    settle(page)
+
+
+def new_document(page: Any, url: str, title: str) -> str:
+    """Create a document through the start page; the editor opens; its id."""
+    page.goto(f"{url}/")
+    page.fill("#new-title", title)
+    page.fill("#new-width", str(SIZE))
+    page.fill("#new-height", str(SIZE))
+    page.click("#new-create")
+    page.wait_for_url("**/edit/*", timeout=60_000)
+    ident = str(page.url.rsplit("/", 1)[1])
+    open_editor(page, url, ident)
+    return ident
+
+
+def lit_sides(image: np.ndarray) -> tuple[float, float]:
+    """Mean brightness of the left and right halves of the disk's middle rows."""
+    grey = image[..., :3].astype(float).mean(axis=2)
+    rows = slice(SIZE // 2 - 6, SIZE // 2 + 6)
+    centre = SIZE // 2
+    return float(grey[rows, centre - 14 : centre - 4].mean()), float(
+        grey[rows, centre + 4 : centre + 14].mean()
+    )
+
+
+def test_user_story_from_a_picture_to_a_shared_document(
+    chromium: Chromium, server: str, tmp_path: Path
+) -> None:
+    url = server
+    page = chromium.new_page((1280, 800))
+    try:
+        problems = PageProblems(page)
+        ident = new_document(page, url, "Story")
+        assert stored(url, ident)["title"] == "Story"
+        empty = canvas(page)
+
+        # drop a PNG with alpha: a layer, inflated by default, its picture as the colour
+        page.evaluate(DROP, [base64.b64encode(disk()).decode(), "disk.png", "image/png"])
+        page.wait_for_function("() => window.mock3dEditor.document.layers.length === 1")
+        settle(page)
+        layer = stored(url, ident)["layers"][0]
+        assert layer["name"] == "disk"
+        assert "shape" in layer["channels"] and len(layer["channels"]) >= 2
+        with_disk = canvas(page)
+        assert np.abs(with_disk.astype(int) - empty.astype(int)).mean() > 3.0
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "editor-1280x800.png"))
+
+        # switch the builder to height with a strength: a preview, kept as the shape map
+        inflated = layer["channels"]["shape"]
+        page.select_option("#builder", "height")
+        page.wait_for_selector("#param-strength")
+        page.fill("#param-strength", "40")
+        page.click("#build-preview")
+        page.wait_for_function(
+            "() => !document.getElementById('build-keep').disabled", timeout=60_000
+        )
+        settle(page)
+        previewed = canvas(page)
+        assert np.abs(previewed.astype(int) - with_disk.astype(int)).mean() > 0.5
+        assert stored(url, ident)["layers"][0]["channels"]["shape"] == inflated  # not yet kept
+        page.locator("#section-shape").screenshot(
+            path=str(ARTIFACTS / "editor-builder-1280x800.png")
+        )
+        page.click("#build-keep")
+        settle(page)
+        assert stored(url, ident)["layers"][0]["channels"]["shape"] != inflated
+
+        # a material parameter and a light
+        set_value(page, "#mat-s2", "1.4")
+        assert stored(url, ident)["layers"][0]["material"]["s2"] == pytest.approx(1.4)
+        page.click("#add-directional-light")
+        settle(page)
+        lights = stored(url, ident)["lights"]
+        index = len(lights) - 1
+        set_value(page, f"#light-{index}-azimuth", "180")  # from the left
+        set_value(page, f"#light-{index}-elevation", "25")
+        direction = stored(url, ident)["lights"][index]["direction"]
+        assert direction[0] < -0.8 and direction[2] > 0.3, direction
+        left, right = lit_sides(canvas(page))
+        assert left > right + 4, (left, right)
+
+        # move (drag the outline), rotate, flip: the light from the left still lights the left
+        before = stored(url, ident)["layers"][0]["placement"]
+        box = page.locator("#handles .outline").bounding_box()
+        cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        scale = page.locator("#viewer").bounding_box()["width"] / SIZE
+        page.mouse.move(cx, cy)
+        page.mouse.down()
+        page.mouse.move(cx + 4 * scale, cy + 2 * scale, steps=4)
+        page.mouse.up()
+        settle(page)
+        moved = stored(url, ident)["layers"][0]["placement"]
+        assert moved["x"] == pytest.approx(before["x"] + 4, abs=0.6)
+        assert moved["y"] == pytest.approx(before["y"] + 2, abs=0.6)
+        set_value(page, "#place-x", str(before["x"]))  # back to the middle, for the halves
+        set_value(page, "#place-y", str(before["y"]))
+        set_value(page, "#place-rotation", "90")
+        assert stored(url, ident)["layers"][0]["placement"]["rotation_deg"] == 90
+        page.click("#place-flip_x")
+        settle(page)
+        assert stored(url, ident)["layers"][0]["placement"]["flip_x"] is True
+        left, right = lit_sides(canvas(page))
+        assert left > right + 4, ("after the flip", left, right)
+
+        # undo twice (the flip, the rotation), redo once (the rotation)
+        page.click("#undo")
+        settle(page)
+        page.click("#undo")
+        settle(page)
+        placement = stored(url, ident)["layers"][0]["placement"]
+        assert (placement["rotation_deg"], placement["flip_x"]) == (0, False)
+        page.click("#redo")
+        settle(page)
+        placement = stored(url, ident)["layers"][0]["placement"]
+        assert (placement["rotation_deg"], placement["flip_x"]) == (90, False)
+        final = canvas(page)
+        problems.check()
+
+        # share: a visitor (no token) sees no edit controls, and the picture relights
+        visitor = chromium.isolated_page((1000, 800))
+        try:
+            seen = PageProblems(visitor)
+            share_url = page.input_value("#share-url")
+            visitor.goto(share_url)
+            assert visitor.evaluate(WAIT_LOAD) == "load"
+            assert visitor.locator("#mat-s2, #add-image, #builder").count() == 0
+            assert visitor.locator("#make-copy").count() == 1
+            one = _viewer_pixels(visitor)
+            box = visitor.locator("#viewer").bounding_box()
+            visitor.mouse.move(
+                box["x"] + 0.9 * box["width"], box["y"] + 0.2 * box["height"], steps=3
+            )
+            visitor.evaluate("() => document.getElementById('viewer').renderFull()")
+            two = _viewer_pixels(visitor)
+            assert np.abs(one.astype(int) - two.astype(int)).mean() > 0.5
+            seen.check()
+        finally:
+            visitor.context.close()
+
+        # the exported HTML, opened from disk with the network refused, relights
+        html = httpx2.get(f"{url}/api/v1/documents/{ident}/export.html", timeout=120)
+        assert html.status_code == 200
+        path = tmp_path / "story.html"
+        path.write_bytes(html.content)
+        offline = chromium.new_page((800, 700))
+        try:
+            asked: list[str] = []
+            offline.on("request", lambda request: asked.append(request.url))
+            offline.route(
+                "**/*",
+                lambda route: (
+                    route.continue_()
+                    if route.request.url.startswith(("file:", "data:"))
+                    else route.abort()
+                ),
+            )
+            quiet = PageProblems(offline)
+            offline.goto(path.as_uri())
+            assert offline.evaluate(WAIT_LOAD) == "load"
+            one = _viewer_pixels(offline)
+            box = offline.locator("#viewer").bounding_box()
+            offline.mouse.move(
+                box["x"] + 0.1 * box["width"], box["y"] + 0.9 * box["height"], steps=3
+            )
+            offline.evaluate("() => document.getElementById('viewer').renderFull()")
+            assert np.abs(one.astype(int) - _viewer_pixels(offline).astype(int)).mean() > 0.5
+            assert [u for u in asked if not u.startswith(("data:", path.as_uri()))] == []
+            quiet.check()
+        finally:
+            offline.close()
+        assert final.shape == (SIZE, SIZE, 4)
+    finally:
+        page.close()
+
+
+def _viewer_pixels(page: Any) -> np.ndarray:
+    return canvas(page)
+
+
+def test_a_stale_write_is_kept_and_re_applied(chromium: Chromium, server: str) -> None:
+    """Two tabs edit one document: the second's write after the first's gets the conflict
+    message, its change survives a re-apply, and the stored document has both changes."""
+    url = server
+    first = chromium.new_page((1280, 800))
+    second = chromium.new_page((1280, 800))
+    try:
+        ident = new_document(first, url, "Two tabs")
+        first.evaluate(DROP, [base64.b64encode(disk()).decode(), "disk.png", "image/png"])
+        first.wait_for_function("() => window.mock3dEditor.document.layers.length === 1")
+        settle(first)
+        open_editor(second, url, ident)  # the same browser: it holds the token too
+        set_value(first, "#mat-s2", "1.2")
+        set_value(second, "#mat-specular", "0.7")  # written against the older version
+        banner = second.locator("#conflict")
+        assert banner.is_visible()
+        assert "changed elsewhere" in banner.inner_text()
+        material = stored(url, ident)["layers"][0]["material"]
+        assert material["specular"] == 0  # not written
+        second.click("#reapply")
+        settle(second)
+        material = stored(url, ident)["layers"][0]["material"]
+        assert material["s2"] == pytest.approx(1.2) and material["specular"] == pytest.approx(0.7)
+        assert not banner.is_visible()
+    finally:
+        first.close()
+        second.close()
+
+
+def test_bad_input_is_named_and_changes_nothing(chromium: Chromium, server: str) -> None:
+    url = server
+    page = chromium.new_page((1280, 800))
+    try:
+        ident = new_document(page, url, "Bad input")
+        version = stored(url, ident)["version"]
+        # a text file named .png
+        page.set_input_files(
+            "#add-image",
+            files=[
+                {"name": "notes.png", "mimeType": "image/png", "buffer": b"hello, not a picture"}
+            ],
+        )
+        page.wait_for_function(
+            "() => document.getElementById('add-image-error').textContent !== ''"
+        )
+        assert "notes.png" in page.inner_text("#add-image-error")
+        # an image over the pixel limit (the server here takes 40 000 pixels)
+        big = np.zeros((250, 250, 4), np.uint8)
+        big[..., 3] = 255
+        page.set_input_files(
+            "#add-image",
+            files=[{"name": "big.png", "mimeType": "image/png", "buffer": encode_png(big)}],
+        )
+        page.wait_for_function(
+            "() => /pixel/i.test(document.getElementById('add-image-error').textContent)",
+            timeout=30_000,
+        )
+        assert stored(url, ident)["version"] == version
+        assert stored(url, ident)["layers"] == []
+        # a builder parameter out of range
+        page.evaluate(DROP, [base64.b64encode(disk()).decode(), "disk.png", "image/png"])
+        page.wait_for_function("() => window.mock3dEditor.document.layers.length === 1")
+        settle(page)
+        shape = stored(url, ident)["layers"][0]["channels"]["shape"]
+        version = stored(url, ident)["version"]
+        page.select_option("#builder", "height")
+        page.wait_for_selector("#param-strength")
+        page.fill("#param-strength", "-3")
+        page.click("#build-preview")
+        page.wait_for_function("() => document.getElementById('build-error').textContent !== ''")
+        assert "strength" in page.inner_text("#section-shape").lower()
+        assert stored(url, ident)["version"] == version
+        assert stored(url, ident)["layers"][0]["channels"]["shape"] == shape
+        page.set_viewport_size({"width": 390, "height": 844})
+        page.screenshot(path=str(ARTIFACTS / "editor-390x844.png"), full_page=True)
+    finally:
+        page.close()

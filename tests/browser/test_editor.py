@@ -165,8 +165,22 @@ def test_user_story_from_a_picture_to_a_shared_document(
         settle(page)
         assert stored(url, ident)["layers"][0]["channels"]["shape"] != inflated
 
-        # a material parameter and a light
+        # a material parameter, a name, a background image and a light
         set_value(page, "#mat-s2", "1.4")
+        set_value(page, "#layer-name", "Sun")
+        assert stored(url, ident)["layers"][0]["name"] == "Sun"
+        backdrop = np.zeros((8, 8, 4), np.uint8)
+        backdrop[..., 2], backdrop[..., 3] = 200, 255
+        plain = canvas(page)
+        page.set_input_files(
+            "#scene-background-image",
+            files=[{"name": "sky.png", "mimeType": "image/png", "buffer": encode_png(backdrop)}],
+        )
+        page.wait_for_function("() => window.mock3dEditor.document.background.image")
+        settle(page)
+        assert stored(url, ident)["background"]["image"] is not None
+        corner = canvas(page)[:4, :4, :3].astype(int) - plain[:4, :4, :3].astype(int)
+        assert np.abs(corner).mean() > 20  # outside the disk: the background shows
         assert stored(url, ident)["layers"][0]["material"]["s2"] == pytest.approx(1.4)
         page.click("#add-directional-light")
         settle(page)
@@ -214,6 +228,10 @@ def test_user_story_from_a_picture_to_a_shared_document(
         placement = stored(url, ident)["layers"][0]["placement"]
         assert (placement["rotation_deg"], placement["flip_x"]) == (90, False)
         final = canvas(page)
+        page.reload()  # the history survives it
+        open_editor(page, url, ident)
+        assert "rotation" in (page.get_attribute("#undo", "title") or "")
+        assert "Flip" in (page.get_attribute("#redo", "title") or "")
         problems.check()
 
         # share: a visitor (no token) sees no edit controls, and the picture relights
@@ -278,17 +296,31 @@ def _viewer_pixels(page: Any) -> np.ndarray:
 
 
 def test_a_stale_write_is_kept_and_re_applied(chromium: Chromium, server: str) -> None:
-    """Two tabs edit one document: the second's write after the first's gets the conflict
-    message, its change survives a re-apply, and the stored document has both changes."""
+    """Two browser contexts edit one document (the second given the edit token through the
+    editor's paste form): the second's write after the first's gets the conflict message,
+    its change survives a re-apply, and the stored document has both changes."""
     url = server
     first = chromium.new_page((1280, 800))
-    second = chromium.new_page((1280, 800))
+    second = chromium.isolated_page((1280, 800))
     try:
         ident = new_document(first, url, "Two tabs")
         first.evaluate(DROP, [base64.b64encode(disk()).decode(), "disk.png", "image/png"])
         first.wait_for_function("() => window.mock3dEditor.document.layers.length === 1")
         settle(first)
-        open_editor(second, url, ident)  # the same browser: it holds the token too
+        token = first.evaluate(
+            "(id) => JSON.parse(localStorage.getItem('mock3d.tokens.v1')).documents[id]", ident
+        )
+        second.goto(f"{url}/edit/{ident}")  # no token in this context: the editor asks for it
+        second.fill("#paste-token", "not-the-token")
+        second.click("#use-token")
+        second.wait_for_function("() => document.getElementById('paste-token-error').textContent")
+        second.fill("#paste-token", token)
+        second.click("#use-token")
+        second.wait_for_function(
+            "() => window.mock3dEditor?.document && document.getElementById('viewer').loaded",
+            timeout=120_000,
+        )
+        settle(second)
         set_value(first, "#mat-s2", "1.2")
         set_value(second, "#mat-specular", "0.7")  # written against the older version
         banner = second.locator("#conflict")
@@ -303,7 +335,7 @@ def test_a_stale_write_is_kept_and_re_applied(chromium: Chromium, server: str) -
         assert not banner.is_visible()
     finally:
         first.close()
-        second.close()
+        second.context.close()
 
 
 def test_bad_input_is_named_and_changes_nothing(chromium: Chromium, server: str) -> None:

@@ -111,15 +111,15 @@ export class Client {
   }
 
   /**
-   * A multipart POST with upload progress (XMLHttpRequest: fetch has no upload progress).
+   * A multipart POST (or PUT) with upload progress (XMLHttpRequest: fetch has no upload progress).
    * @param {string} path @param {FormData} form @param {string | null} etag
-   * @param {Transfer} [transfer] @param {'json' | 'blob'} [kind]
+   * @param {Transfer} [transfer] @param {'json' | 'blob'} [kind] @param {string} [method]
    * @returns {Promise<{body: any, etag: string}>}
    */
-  _upload(path, form, etag, transfer = {}, kind = 'json') {
+  _upload(path, form, etag, transfer = {}, kind = 'json', method = 'POST') {
     return new Promise((resolve, reject) => {
       const xhr = new XMLHttpRequest();
-      xhr.open('POST', this.url(path));
+      xhr.open(method, this.url(path));
       xhr.responseType = kind === 'blob' ? 'blob' : 'text';
       for (const [name, value] of Object.entries(this._headers(etag))) xhr.setRequestHeader(name, value);
       const { onProgress, signal } = transfer;
@@ -263,6 +263,31 @@ export class Client {
   async putLights(id, lights, etag) {
     const response = await this._call('PUT', `/documents/${id}/lights`, { json: { lights }, etag });
     return { lights: (await response.json()).lights, etag: response.headers.get('ETag') || '' };
+  }
+
+  // background and environment ("backdrops")
+
+  /**
+   * Set a backdrop's image (PUT multipart `image`; its colour is kept).
+   * @param {string} id @param {'background' | 'environment'} which @param {Blob} image
+   * @param {string} etag @param {Transfer} [transfer] @returns {Promise<{etag: string}>}
+   */
+  async putBackdropImage(id, which, image, etag, transfer = {}) {
+    const form = new FormData();
+    form.append('image', image, `${which}.png`);
+    const { etag: tag } = await this._upload(`/documents/${id}/${which}`, form, etag, transfer, 'json', 'PUT');
+    return { etag: tag };
+  }
+
+  /** @param {string} id @param {'background' | 'environment'} which @param {string} etag */
+  async deleteBackdropImage(id, which, etag) {
+    const response = await this._call('DELETE', `/documents/${id}/${which}/image`, { etag });
+    return { etag: response.headers.get('ETag') || '' };
+  }
+
+  /** A backdrop's image (PNG). @param {string} id @param {'background' | 'environment'} which */
+  async backdropImage(id, which) {
+    return (await this._call('GET', `/documents/${id}/${which}/image`)).blob();
   }
 
   // shape-map builders

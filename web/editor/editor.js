@@ -91,6 +91,25 @@ function download(doc, blob, name) {
   setTimeout(() => URL.revokeObjectURL(url), 10_000);
 }
 
+/**
+ * The HTML another page pastes to show this document (as the share page's embed snippet:
+ * the viewer's import map with absolute URLs, the element's module, the element).
+ * @param {Document} doc the editor's page (its import map is the viewer's)
+ * @param {string} origin @param {string} id @param {string} title
+ */
+export function embedSnippet(doc, origin, id, title) {
+  const map = JSON.parse(doc.querySelector('script[type="importmap"]')?.textContent || '{"imports": {}}');
+  /** @type {Object<string, string>} */
+  const imports = {};
+  for (const [name, url] of Object.entries(map.imports || {})) imports[name] = new URL(String(url), origin).href;
+  const escape = (/** @type {string} */ text) => text.replace(/&/g, '&amp;').replace(/"/g, '&quot;').replace(/</g, '&lt;');
+  const json = JSON.stringify({ imports }).replace(/</g, '\\u003c');
+  const api = `${origin}/api/v1/documents/${id}`;
+  return `<script type="importmap">${json}</script>\n` +
+    `<script type="module" src="${escape(origin)}/static/viewer/element.js"></script>\n` +
+    `<mock3d-viewer src="${escape(api)}" poster="${escape(api)}/render.png" alt="${escape(`${title || 'Untitled'}: a relightable image`)}"></mock3d-viewer>\n`;
+}
+
 export class Editor {
   /** @param {Document} doc @param {HTMLElement} root @param {Client} client @param {string} id */
   constructor(doc, root, client, id) {
@@ -259,7 +278,9 @@ export class Editor {
       if (op.kind === 'patchLayer' && unchanged(layerOf(before, op.layer), op.patch)) return;
       if (op.kind === 'patchDocument' && unchanged(before, op.patch)) return;
       try {
-        const undo = await inverseOf(op, before, (layer, kind) => this.client.channel(this.id, layer, kind));
+        const undo = await inverseOf(op, before, (layer, kind) => (layer === null
+          ? this.client.backdropImage(this.id, /** @type {'background' | 'environment'} */ (kind))
+          : this.client.channel(this.id, layer, kind)));
         this.etag = await applyOp(this.client, this.id, op, this.etag, options.transfer);
         await this.history.push({ label, redo: op, undo });
         await this._refresh();
@@ -320,12 +341,11 @@ export class Editor {
         }
       }
     }
-    for (const key of [document.background.image, document.environment.image]) {
+    for (const which of /** @type {const} */ (['background', 'environment'])) {
+      const key = document[which].image;
       if (key && !shown.has(key)) {
-        // images of the scene come with the bundle
-        const { images } = await readBundle(new Uint8Array(await (await this.client.exportBundle(this.id)).arrayBuffer()));
-        images.forEach((image, k) => { if (!shown.has(k)) fresh.set(k, /** @type {any} */ (image)); });
-        break;
+        const blob = await this.client.backdropImage(this.id, which);
+        fresh.set(key, new Uint8Array(await blob.arrayBuffer()));
       }
     }
     this.viewer.update(document, fresh);
@@ -562,14 +582,18 @@ export class Editor {
   renderPlacement() {
     const { doc } = this;
     const layer = this.layer ? layerOf(this.document, this.layer) : null;
-    if (!layer) return this._section('placement', 'Placement', [h(doc, 'p', { class: 'note', text: 'Select a layer.' })]);
+    if (!layer) return this._section('placement', 'Layer', [h(doc, 'p', { class: 'note', text: 'Select a layer.' })]);
     const p = layer.placement;
     const w = this.document.canvas.width;
     const flip = (/** @type {'flip_x' | 'flip_y'} */ axis, /** @type {string} */ label) => h(doc, 'button', {
       type: 'button', id: `place-${axis}`, 'aria-pressed': String(p[axis]),
       onclick: () => this._edit(label, { kind: 'patchLayer', layer: layer.id, patch: { placement: { [axis]: !p[axis] } } }, 'placement'),
     }, [label]);
-    return this._section('placement', 'Placement', [
+    const name = /** @type {HTMLInputElement} */ (h(doc, 'input', { id: 'layer-name', value: layer.name, maxlength: '200', autocomplete: 'off' }));
+    name.addEventListener('change', () => this._edit(`Rename ${layer.name || layer.id} to ${name.value}`, { kind: 'patchLayer', layer: layer.id, patch: { name: name.value } }, 'layer-name'));
+    return this._section('placement', 'Layer', [
+      h(doc, 'div', { class: 'control' }, [h(doc, 'label', { for: 'layer-name' }, ['Name']), name,
+        h(doc, 'p', { class: 'error', id: 'layer-name-error', role: 'alert' })]),
       this._number('place-x', 'X', p.x, [-w, w, 1], (v) => ({ placement: { x: v } }), 'px'),
       this._number('place-y', 'Y', p.y, [-this.document.canvas.height, this.document.canvas.height, 1], (v) => ({ placement: { y: v } }), 'px'),
       this._number('place-scale', 'Scale', p.scale, [0.05, 4, 0.01], (v) => ({ placement: { scale: v } })),
@@ -919,7 +943,42 @@ export class Editor {
       (v) => { const doc2 = structuredClone(d); doc2.environment.color = v; this._preview(doc2); });
     return this._section('scene', 'Scene', [
       this._docNumber('scene-ambient', 'Ambient light', d.ambient, [0, 1, 0.01], (v) => ({ ambient: v }), 'light from everywhere, without shadows'),
-      background, environment, ...controls,
+      background, this._backdropImage('background', 'Background image', 'shown behind every layer, stretched to the canvas'),
+      environment, this._backdropImage('environment', 'Environment image', 'what shiny layers reflect (a picture of the surroundings)'),
+      ...controls,
+    ]);
+  }
+
+  /** A backdrop's image: pick one (uploaded with progress) or remove it.
+   *  @param {'background' | 'environment'} which @param {string} label @param {string} help */
+  _backdropImage(which, label, help) {
+    const { doc } = this;
+    const idBase = `scene-${which}-image`;
+    const set = Boolean(this.document[which].image);
+    const input = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'file', id: idBase, accept: IMAGE_TYPES, 'aria-describedby': `${idBase}-help` }));
+    const progress = /** @type {HTMLProgressElement} */ (h(doc, 'progress', { hidden: true, 'aria-label': `${label} upload` }));
+    input.addEventListener('change', async () => {
+      const file = input.files?.[0];
+      input.value = '';
+      if (!file) return;
+      try {
+        const png = await asPng(doc, file);
+        progress.hidden = false;
+        await this._edit(`Set the ${label.toLowerCase()}`, { kind: 'backdrop', which, image: png }, idBase,
+          { transfer: { onProgress: ({ loaded, total }) => { progress.max = total || 1; progress.value = loaded; } } });
+      } catch (error) {
+        this._showError(idBase, said(error));
+      } finally {
+        progress.hidden = true;
+      }
+    });
+    return h(doc, 'div', { class: 'control file' }, [
+      h(doc, 'label', { for: idBase }, [`${label}${set ? ' (set)' : ''}`]), input,
+      set ? h(doc, 'button', { type: 'button', class: 'danger', id: `${idBase}-remove`,
+        onclick: () => this._edit(`Remove the ${label.toLowerCase()}`, { kind: 'backdrop', which, image: null }, idBase) }, ['Remove it']) : null,
+      progress,
+      h(doc, 'p', { class: 'help', id: `${idBase}-help`, text: help }),
+      h(doc, 'p', { class: 'error', id: `${idBase}-error`, role: 'alert' }),
     ]);
   }
 
@@ -949,12 +1008,16 @@ export class Editor {
     const share = `${location.origin}/d/${this.id}`;
     const width = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: 'png-width', min: '16', max: '2048', step: '1', value: String(Math.min(this.document.canvas.width, 2048)) }));
     const orbitStatus = h(doc, 'span', { id: 'orbit-status', role: 'status' });
+    const embed = embedSnippet(doc, location.origin, this.id, this.document.title);
     return this._section('out', 'Share and download', [
       h(doc, 'label', { for: 'share-url' }, ['Share link (read-only; visitors can make an editable copy)']),
       h(doc, 'input', { id: 'share-url', readonly: true, value: share }),
       h(doc, 'p', { class: 'row' }, [
         h(doc, 'button', { type: 'button', id: 'copy-share', onclick: () => navigator.clipboard?.writeText(share).then(() => this._status('Share link copied.'), () => this._status('Copy the link from the box above.')) }, ['Copy the link']),
         ' ', h(doc, 'a', { href: `/d/${this.id}`, target: '_blank', rel: 'noopener' }, ['Open the share page'])]),
+      h(doc, 'label', { for: 'embed-code' }, ['Embed: paste this into a page to show the relightable picture there']),
+      h(doc, 'textarea', { id: 'embed-code', class: 'code', readonly: true, rows: '5', spellcheck: 'false', text: embed }),
+      h(doc, 'p', { class: 'note', text: 'A page on another site also needs this server to allow its origin (MOCK3D_CORS_ORIGINS).' }),
       h(doc, 'ul', { class: 'downloads' }, [
         h(doc, 'li', {}, [h(doc, 'button', { type: 'button', id: 'download-bundle', onclick: async () => download(doc, await this.client.exportBundle(this.id), `${this.id}.mock3d`) }, ['.mock3d bundle'])]),
         h(doc, 'li', {}, [h(doc, 'a', { id: 'download-html', href: `${api}/export.html`, download: `${this.id}.html` }, ['Offline HTML'])]),
@@ -1035,15 +1098,23 @@ export async function startEditor(doc, id) {
       h(doc, 'h1', { text: 'This browser cannot edit this document' }),
       h(doc, 'p', { text: 'Editing needs the document\'s edit token, which was given once, to whoever created it. It is not stored in this browser.' }),
       h(doc, 'label', { for: 'paste-token' }, ['Paste the edit token']), input,
-      h(doc, 'button', { type: 'button', onclick: async () => {
+      h(doc, 'button', { type: 'button', id: 'use-token', onclick: async () => {
         const client = new Client({ token: input.value.trim() });
         try {
-          const { document, etag } = await client.getDocument(id);
-          // a write that changes nothing proves the token (403 with another one)
-          await client.patchDocument(id, { title: document.title }, etag);
-          rememberToken(id, input.value.trim());
-          location.reload();
-        } catch (e) { error.textContent = said(e); }
+          const { document } = await client.getDocument(id);
+          // a write against version 0 (none has it) proves the token without writing: the
+          // token is checked first (403 for another document's, 401 for none), then the version
+          await client.patchDocument(id, { title: document.title }, '"0"');
+          error.textContent = 'The server accepted a write it should have refused; nothing was done.';
+        } catch (e) {
+          if (e instanceof ApiError && e.stale) {
+            rememberToken(id, input.value.trim());
+            location.reload();
+            return;
+          }
+          error.textContent = e instanceof ApiError && (e.status === 403 || e.status === 401)
+            ? 'This is not the edit token of this document.' : said(e);
+        }
       } }, ['Use this token']), error,
       h(doc, 'p', {}, [h(doc, 'a', { href: `/d/${id}` }, ['Open the share page instead']), ' (it offers an editable copy of your own).']),
     ]));

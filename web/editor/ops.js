@@ -12,7 +12,8 @@
  *   | {kind: 'order', order: string[]}
  *   | {kind: 'addLayer', layer: any, index: number, files: Object<string, Blob>}
  *   | {kind: 'deleteLayer', layer: string}
- *   | {kind: 'channels', layer: string, files: Object<string, Blob>, remove: string[]}} Op
+ *   | {kind: 'channels', layer: string, files: Object<string, Blob>, remove: string[]}
+ *   | {kind: 'backdrop', which: 'background' | 'environment', image: Blob | null}} Op
  * @typedef {{label: string, redo: Op, undo: Op}} Change
  */
 
@@ -65,10 +66,11 @@ export function unchanged(target, patch) {
 }
 
 /**
- * The Op that undoes `op` on `document` (the document before `op`). Channels and deleted
- * layers need their images: `images(layerId, kind)` gives a channel's PNG as stored.
+ * The Op that undoes `op` on `document` (the document before `op`). Channels, deleted
+ * layers and backdrops need their images: `images(layerId, kind)` gives a channel's PNG as
+ * stored, and `images(null, 'background' | 'environment')` a backdrop's.
  * @param {Op} op @param {any} document
- * @param {(layer: string, kind: string) => Promise<Blob>} images
+ * @param {(layer: string | null, kind: string) => Promise<Blob>} images
  * @returns {Promise<Op>}
  */
 export async function inverseOf(op, document, images) {
@@ -102,6 +104,9 @@ export async function inverseOf(op, document, images) {
       }
       return { kind: 'channels', layer: op.layer, files, remove };
     }
+    case 'backdrop':
+      return { kind: 'backdrop', which: op.which,
+        image: document[op.which].image ? await images(null, op.which) : null };
     default:
       throw new Error(`unknown edit ${JSON.stringify(/** @type {any} */ (op).kind)}`);
   }
@@ -135,6 +140,9 @@ export async function applyOp(client, id, op, etag, transfer = {}) {
       for (const kind of op.remove) tag = (await client.deleteChannel(id, op.layer, kind, tag)).etag;
       return tag;
     }
+    case 'backdrop':
+      return op.image ? (await client.putBackdropImage(id, op.which, op.image, etag, transfer)).etag
+        : (await client.deleteBackdropImage(id, op.which, etag)).etag;
     case 'addLayer': {
       const { layer } = op;
       const added = await client.addLayer(id, op.files, { name: layer.name, id: layer.id }, etag, transfer);

@@ -2,7 +2,14 @@
 // The start page `/` (server/api/templates/start.html holds its markup): "New document"
 // (a title and a canvas size, or a picture dropped, pasted or picked: a document of the
 // picture's size whose editor makes it the first layer), and the documents this browser
-// can edit, each with its thumbnail and open, share page, duplicate and delete.
+// can edit, each with its thumbnail and open, share page, duplicate and delete; and "Open a
+// file": a `.mock3d` bundle, a Photoshop `.psd` or an OpenRaster `.ora` file becomes a new
+// document (POST /documents/import, with upload progress and Cancel), then the editor opens.
+//
+// What a picked or dropped file is, is read from its first bytes (sniffFile), never from its
+// name: a PNG, JPEG, WebP or GIF is a picture (a document of its size, the picture handed to
+// the editor below); a PSD (`8BPS`) or a zip (an OpenRaster file or a bundle: the server
+// tells them apart) is imported; anything else is refused in the page, naming the file.
 //
 // Which documents: those whose edit token this browser keeps (tokens.js) and those that
 // `GET /documents` lists for the browser's own token (every document made here shares it);
@@ -154,6 +161,78 @@ export function titleFromFile(name) {
   return name.replace(/\.[A-Za-z0-9]{1,5}$/, '').trim().slice(0, MAX_TITLE);
 }
 
+/**
+ * @typedef {'png' | 'jpeg' | 'gif' | 'webp' | 'psd' | 'ora' | 'zip'} FileKind
+ * @typedef {'picture' | 'import'} Route
+ */
+
+/** How many first bytes sniffFile reads (an OpenRaster's `mimetype` member lies in them). */
+export const SNIFF_BYTES = 128;
+const PICTURES = new Set(['png', 'jpeg', 'gif', 'webp']);
+
+/**
+ * What a file is, from its first bytes (at least SNIFF_BYTES of them where it has as many):
+ * a picture's magic number, a PSD's `8BPS`, an OpenRaster file (a zip whose first member is
+ * `mimetype`, stored, holding `image/openraster`), another zip (a `.mock3d` bundle, for the
+ * server to judge), or null.
+ * @param {Uint8Array} head @returns {FileKind | null}
+ */
+export function sniffFile(head) {
+  const starts = (/** @type {number[]} */ bytes, at = 0) => bytes.every((b, i) => head[at + i] === b);
+  const ascii = (/** @type {string} */ text) => [...text].map((c) => c.charCodeAt(0));
+  if (starts([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a])) return 'png';
+  if (starts([0xff, 0xd8, 0xff])) return 'jpeg';
+  if (starts(ascii('GIF87a')) || starts(ascii('GIF89a'))) return 'gif';
+  if (starts(ascii('RIFF')) && starts(ascii('WEBP'), 8)) return 'webp';
+  if (starts(ascii('8BPS'))) return 'psd';
+  if (!starts([0x50, 0x4b, 0x03, 0x04])) return null;
+  // a zip's first local header: method at 8, stored size at 18, name length at 26, extra
+  // length at 28, the name at 30, then the extra field and the data
+  const u16 = (/** @type {number} */ at) => (head[at] ?? 0) | ((head[at + 1] ?? 0) << 8);
+  const name = 30;
+  const data = name + u16(26) + u16(28);
+  const ora = u16(8) === 0 && u16(26) === 8 && starts(ascii('mimetype'), name) &&
+    u16(18) === 16 && starts(ascii('image/openraster'), data);
+  return ora ? 'ora' : 'zip';
+}
+
+/** Where a file of that kind goes: a picture makes a document of its size, the others are
+ *  imported; null: neither. @param {FileKind | null} kind @returns {Route | null} */
+export function routeOf(kind) {
+  if (!kind) return null;
+  return PICTURES.has(kind) ? 'picture' : 'import';
+}
+
+/** What is said of a file that is none of those. @param {string} name */
+export function unknownFileProblem(name) {
+  return `${name ? `“${name}”` : 'This file'} was not opened: it is not a .mock3d bundle, a Photoshop ` +
+    '(.psd) or OpenRaster (.ora) file, nor a PNG, JPEG, WebP or GIF picture (its first bytes are ' +
+    'none of theirs). Nothing was created.';
+}
+
+/** A byte count for people ("900 B", "340 KB", "1.2 MB"). @param {number} bytes */
+export function byteSize(bytes) {
+  if (bytes < 1000) return `${bytes} B`;
+  if (bytes < 1e6) return `${Math.round(bytes / 1e3)} KB`;
+  return `${(bytes / 1e6).toFixed(bytes < 1e8 ? 1 : 0)} MB`;
+}
+
+/**
+ * Call the API as this browser: with its own token, so that a new document shares it, and
+ * once more with none when the server does not know that token (401: its data was reset, or
+ * another server), so that a new token is issued rather than a dead end.
+ * @template T @param {string | null} own the browser's own token (ownToken())
+ * @param {(client: Client) => Promise<T>} call @returns {Promise<T>}
+ */
+export async function asThisBrowser(own, call) {
+  try {
+    return await call(new Client({ token: own }));
+  } catch (error) {
+    if (!(own && error instanceof ApiError && error.status === 401)) throw error;
+    return call(new Client());
+  }
+}
+
 // ----- the pending image (IndexedDB) -----
 
 /** @param {IDBFactory} idb @returns {Promise<IDBDatabase>} */
@@ -293,6 +372,13 @@ class StartPage {
     this.width = /** @type {HTMLInputElement} */ (get('new-width'));
     this.height = /** @type {HTMLInputElement} */ (get('new-height'));
     this.file = /** @type {HTMLInputElement} */ (get('new-image'));
+    this.openFile = /** @type {HTMLInputElement} */ (get('open-file'));
+    this.openTransfer = get('open-transfer');
+    this.openProgress = /** @type {HTMLProgressElement} */ (get('open-progress'));
+    this.openCancel = /** @type {HTMLButtonElement} */ (get('open-cancel'));
+    this.openStatus = get('open-status');
+    /** @type {AbortController | null} the import under way */
+    this.importing = null;
     this.drop = get('drop');
     this.create = /** @type {HTMLButtonElement} */ (get('new-create'));
     this.newStatus = get('new-status');
@@ -322,6 +408,12 @@ class StartPage {
       this.file.value = '';
       if (file) void this.createFromImage(file);
     });
+    this.openFile.addEventListener('change', () => {
+      const file = this.openFile.files?.[0];
+      this.openFile.value = '';
+      if (file) void this.open(file, 'open');
+    });
+    this.openCancel.addEventListener('click', () => this.importing?.abort());
     this._bindDrop();
     this.list.addEventListener('click', (event) => {
       const button = /** @type {HTMLElement} */ (event.target).closest('button[data-action]');
@@ -362,11 +454,12 @@ class StartPage {
     this.preset.value = [...this.preset.options].some((o) => o.value === value) ? value : 'custom';
   }
 
-  /** @param {'title' | 'size' | 'image' | 'new'} slot @param {string} message */
+  /** @param {'title' | 'size' | 'image' | 'open' | 'new'} slot @param {string} message */
   _error(slot, message) {
     const node = this.doc.getElementById(`${slot}-error`);
     if (node) node.textContent = message;
-    const inputs = { title: [this.title], size: [this.width, this.height], image: [this.file], new: [] }[slot];
+    const inputs = { title: [this.title], size: [this.width, this.height], image: [this.file],
+      open: [this.openFile], new: [] }[slot];
     for (const input of inputs) input.toggleAttribute('aria-invalid', Boolean(message));
   }
 
@@ -375,13 +468,14 @@ class StartPage {
     this.busy = busy;
     this.create.disabled = busy;
     this.file.disabled = busy;
+    this.openFile.disabled = busy;
     this.drop.classList.toggle('busy', busy);
     this.newStatus.textContent = status;
   }
 
   async createBlank() {
     if (this.busy) return;
-    for (const slot of /** @type {const} */ (['title', 'size', 'image', 'new'])) this._error(slot, '');
+    this._clearErrors();
     const width = this.width.value.trim() === '' ? NaN : Number(this.width.value);
     const height = this.height.value.trim() === '' ? NaN : Number(this.height.value);
     const bad = this.width.validity?.badInput ? { field: 'width', message: 'Width: type a number of pixels' }
@@ -395,10 +489,100 @@ class StartPage {
     await this._create(this.title.value.trim(), width, height, null);
   }
 
+  _clearErrors() {
+    for (const slot of /** @type {const} */ (['title', 'size', 'image', 'open', 'new'])) this._error(slot, '');
+  }
+
+  /**
+   * A file picked with "Open a file" (`from` 'open') or dropped ('drop'): a picture makes a
+   * document of its size, a PSD, OpenRaster file or bundle is imported (sniffFile decides,
+   * from the bytes); anything else is refused, next to the control it came through.
+   * @param {File} file @param {'open' | 'drop'} from
+   */
+  async open(file, from) {
+    if (this.busy) return;
+    let kind = null;
+    try {
+      kind = sniffFile(new Uint8Array(await file.slice(0, SNIFF_BYTES).arrayBuffer()));
+    } catch { /* unreadable: none */ }
+    const route = routeOf(kind);
+    if (route === 'picture') {
+      await this.createFromImage(file);
+    } else if (route === 'import' && kind) {
+      await this.importFile(file, kind);
+    } else {
+      this._clearErrors();
+      this._error(from === 'open' ? 'open' : 'image', unknownFileProblem(file.name || ''));
+    }
+  }
+
+  /**
+   * Import a PSD, OpenRaster file or `.mock3d` bundle as a new document with the browser's
+   * own token: its upload's progress shown, Cancel aborting it while it uploads (once the
+   * server has it all, it makes the document, so Cancel is off then); a layered file's
+   * document is named after the file (or the Title field); then the editor opens. A refusal
+   * is shown next to "Open a file", naming the file and the problem; nothing is created.
+   * @param {File} file @param {FileKind} kind what sniffFile said
+   */
+  async importFile(file, kind) {
+    if (this.busy) return;
+    this._clearErrors();
+    const name = file.name || 'the file';
+    const total = byteSize(file.size);
+    const controller = new AbortController();
+    this.importing = controller;
+    this._busy(true);
+    this.openTransfer.hidden = false;
+    this.openCancel.disabled = false;
+    this.openProgress.value = 0;
+    this.openStatus.textContent = `Uploading “${name}” (${total})…`;
+    /** @param {import('./api.js').Progress} progress */
+    const onProgress = ({ loaded, total: size }) => {
+      if (!size) return;
+      if (loaded < size) {
+        this.openProgress.value = loaded / size;
+        this.openStatus.textContent = `Uploading “${name}”: ${Math.floor(100 * loaded / size)} % of ${total}`;
+        return;
+      }
+      this.openProgress.removeAttribute('value'); // the server's part: no measure of it
+      this.openCancel.disabled = true;
+      this.openStatus.textContent = kind === 'zip' ? `Reading “${name}”…`
+        : `Making a layer of each visible layer of “${name}” (each inflated)…`;
+    };
+    let made;
+    try {
+      made = await asThisBrowser(ownToken(),
+        (client) => client.importDocument(file, { onProgress, signal: controller.signal }));
+      rememberToken(made.id, made.token);
+    } catch (error) {
+      this.importing = null;
+      this.openTransfer.hidden = true;
+      this._busy(false);
+      if (error instanceof DOMException && error.name === 'AbortError') {
+        this.openStatus.textContent = `Cancelled: “${name}” was not opened.`;
+      } else {
+        this.openStatus.textContent = '';
+        this._error('open', `“${name}” was not opened: ${said(error).replace(/\.$/, '')}. Nothing was created.`);
+      }
+      this.openFile.focus();
+      return;
+    }
+    this.importing = null;
+    const title = this.title.value.trim() || titleFromFile(file.name || '');
+    if (kind !== 'zip' && title && title !== made.document?.title) {
+      // the server names it after the upload's part, which the client calls document.mock3d
+      try {
+        await new Client({ token: made.token }).patchDocument(made.id, { title }, made.etag);
+      } catch { /* made, under the server's title: still the file's document */ }
+    }
+    this.openStatus.textContent = 'Opening the editor…';
+    this.win.location.assign(`/edit/${encodeURIComponent(made.id)}`);
+  }
+
   /** @param {File} file */
   async createFromImage(file) {
     if (this.busy) return;
-    for (const slot of /** @type {const} */ (['title', 'size', 'image', 'new'])) this._error(slot, '');
+    this._clearErrors();
     let size;
     try {
       size = await imageSize(file);
@@ -424,14 +608,7 @@ class StartPage {
     const body = { title, canvas: { width, height }, lights: [firstLight(width, height)], ambient: 0.15 };
     let created;
     try {
-      const own = ownToken();
-      try {
-        created = await new Client({ token: own }).createDocument(body);
-      } catch (error) {
-        // a token this server never issued (its data was reset): a new one, not a dead end
-        if (!(own && error instanceof ApiError && error.status === 401)) throw error;
-        created = await new Client().createDocument(body);
-      }
+      created = await asThisBrowser(ownToken(), (client) => client.createDocument(body));
       rememberToken(created.id, created.token);
     } catch (error) {
       this._busy(false);
@@ -479,7 +656,7 @@ class StartPage {
       depth = 0;
       zone.classList.remove('over');
       const file = [...(event.dataTransfer?.files || [])][0];
-      if (file) void this.createFromImage(file);
+      if (file) void this.open(file, 'drop');
     });
     // a file dropped anywhere else on the page must not replace the page with the image
     this.win.addEventListener('dragover', (event) => { if (isFiles(event)) event.preventDefault(); });
@@ -487,7 +664,7 @@ class StartPage {
       if (!isFiles(event)) return;
       event.preventDefault();
       const file = [...(event.dataTransfer?.files || [])][0];
-      if (file && !zone.contains(/** @type {Node} */ (event.target))) void this.createFromImage(file);
+      if (file && !zone.contains(/** @type {Node} */ (event.target))) void this.open(file, 'drop');
     });
     this.doc.addEventListener('paste', (event) => {
       const target = /** @type {HTMLElement} */ (event.target);
@@ -697,15 +874,7 @@ class StartPage {
     this.listStatus.textContent = `Duplicating “${title}”…`;
     try {
       const bundle = await new Client({ token: entry.token }).exportBundle(id);
-      const own = ownToken();
-      const mine = new Client({ token: own });
-      let made;
-      try {
-        made = await mine.importDocument(bundle);
-      } catch (error) {
-        if (!(own && error instanceof ApiError && error.status === 401)) throw error;
-        made = await new Client().importDocument(bundle);
-      }
+      const made = await asThisBrowser(ownToken(), (client) => client.importDocument(bundle));
       rememberToken(made.id, made.token);
       try {
         await new Client({ token: made.token }).patchDocument(made.id, { title: copyTitle(entry.summary.title) }, made.etag);

@@ -47,7 +47,7 @@ test('deleting a layer is undone by re-adding it with its images, fields and pla
   const before = doc();
   /** @type {string[]} */
   const read = [];
-  const images = async (/** @type {string} */ id, /** @type {string} */ kind) => { read.push(`${id}/${kind}`); return new Blob([kind]); };
+  const images = async (/** @type {string | null} */ id, /** @type {string} */ kind) => { read.push(`${id}/${kind}`); return new Blob([kind]); };
   const undo = /** @type {any} */ (await inverseOf({ kind: 'deleteLayer', layer: 'a' }, before, images));
   assert.equal(undo.kind, 'addLayer');
   assert.equal(undo.index, 0);
@@ -59,11 +59,21 @@ test('deleting a layer is undone by re-adding it with its images, fields and pla
 
 test('a channel replaced is undone by the old image; one added by removing it', async () => {
   const before = doc();
-  const images = async (/** @type {string} */ _id, /** @type {string} */ kind) => new Blob([`old ${kind}`]);
+  const images = async (/** @type {string | null} */ _id, /** @type {string} */ kind) => new Blob([`old ${kind}`]);
   const undo = /** @type {any} */ (await inverseOf({ kind: 'channels', layer: 'a', files: { shape: new Blob(['new']), depth: new Blob(['d']) }, remove: [] }, before, images));
   assert.deepEqual(Object.keys(undo.files), ['shape']);
   assert.equal(await undo.files.shape.text(), 'old shape');
   assert.deepEqual(undo.remove, ['depth']);
+});
+
+test('a backdrop image set is undone by the one it replaced, or by removing it', async () => {
+  const before = doc();
+  const op = /** @type {const} */ ({ kind: 'backdrop', which: 'background', image: new Blob(['new']) });
+  assert.deepEqual(await inverseOf(op, before, noImages), { kind: 'backdrop', which: 'background', image: null });
+  before.environment.image = /** @type {any} */ ('sky');
+  const undo = /** @type {any} */ (await inverseOf({ kind: 'backdrop', which: 'environment', image: null }, before,
+    async (/** @type {string | null} */ layer, /** @type {string} */ which) => new Blob([`${layer}:${which}`])));
+  assert.equal(await undo.image.text(), 'null:environment');
 });
 
 test('an edit of a missing layer says which layer', async () => {

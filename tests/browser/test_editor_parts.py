@@ -1,6 +1,7 @@
 """Parts of the editor in Chromium against a real server: the start page (create, list,
-duplicate, delete through its confirmation, a picture handed to the editor; screenshots at
-desktop and phone sizes into artifacts/), the light-orbit video, the builder form's DOM."""
+duplicate, delete through its confirmation, a picture handed to the editor, a PSD and an
+OpenRaster file opened as documents; screenshots at desktop and phone sizes into
+artifacts/), the light-orbit video, the builder form's DOM."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from bench.browser import Chromium
 from server.storage.codecs import encode_png
 from tests.api.live import LiveServer
 from tests.browser.viewer_pages import PageProblems, open_html
+from tests.layered_files import Painted, blob, ora_bytes, psd_bytes
 
 pytestmark = [pytest.mark.browser]
 
@@ -314,6 +316,107 @@ def test_start_page_hands_a_picked_picture_to_the_editor(
         page.wait_for_function(f"() => document.querySelector('li[data-id=\"{ident}\"]')")
         assert len(_items(page)) == before + 1  # the text file made none
         problems.check()
+    finally:
+        page.close()
+
+
+# back to front: two visible pixel layers at different offsets, a hidden one between them
+LAYERED = [
+    Painted("Back wash", 3, 4, blob(14, 20, (40, 90, 200), 1)),
+    Painted("Hidden", 0, 0, blob(8, 8, (0, 0, 0), 2), visible=False),
+    Painted("Front ball", 27, 19, blob(12, 12, (220, 40, 30), 3)),
+]
+
+
+def _own_documents(page: Any, url: str) -> set[str]:
+    """The ids GET /documents lists for the browser's own token."""
+    own = page.evaluate("() => JSON.parse(localStorage.getItem('mock3d.tokens.v1') || '{}').own")
+    if not own:
+        return set()
+    headers = {"Authorization": f"Bearer {own}"}
+    listed = httpx2.get(f"{url}/api/v1/documents?limit=100", headers=headers, timeout=30)
+    return {d["id"] for d in listed.json()["data"]}
+
+
+def test_start_page_opens_psd_and_ora_files(chromium: Chromium, served: tuple[str, str]) -> None:
+    """A PSD (psd-tools) and an OpenRaster file picked with "Open a file" each become a
+    document of the browser's own token, named after the file, whose layers are the files'
+    visible ones, back to front, with their names and offsets (the hidden one absent); a
+    cancelled upload makes none; a text file named x.psd is refused in the page and a
+    dropped broken PSD by the server, each message naming the file and the problem, and
+    neither makes a document."""
+    url, _ = served
+    page = chromium.new_page((800, 700))
+    try:
+        problems = PageProblems(page)
+        _stub_editor(page, url)
+        visible = [layer for layer in LAYERED if layer.visible]
+        for name, data in [("drawing.psd", psd_bytes(LAYERED)), ("paint.ora", ora_bytes(LAYERED))]:
+            page.goto(f"{url}/")
+            page.wait_for_selector("#doc-list[data-loaded]", state="attached")
+            page.get_by_label("Open a file…").set_input_files(
+                files=[{"name": name, "mimeType": "application/octet-stream", "buffer": data}]
+            )
+            page.wait_for_url("**/edit/*", timeout=60_000)
+            ident = page.url.rsplit("/", 1)[1]
+            document = httpx2.get(f"{url}/api/v1/documents/{ident}", timeout=30).json()["document"]
+            assert document["title"] == Path(name).stem
+            assert document["canvas"] == {"width": 48, "height": 40}
+            assert [
+                (layer["name"], layer["placement"]["x"], layer["placement"]["y"])
+                for layer in document["layers"]
+            ] == [(p.name, p.x, p.y) for p in visible], name
+            tokens = page.evaluate("() => JSON.parse(localStorage.getItem('mock3d.tokens.v1'))")
+            assert tokens["documents"][ident] == tokens["own"], name  # shares the own token
+            assert ident in _own_documents(page, url)
+
+        page.goto(f"{url}/")
+        page.wait_for_selector("#doc-list[data-loaded]", state="attached")
+        before = _own_documents(page, url)
+        # Cancel while it uploads (the request held here): nothing is made
+        held: list[Any] = []
+        page.route(f"{url}/api/v1/documents/import", held.append)
+        page.get_by_label("Open a file…").set_input_files(
+            files=[{"name": "drawing.psd", "mimeType": "", "buffer": psd_bytes(LAYERED)}]
+        )
+        page.wait_for_selector("#open-transfer progress", state="visible")
+        assert "Uploading “drawing.psd”" in page.inner_text("#open-status")
+        page.get_by_role("button", name="Cancel").click()
+        page.wait_for_function(
+            "() => document.getElementById('open-status').textContent.startsWith('Cancelled')"
+        )
+        assert page.is_hidden("#open-transfer") and len(held) == 1
+        page.unroute(f"{url}/api/v1/documents/import")
+        assert _own_documents(page, url) == before
+        page.get_by_label("Open a file…").set_input_files(
+            files=[{"name": "x.psd", "mimeType": "image/vnd.adobe.photoshop", "buffer": b"notes"}]
+        )
+        page.wait_for_function("() => document.getElementById('open-error').textContent")
+        said = page.inner_text("#open-error")
+        assert said.startswith("“x.psd” was not opened: it is not a .mock3d bundle, a Photoshop")
+        assert page.get_by_label("Open a file…").get_attribute("aria-invalid") is not None
+        problems.check()
+        # dropped on the drop area: sniffed as a PSD, sent, refused by the server (422)
+        page.evaluate(
+            """() => {
+              const transfer = new DataTransfer();
+              transfer.items.add(new File([new TextEncoder().encode('8BPS garbage')], 'y.psd'));
+              document.getElementById('drop').dispatchEvent(
+                new DragEvent('drop', { dataTransfer: transfer, bubbles: true, cancelable: true }));
+            }"""
+        )
+        page.wait_for_function(
+            "() => document.getElementById('open-error').textContent.includes('y.psd')"
+        )
+        assert page.inner_text("#open-error") == (
+            "“y.psd” was not opened: the PSD is truncated (no complete header). Nothing was created."
+        )
+        assert page.is_hidden("#open-transfer")
+        assert page.url == f"{url}/"
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.locator("#new").screenshot(path=str(ARTIFACTS / "start-open-refused-800x700.png"))
+        assert _own_documents(page, url) == before
+        assert [p for p in problems.seen if "status of 422" not in p] == []
     finally:
         page.close()
 

@@ -491,6 +491,7 @@ class StartPage {
 
   _clearErrors() {
     for (const slot of /** @type {const} */ (['title', 'size', 'image', 'open', 'new'])) this._error(slot, '');
+    this.openStatus.textContent = '';
   }
 
   /**

@@ -1,14 +1,17 @@
 // @ts-check
 // The start page's pure parts (web/editor/start.js): the API's canvas and title limits (read
 // from Python), one entry per document from the stored tokens and GET /documents, the
-// thumbnail's size, ages, titles.
+// thumbnail's size, ages, titles; what a file is from its first bytes (as the server sniffs
+// them), and the own token's retry.
 
 import assert from 'node:assert/strict';
 import { test } from 'node:test';
 
+import { ApiError } from '../../editor/api.js';
 import {
-  MAX_CANVAS_PX, MAX_TITLE, age, copyTitle, firstLight, imageSizeProblem, mergeDocuments,
-  newestFirst, sizeProblem, summaryOf, thumbnailWidth, titleFromFile, titleOf,
+  MAX_CANVAS_PX, MAX_TITLE, SNIFF_BYTES, age, asThisBrowser, byteSize, copyTitle, firstLight,
+  imageSizeProblem, mergeDocuments, newestFirst, routeOf, sizeProblem, sniffFile, summaryOf,
+  thumbnailWidth, titleFromFile, titleOf, unknownFileProblem,
 } from '../../editor/start.js';
 import { python } from '../python.js';
 
@@ -79,4 +82,65 @@ test('ages, titles and the first light', () => {
   assert.deepEqual(summaryOf({ visibility: 'private', created_at: 1, updated_at: 2,
     document: { id: 'q', title: 'T', version: 3, canvas: { width: 4, height: 5 }, layers: [{}, {}] } }),
   { id: 'q', title: 'T', visibility: 'private', version: 3, canvas: { width: 4, height: 5 }, layers: 2, created_at: 1, updated_at: 2 });
+});
+
+test('a file is sniffed from its first bytes as the server does (pictures, PSD, OpenRaster, zip)', () => {
+  const made = python(`
+import base64, io, json, zipfile
+import numpy as np
+from PIL import Image
+from server.scene.model import Canvas, Document
+from server.storage.bundle import write_bundle
+from server.storage.layered import sniff_layered
+from tests.layered_files import ora_bytes, paintings, psd_bytes
+
+def picture(fmt):
+    buffer = io.BytesIO()
+    Image.fromarray(np.zeros((4, 4, 3), np.uint8)).save(buffer, fmt)
+    return buffer.getvalue()
+
+bundle = io.BytesIO()
+write_bundle(bundle, Document(id="d", canvas=Canvas(width=4, height=4)), {})
+files = {"png": picture("PNG"), "jpeg": picture("JPEG"), "gif": picture("GIF"),
+         "webp": picture("WEBP"), "psd": psd_bytes(paintings()[:1]), "ora": ora_bytes(paintings()),
+         "zip": bundle.getvalue(), "late-mimetype": ora_bytes(paintings(), mimetype_first=False),
+         "text": b"not a picture, only words"}
+print(json.dumps({name: {"head": base64.b64encode(data[:${SNIFF_BYTES}]).decode(),
+                         "server": sniff_layered(data)} for name, data in files.items()}))
+`);
+  /** @type {Object<string, string | null>} */
+  const kinds = {};
+  for (const [name, { head, server }] of Object.entries(made)) {
+    const kind = sniffFile(new Uint8Array(Buffer.from(head, 'base64')));
+    kinds[name] = kind;
+    // a layered file for the server is one for the page, and the reverse
+    assert.equal(kind === 'psd' || kind === 'ora', server !== null, name);
+  }
+  assert.deepEqual(kinds, { png: 'png', jpeg: 'jpeg', gif: 'gif', webp: 'webp', psd: 'psd', ora: 'ora',
+    zip: 'zip', 'late-mimetype': 'zip', text: null });
+  assert.deepEqual(['png', 'jpeg', 'gif', 'webp'].map((k) => routeOf(/** @type {any} */ (k))), Array(4).fill('picture'));
+  assert.deepEqual([routeOf('psd'), routeOf('ora'), routeOf('zip'), routeOf(null)], ['import', 'import', 'import', null]);
+  assert.equal(sniffFile(new Uint8Array([0x50, 0x4b, 0x03])), null); // too short for a zip
+  assert.equal(sniffFile(new Uint8Array([])), null);
+  assert.match(unknownFileProblem('x.psd'), /^“x\.psd” was not opened: it is not a \.mock3d bundle, a Photoshop/);
+  assert.deepEqual([byteSize(900), byteSize(340_400), byteSize(1_250_000), byteSize(256e6)],
+    ['900 B', '340 KB', '1.3 MB', '256 MB']);
+});
+
+test("the own token's 401 is retried once without a token; other failures are not", async () => {
+  /** @type {(string | null)[]} */
+  const seen = [];
+  const refuse = (/** @type {number} */ status) => async (/** @type {import('../../editor/api.js').Client} */ client) => {
+    seen.push(client.token);
+    if (client.token || status !== 401) throw new ApiError(status, { detail: `HTTP ${status}` });
+    return 'made';
+  };
+  assert.equal(await asThisBrowser('own', refuse(401)), 'made');
+  assert.deepEqual(seen, ['own', null]);
+  seen.length = 0;
+  await assert.rejects(asThisBrowser('own', refuse(422)), /HTTP 422/);
+  await assert.rejects(asThisBrowser(null, refuse(500)), /HTTP 500/);
+  assert.deepEqual(seen, ['own', null]);
+  seen.length = 0;
+  assert.equal(await asThisBrowser('own', async (client) => client.token), 'own');
 });

@@ -6,8 +6,9 @@ The case's document is imported into a `mock3d serve` app run in this process on
 canvas's size (device pixel ratio 1) shows it in headless Chromium. Per level: the light is
 moved ``frames`` times through ``viewer.lights`` and each frame's ``render`` event gives its
 time T (relight and the copy to the viewer's canvas, waits for the GPU included) and its JS
-time (T less the time spent waiting in ``finish``); B is the page's baseline chain on the
-shared context before and after the frames (the median). Also: the time from the element's
+time (T less the time spent waiting in ``finish``); B is taken on the shared context as the
+replay takes it: five chains of 16 copies before the frames and five after, the median per
+copy. Also: the time from the element's
 start to its ``load`` event (download, decode, shader compiles, the first frame).
 """
 
@@ -46,9 +47,24 @@ PAGE = """<!doctype html>
   window.benchLevel = async (level, frames, lights, size) => {
     const { sharedRenderer } = await import('/static/viewer/renderer.js');
     const frame = (await sharedRenderer(location.href)).frame;
+    // B as the replay takes it (bench/browser.py record_baseline, times_ms): chains of 16
+    // copies ending in a finish, 5 before and 5 after the frames, the median per copy
+    const chains = () => {
+      const pair = [frame.target(size, size), frame.target(size, size)];
+      try {
+        frame.copyChain(pair, 16); // warm-up (as baseline-warmup)
+        return Array.from({ length: 5 }, () => {
+          const start = performance.now();
+          frame.copyChain(pair, 16);
+          return (performance.now() - start) / 1000 / 16;
+        });
+      } finally {
+        frame.release(...pair.flatMap(([textures, fbo]) => [...textures, fbo]));
+      }
+    };
     viewer.quality = level;
     await viewer.renderFull();
-    const baselines = [frame.baselineS(size, size)];
+    const baselines = chains();
     const times = [], js = [], show = [];
     for (let step = 0; step < frames; step += 1) {
       const drawn = new Promise((resolve) =>
@@ -59,7 +75,7 @@ PAGE = """<!doctype html>
       js.push(detail.jsMs);
       show.push(detail.showMs);
     }
-    baselines.push(frame.baselineS(size, size));
+    baselines.push(...chains());
     return { times, js, show, baselines };
   };
 </script></body></html>"""

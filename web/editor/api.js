@@ -190,7 +190,8 @@ export class Client {
   /** A new document from a `.mock3d` bundle. @param {Blob} file @param {Transfer} [transfer] */
   async importDocument(file, transfer = {}) {
     const form = new FormData();
-    form.append('file', file, 'document.mock3d');
+    // the file's own name: the server titles a PSD or OpenRaster import after it
+    form.append('file', file, /** @type {any} */ (file).name || 'document.mock3d');
     const { body, etag } = await this._upload('/documents/import', form, null, transfer);
     return { document: body.document, id: body.id, token: body.edit_token, etag };
   }

@@ -571,7 +571,7 @@ class StartPage {
     this.importing = null;
     const title = this.title.value.trim() || titleFromFile(file.name || '');
     if (kind !== 'zip' && title && title !== made.document?.title) {
-      // the server names it after the upload's part, which the client calls document.mock3d
+      // a title typed in the form wins over the server's (the file's name)
       try {
         await new Client({ token: made.token }).patchDocument(made.id, { title }, made.etag);
       } catch { /* made, under the server's title: still the file's document */ }

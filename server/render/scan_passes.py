@@ -35,8 +35,11 @@ if TYPE_CHECKING:
 
 #: Ray grids change size as the light moves; their targets are rounded up to a multiple of
 #: this, so that the frames of a moving light reuse pooled targets (a new float32 target
-#: cost llvmpipe about 1 ms a frame at 1024², quarter level) and draw into a rectangle.
-GRID_ROUND = 32
+#: cost llvmpipe about 1 ms a frame at 1024², quarter level; in Chromium a new framebuffer's
+#: status check waits for the GPU, about 4 ms) and draw into a rectangle. 128: a light going
+#: round a 1024² canvas at the quarter level meets 2 sizes, not 4 (memory only: the passes
+#: draw the rectangle, and these targets are never cleared whole).
+GRID_ROUND = 128
 
 
 def _layout(

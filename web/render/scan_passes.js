@@ -10,7 +10,7 @@ import { DEPTH_SPREAD_PX, START_SPREAD_PX, parallelLayout, polarLayout } from '.
  * Ray grids change size as the light moves; their targets are rounded up to a multiple of
  * this, so that the frames of a moving light reuse pooled targets.
  */
-export const GRID_ROUND = 32;
+export const GRID_ROUND = 128;
 
 /**
  * @typedef {import('./passes.js').Frame} Frame

@@ -256,10 +256,10 @@ def test_user_story_from_a_picture_to_a_shared_document(
             visitor.context.close()
 
         # the exported HTML, opened from disk with the network refused, relights
-        html = httpx2.get(f"{url}/api/v1/documents/{ident}/export.html", timeout=120)
-        assert html.status_code == 200
+        with page.expect_download(timeout=120_000) as downloading:
+            page.click("#download-html")
         path = tmp_path / "story.html"
-        path.write_bytes(html.content)
+        downloading.value.save_as(path)
         offline = chromium.new_page((800, 700))
         try:
             asked: list[str] = []
@@ -383,6 +383,9 @@ def test_bad_input_is_named_and_changes_nothing(chromium: Chromium, server: str)
         assert stored(url, ident)["version"] == version
         assert stored(url, ident)["layers"][0]["channels"]["shape"] == shape
         page.set_viewport_size({"width": 390, "height": 844})
-        page.screenshot(path=str(ARTIFACTS / "editor-390x844.png"), full_page=True)
+        page.screenshot(path=str(ARTIFACTS / "editor-390x844.png"))
+        page.locator("#section-shape").screenshot(
+            path=str(ARTIFACTS / "editor-builder-390x844.png")
+        )
     finally:
         page.close()

@@ -95,7 +95,7 @@ class Face(_Model):
 class Complex(_Model):
     """A 2-complex: points ``(x, y, z)``, cubic edges, quad faces."""
 
-    format: Literal["mock3d-complex"] = FORMAT
+    format: Literal["mock3d-complex"] = "mock3d-complex"
     version: Literal[1] = 1
     points: Annotated[list[tuple[Finite, Finite, Finite]], Field(max_length=MAX_POINTS)]
     edges: Annotated[list[Edge], Field(max_length=MAX_EDGES)]

@@ -238,7 +238,15 @@ export class Editor {
       const file = item?.getAsFile();
       if (file) this.addImage(file);
     });
-    this.viewer.addEventListener('render', () => this._drawHandles());
+    const level = el('p', { id: 'level', class: 'level', 'aria-live': 'off' });
+    stage.firstElementChild?.after(level); // under the canvas
+    this.viewer.addEventListener('render', (event) => {
+      // what the canvas shows: a real-time frame while something moves, then refined
+      const shown = /** @type {CustomEvent} */ (event).detail.level;
+      level.textContent = shown === 'full' ? 'Full quality' : `Refining… (${shown} shown)`;
+      level.classList.toggle('busy', shown !== 'full');
+      this._drawHandles();
+    });
     new ResizeObserver(() => this._drawHandles()).observe(this.viewer);
   }
 

@@ -7,6 +7,7 @@ Commands (``mock3d COMMAND --help`` for each)::
     mock3d shapemap BUILDER INPUT... --out OUT.png [--PARAM VALUE]...
     mock3d demo --out DEMO.mock3d [--size 128]
     mock3d import FILE.psd|FILE.ora --out DOC.mock3d
+    mock3d complex VERB [IN.json] … --out OUT.json   (2-complex operations)
     mock3d serve [--host 127.0.0.1] [--port 8000] [--data-dir PATH] [--demo-size 256]
     mock3d start …    (the same as serve)
 
@@ -29,6 +30,7 @@ from typing import TypeVar
 import numpy as np
 from pydantic import ValidationError
 
+from server.cli_complex import add_complex
 from server.cli_import import add_import
 from server.cli_shapemap import add_shapemap
 from server.render.backend import BACKENDS, Backend, render_with
@@ -449,6 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_shapemap(commands, _command)
     _add_demo(commands)
     add_import(commands, _command)
+    add_complex(commands, _command)
     _add_serve(commands, "serve", "run the web service (the demo document on first start)")
     _add_serve(commands, "start", "the same as serve (what run.sh starts)")
     return parser

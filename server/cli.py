@@ -31,6 +31,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from server.cli_complex import add_complex
+from server.cli_complex_raster import add_rasterize
 from server.cli_import import add_import
 from server.cli_shapemap import add_shapemap
 from server.render.backend import BACKENDS, Backend, render_with
@@ -451,7 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_shapemap(commands, _command)
     _add_demo(commands)
     add_import(commands, _command)
-    add_complex(commands, _command)
+    add_rasterize(add_complex(commands, _command), _command)
     _add_serve(commands, "serve", "run the web service (the demo document on first start)")
     _add_serve(commands, "start", "the same as serve (what run.sh starts)")
     return parser

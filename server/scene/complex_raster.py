@@ -71,6 +71,12 @@ def _bezier(ctrl: np.ndarray, t: np.ndarray) -> np.ndarray:
     return _bernstein(t) @ ctrl
 
 
+def _tensor(bu: np.ndarray, bv: np.ndarray, net: np.ndarray) -> np.ndarray:
+    """``Σ_ij bu_i·bv_j·net[i, j]`` for bases of shape (..., 4) and a net (4, 4, d)."""
+    weights = (bu[..., :, None] * bv[..., None, :]).reshape(*bu.shape[:-1], 16)
+    return np.asarray(weights @ net.reshape(16, -1))
+
+
 def coons(
     bottom: Curve, top: Curve, left: Curve, right: Curve, u: np.ndarray, v: np.ndarray
 ) -> np.ndarray:
@@ -208,7 +214,7 @@ class FacePatch:
         """The tensor-product patch ``(x, y, z)``, shape ``u.shape + (3,)``."""
         bu = _bernstein(np.asarray(u, dtype=np.float64))
         bv = _bernstein(np.asarray(v, dtype=np.float64))
-        return np.asarray(np.einsum("...i,...j,ijd->...d", bu, bv, self.net))
+        return _tensor(bu, bv, self.net)
 
     def _xy_and_partials(
         self, u: np.ndarray, v: np.ndarray
@@ -216,11 +222,7 @@ class FacePatch:
         bu, bv = _bernstein(u), _bernstein(v)
         du, dv = _bernstein_d(u), _bernstein_d(v)
         net = self.net[..., :2]
-        return (
-            np.einsum("mi,mj,ijd->md", bu, bv, net),
-            np.einsum("mi,mj,ijd->md", du, bv, net),
-            np.einsum("mi,mj,ijd->md", bu, dv, net),
-        )
+        return _tensor(bu, bv, net), _tensor(du, bv, net), _tensor(bu, dv, net)
 
     def invert(
         self, points: np.ndarray, u: np.ndarray, v: np.ndarray
@@ -232,24 +234,28 @@ class FacePatch:
         away from the point).
         """
         u, v = u.astype(np.float64), v.astype(np.float64)
+        active = np.arange(u.size)  # points still moving
         for _ in range(_NEWTON_STEPS):
-            xy, su, sv = self._xy_and_partials(u, v)
-            r = xy - points
-            if float(np.max(np.abs(r), initial=0.0)) < 1e-10:
+            if active.size == 0:
                 break
+            ua, va = u[active], v[active]
+            xy, su, sv = self._xy_and_partials(ua, va)
+            r = xy - points[active]
             det = su[:, 0] * sv[:, 1] - su[:, 1] * sv[:, 0]
             size = np.sum(su * su, axis=1) + np.sum(sv * sv, axis=1)
             regular = np.abs(det) > 1e-12 * (size + 1e-300)
             safe = np.where(regular, det, 1.0)
-            step_u = np.where(regular, (sv[:, 1] * r[:, 0] - sv[:, 0] * r[:, 1]) / safe, 0.0)
-            step_v = np.where(regular, (su[:, 0] * r[:, 1] - su[:, 1] * r[:, 0]) / safe, 0.0)
+            step_u = (sv[:, 1] * r[:, 0] - sv[:, 0] * r[:, 1]) / safe
+            step_v = (su[:, 0] * r[:, 1] - su[:, 1] * r[:, 0]) / safe
             # at a collapsed corner (a triangle's apex) the Jacobian is singular: descend
-            grad_u, grad_v = np.sum(su * r, axis=1), np.sum(sv * r, axis=1)
             scale = np.where(size > 0.0, size, 1.0)
-            step_u = np.where(regular, step_u, grad_u / scale)
-            step_v = np.where(regular, step_v, grad_v / scale)
-            u = np.clip(u - step_u, 0.0, 1.0)
-            v = np.clip(v - step_v, 0.0, 1.0)
+            step_u = np.where(regular, step_u, np.sum(su * r, axis=1) / scale)
+            step_v = np.where(regular, step_v, np.sum(sv * r, axis=1) / scale)
+            nu = np.clip(ua - step_u, 0.0, 1.0)
+            nv = np.clip(va - step_v, 0.0, 1.0)
+            moved = np.maximum(np.abs(nu - ua), np.abs(nv - va))
+            u[active], v[active] = nu, nv
+            active = active[(moved > 1e-13) & (np.max(np.abs(r), axis=1) > 1e-11)]
         xy = self._xy_and_partials(u, v)[0]
         on = np.max(np.abs(xy - points), axis=1) < _ON_PATCH_PX
         return u, v, on

@@ -19,7 +19,7 @@ from typing import TypeAlias
 import numpy as np
 
 from server.scene.complex import from_json
-from server.scene.complex_raster import rasterize
+from server.scene.complex_raster import depth_png, rasterize
 from server.storage.codecs import write_png_file
 
 Command = Callable[..., argparse.ArgumentParser]
@@ -43,28 +43,6 @@ def parse_size(text: str) -> tuple[int, int]:
     if not (1 <= width <= MAX_SIDE and 1 <= height <= MAX_SIDE):
         raise ValueError(f"--size {text!r}: each side must be in [1, {MAX_SIDE}]")
     return width, height
-
-
-def depth_png(depth: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, float]:
-    """The depth as 16-bit codes of ``(z − offset)/D`` and the offset (0 when z fits).
-
-    Raises
-    ------
-    ValueError
-        If the depth range exceeds ``D = max(W, H)`` (no channel value can hold it).
-    """
-    scale = float(max(depth.shape))
-    covered = depth[alpha > 0.0].astype(np.float64)
-    low = float(covered.min()) if covered.size else 0.0
-    high = float(covered.max()) if covered.size else 0.0
-    offset = 0.0 if low >= 0.0 and high <= scale else low
-    if high - low > scale:
-        raise ValueError(
-            f"depth: z spans {high - low:g} px, more than the depth channel holds "
-            f"(D = max(W, H) = {scale:g} px)"
-        )
-    value = np.where(alpha > 0.0, (depth - offset) / scale, 0.0)
-    return np.rint(np.clip(value, 0.0, 1.0) * 65535.0).astype(np.uint16), offset
 
 
 def _write(path: Path, array: np.ndarray) -> None:

@@ -20,6 +20,7 @@ from server.api.rendering import RenderService
 from server.api.routes import (
     backdrops,
     channels,
+    complexes,
     docs,
     documents,
     editor,
@@ -92,6 +93,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     modules = (
         documents,
         transfers,
+        complexes,  # before layers: its POST …/layers/complex is no layer id
         layers,
         channels,
         lights,

@@ -105,6 +105,9 @@ def set_channels(document: Document, layer_id: str, channels: Mapping[str, str |
         else:
             current[kind] = key
     layers[index]["channels"] = current
+    if layers[index].get("complex") is not None and ("shape" in channels or "depth" in channels):
+        # a shape map or depth of its own replaces what the layer's 2-complex gave
+        layers[index]["complex"] = None
     return _with_layers(document, layers, "form")
 
 

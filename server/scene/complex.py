@@ -92,8 +92,23 @@ class Face(_Model):
     interior: tuple[Index, Index, Index, Index] | None = None
 
 
+_ONE_PATCH: dict[str, Any] = {
+    "format": "mock3d-complex",
+    "version": 1,
+    "points": [[8, 8, 0], [24, 8, 0], [40, 8, 0], [56, 8, 0], [56, 24, 0], [56, 40, 0],
+               [56, 56, 0], [40, 56, 0], [24, 56, 0], [8, 56, 0], [8, 40, 0], [8, 24, 0]],
+    "edges": [{"points": [0, 1, 2, 3]}, {"points": [3, 4, 5, 6]},
+              {"points": [6, 7, 8, 9]}, {"points": [9, 10, 11, 0]}],
+    "faces": [{"edges": [0, 1, 2, 3]}],
+}  # fmt: skip
+
+
 class Complex(_Model):
     """A 2-complex: points ``(x, y, z)``, cubic edges, quad faces."""
+
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, json_schema_extra={"examples": [_ONE_PATCH]}
+    )
 
     format: Literal["mock3d-complex"] = "mock3d-complex"
     version: Literal[1] = 1

@@ -39,6 +39,7 @@ __all__ = [
     "FacePatch",
     "coons",
     "default_corners",
+    "depth_png",
     "face_patch",
     "rasterize",
 ]
@@ -502,3 +503,25 @@ def rasterize(
         axis=-1,
     )
     return shape.astype(np.float32), np.where(inside, depth, 0.0).astype(np.float32)
+
+
+def depth_png(depth: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray, float]:
+    """The depth as 16-bit codes of ``(z − offset)/D`` and the offset (0 when z fits).
+
+    Raises
+    ------
+    ValueError
+        If the depth range exceeds ``D = max(W, H)`` (no channel value can hold it).
+    """
+    scale = float(max(depth.shape))
+    covered = depth[alpha > 0.0].astype(np.float64)
+    low = float(covered.min()) if covered.size else 0.0
+    high = float(covered.max()) if covered.size else 0.0
+    offset = 0.0 if low >= 0.0 and high <= scale else low
+    if high - low > scale:
+        raise ValueError(
+            f"depth: z spans {high - low:g} px, more than the depth channel holds "
+            f"(D = max(W, H) = {scale:g} px)"
+        )
+    value = np.where(alpha > 0.0, (depth - offset) / scale, 0.0)
+    return np.rint(np.clip(value, 0.0, 1.0) * 65535.0).astype(np.uint16), offset

@@ -13,6 +13,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from server.scene.complex import Complex
+
 SCHEMA_VERSION = 1
 MAX_LAYERS = 64
 MAX_LIGHTS = 16
@@ -170,6 +172,9 @@ class Layer(_Model):
     material: Material = Material()
     shape_import: ShapeImport = ShapeImport()
     channels: dict[ChannelKind, ImageKey]
+    #: the layer's geometry as a 2-complex (DESIGN §7) in the layer's image pixels, or None
+    #: (a billboard); with one, the server keeps ``shape`` and ``depth`` rasterised from it
+    complex: Complex | None = None
 
     @field_validator("channels")
     @classmethod

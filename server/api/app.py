@@ -104,6 +104,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     for module in (*modules, shaders, health, docs):
         app.include_router(module.router, prefix=API_PREFIX)
+    app.include_router(complexes.shapes, prefix=API_PREFIX)
     app.include_router(pages.router)
     app.include_router(editor.router)
     app.include_router(static.router)

@@ -389,3 +389,49 @@ def test_bad_input_is_named_and_changes_nothing(chromium: Chromium, server: str)
         )
     finally:
         page.close()
+
+
+def test_modeling_a_patch_corner_vector_relights_where_the_patch_is(
+    chromium: Chromium, server: str
+) -> None:
+    """A 2-complex layer added through the editor; dragging one corner's field vector on the
+    canvas stores the new vector and changes the rendered image inside the patch only."""
+    url = server
+    page = chromium.new_page((1280, 800))
+    try:
+        problems = PageProblems(page)
+        ident = new_document(page, url, "Model")
+        page.select_option("#shape-kind", "grid")
+        page.click("#add-shape")
+        page.wait_for_function("() => window.mock3dEditor.document.layers.length === 1")
+        settle(page)
+        page.wait_for_selector("#handles .vector-tip")
+        settle(page)
+        before = canvas(page)
+        layer = stored(url, ident)["layers"][0]
+        assert layer["complex"] is not None and len(layer["complex"]["faces"]) == 4
+        version = stored(url, ident)["version"]
+        tip = page.locator('#handles [data-handle="corner-0-0"]')
+        box = tip.bounding_box()
+        x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        page.mouse.move(x, y)
+        page.mouse.down()
+        page.mouse.move(x + 25, y + 5, steps=4)
+        page.mouse.up()
+        page.wait_for_function(
+            "(v) => window.mock3dEditor.document.version > v", arg=version, timeout=30_000
+        )
+        settle(page)
+        corners = stored(url, ident)["layers"][0]["complex"]["faces"][0]["corners"]
+        assert corners is not None
+        after = canvas(page)
+        changed = np.abs(after.astype(int) - before.astype(int))[..., :3].max(axis=2) > 2
+        rows, cols = np.nonzero(changed)
+        assert rows.size > 0
+        # the grid covers the middle 70 % of the canvas: nothing outside it changed
+        lo, hi = int(SIZE * 0.15) - 1, int(SIZE * 0.85) + 1
+        assert rows.min() >= lo and rows.max() <= hi and cols.min() >= lo and cols.max() <= hi
+        page.screenshot(path=str(ARTIFACTS / "editor-model-1280x800.png"))
+        problems.check()
+    finally:
+        page.close()

@@ -266,6 +266,48 @@ export class Client {
     return { lights: (await response.json()).lights, etag: response.headers.get('ETag') || '' };
   }
 
+  // 2-complexes
+
+  /** A new 2-complex (stored nowhere). @param {string} kind grid, polygon, toroid, thicken
+   *  @param {Object<string, any>} args @returns {Promise<any>} */
+  async makeComplex(kind, args) {
+    return (await this._call('POST', `/complexes/${kind}`, { json: { args } })).json();
+  }
+
+  /** A new layer whose geometry is `complex`. @param {string} id
+   *  @param {{id?: string, name?: string, complex: any}} body @param {string} etag */
+  async addComplexLayer(id, body, etag) {
+    const response = await this._call('POST', `/documents/${id}/layers/complex`, { json: body, etag });
+    return { layer: await response.json(), etag: response.headers.get('ETag') || '' };
+  }
+
+  /** A layer's 2-complex (`resolved`: every corner given, the defaults filled in).
+   *  @param {string} id @param {string} layer @param {boolean} [resolved] */
+  async complex(id, layer, resolved = false) {
+    return (await this._call('GET', `/documents/${id}/layers/${layer}/complex${resolved ? '?resolved=true' : ''}`)).json();
+  }
+
+  /** @param {string} id @param {string} layer @param {any} complex @param {string} etag */
+  async putComplex(id, layer, complex, etag) {
+    const response = await this._call('PUT', `/documents/${id}/layers/${layer}/complex`, { json: complex, etag });
+    return { layer: await response.json(), etag: response.headers.get('ETag') || '' };
+  }
+
+  /** Points moved and corners set. @param {string} id @param {string} layer
+   *  @param {{points?: Object<string, (number | null)[]>, corners?: any[]}} patch @param {string} etag */
+  async patchComplex(id, layer, patch, etag) {
+    const response = await this._call('PATCH', `/documents/${id}/layers/${layer}/complex`, { json: patch, etag });
+    return { layer: await response.json(), etag: response.headers.get('ETag') || '' };
+  }
+
+  /** @param {string} id @param {string} layer @param {string} operation
+   *  @param {Object<string, any>} args @param {string} etag */
+  async complexOperation(id, layer, operation, args, etag) {
+    const response = await this._call('POST', `/documents/${id}/layers/${layer}/complex/operations`,
+      { json: { operation, args }, etag });
+    return { layer: await response.json(), etag: response.headers.get('ETag') || '' };
+  }
+
   // background and environment ("backdrops")
 
   /**

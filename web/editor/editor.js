@@ -129,6 +129,10 @@ export class Editor {
     /** @type {AbortController | null} */ this.building = null;
     /** @type {any} */ this.live = null;
     this.liveFrame = 0;
+    /** @type {{key: string, layer: string, complex: any} | null} the selected 2-complex, corners resolved */
+    this.resolved = null;
+    this.modelFace = 0;
+    this.modelEdge = 0;
     // the page's parts (made by _skeleton)
     const none = /** @type {any} */ (null);
     /** @type {Viewer} */ this.viewer = none;
@@ -477,6 +481,85 @@ export class Editor {
     }
   }
 
+  /** "Add a shape": a new layer whose geometry is a 2-complex (grid, polygon, toroid). */
+  _addShapeControl() {
+    const { doc } = this;
+    const kind = /** @type {HTMLSelectElement} */ (h(doc, 'select', { id: 'shape-kind' }, [
+      h(doc, 'option', { value: 'grid' }, ['Patch grid (2 × 2)']),
+      h(doc, 'option', { value: 'polygon' }, ['Polygon (6 sides)']),
+      h(doc, 'option', { value: 'toroid' }, ['Ring (8 segments)'])]));
+    const add = async () => {
+      const { width: w, height: hh } = this.document.canvas;
+      const r = Math.min(w, hh) * 0.35;
+      /** @type {Object<string, Object<string, number>>} */
+      const args = {
+        grid: { x: w / 2 - r, y: hh / 2 - r, width: 2 * r, height: 2 * r, cols: 2, rows: 2 },
+        polygon: { cx: w / 2, cy: hh / 2, radius: r, sides: 6 },
+        toroid: { cx: w / 2, cy: hh / 2, r_outer: r, r_inner: r * 0.5, segments: 8 },
+      };
+      try {
+        const complex = await this.client.makeComplex(kind.value, args[kind.value]);
+        const id = `c${Date.now().toString(36)}${Math.floor(Math.random() * 1e6).toString(36)}`;
+        const name = kind.selectedOptions[0].textContent?.replace(/ \(.*\)$/, '') || 'Shape';
+        await this._edit(`Add the shape ${name}`, { kind: 'addComplexLayer', layer: { id, name }, index: -1, complex }, 'add-shape');
+        if (this.document.layers.some((/** @type {any} */ l) => l.id === id)) this.select(id);
+      } catch (error) {
+        this._showError('add-shape', said(error));
+      }
+    };
+    return h(doc, 'div', { class: 'control' }, [
+      h(doc, 'label', { for: 'shape-kind' }, ['Or model a shape (a 2-complex of patches)']),
+      h(doc, 'p', { class: 'row' }, [kind, h(doc, 'button', { type: 'button', id: 'add-shape', onclick: add }, ['Add the shape'])]),
+      h(doc, 'p', { class: 'error', id: 'add-shape-error', role: 'alert' }),
+    ]);
+  }
+
+  /** The selected layer's 2-complex with every corner resolved (for its handles), fetched
+   *  once per version. */
+  async _resolve() {
+    const layer = this.layer ? this.document.layers.find((/** @type {any} */ l) => l.id === this.layer) : null;
+    if (!layer || !layer.complex) {
+      this.resolved = null;
+      return;
+    }
+    const key = `${layer.id}@${this.document.version}`;
+    if (this.resolved && this.resolved.key === key) return;
+    const complex = await this.client.complex(this.id, layer.id, true);
+    this.resolved = { key, layer: layer.id, complex };
+    this._drawHandles();
+  }
+
+  renderModel() {
+    const { doc } = this;
+    const layer = this.layer ? this.document.layers.find((/** @type {any} */ l) => l.id === this.layer) : null;
+    if (!layer || !layer.complex) return null;
+    const c = layer.complex;
+    const face = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: 'model-face', min: '0', max: String(c.faces.length - 1), step: '1', value: String(Math.min(this.modelFace || 0, c.faces.length - 1)) }));
+    const edge = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: 'model-edge', min: '0', max: String(c.edges.length - 1), step: '1', value: String(Math.min(this.modelEdge || 0, c.edges.length - 1)) }));
+    face.addEventListener('change', () => { this.modelFace = Number(face.value); });
+    edge.addEventListener('change', () => { this.modelEdge = Number(edge.value); });
+    const run = (/** @type {string} */ operation, /** @type {string} */ label, /** @type {() => any} */ args) => h(doc, 'button', {
+      type: 'button', id: `op-${operation}`,
+      onclick: () => this._edit(`${label} (${layer.name || layer.id})`, { kind: 'complexOperation', layer: layer.id, operation, args: args() }, 'model'),
+    }, [label]);
+    const f = () => Number(face.value);
+    const e = () => Number(edge.value);
+    return this._section('model', 'Model (2-complex)', [
+      h(doc, 'p', { class: 'note', text: `${c.faces.length} faces, ${c.edges.length} edges, ${c.points.length} points. On the canvas: drag a point to move it (Shift: up and down in depth), drag a corner's arrow to turn its field vector.` }),
+      h(doc, 'div', { class: 'row' }, [h(doc, 'label', { for: 'model-face' }, ['Face']), face, h(doc, 'label', { for: 'model-edge' }, ['Edge']), edge]),
+      h(doc, 'p', { class: 'row' }, [
+        run('split-face', 'Split face', () => ({ face: f() })),
+        run('split-edge', 'Split edge', () => ({ edge: e() })),
+        run('remove-quad', 'Remove face', () => ({ face: f() })),
+        run('insert-quad', 'Add a quad on the edge', () => ({ edge: e(), distance: Math.max(4, this.document.canvas.width / 8) })),
+        run('insert-handle', 'Insert a handle on the edge', () => ({ edge: e(), offset: [this.document.canvas.width / 8, -this.document.canvas.height / 8, 0] })),
+        run('extrude', 'Extrude the face', () => ({ faces: [f()], offset: [0, 0, 4] })),
+        run('wrinkle', 'Wrinkle the face', () => ({ faces: [f()], amplitude: 3, waves: 2 })),
+      ]),
+      h(doc, 'p', { class: 'error', id: 'model-error', role: 'alert' }),
+    ]);
+  }
+
   /** @param {string} layerId */
   select(layerId) {
     this.layer = layerId;
@@ -537,6 +620,7 @@ export class Editor {
       layers.length ? list : h(doc, 'p', { class: 'note', text: 'No layers yet: add an image (it is inflated into a shape by default).' }),
       h(doc, 'p', { class: 'note', text: 'Alt+↑/↓ on a layer moves it; drag layers to reorder.' }),
       h(doc, 'label', { for: 'add-image', class: 'file' }, ['Add an image as a layer']), picker,
+      this._addShapeControl(),
       h(doc, 'progress', { id: 'upload-progress', hidden: true, 'aria-label': 'Upload progress' }),
       h(doc, 'p', { class: 'error', id: 'add-image-error', role: 'alert' }),
       h(doc, 'p', { class: 'error', id: 'layers-error', role: 'alert' }),
@@ -1076,8 +1160,11 @@ export class Editor {
     this.redoButton.disabled = !this.history.nextRedo;
     this.redoButton.title = this.history.nextRedo ? `Redo: ${this.history.nextRedo.label}` : 'Nothing to redo';
     const shape = this.doc.getElementById('section-shape');
-    this.panel.replaceChildren(this.renderLayers(), shape && shape.dataset.layer === this.layer ? shape : this._shapeSection(),
+    const model = this.renderModel();
+    this.panel.replaceChildren(this.renderLayers(), ...(model ? [model] : []),
+      shape && shape.dataset.layer === this.layer ? shape : this._shapeSection(),
       this.renderPlacement(), this.renderMaterial(), this.renderLights(), this.renderScene(), this.renderOut());
+    this._resolve().catch((error) => this._status(`The 2-complex could not be read: ${said(error)}`, true));
     const shapeSection = /** @type {HTMLElement} */ (this.doc.getElementById('section-shape'));
     shapeSection.dataset.layer = this.layer || '';
     for (const id of openDetails) if (id) this.doc.getElementById(id)?.querySelector('details')?.setAttribute('open', '');

@@ -4,7 +4,7 @@
 // the centre), and a dot per point light (drag to move it; directional lights sit on the rim
 // at their azimuth). Drags relight live; the change is saved when the pointer is released.
 
-import { placementMatrices } from '../render/scene/geometry.js';
+import { placementMatrices, vectorMatrix } from '../render/scene/geometry.js';
 
 const SVG = 'http://www.w3.org/2000/svg';
 
@@ -41,6 +41,28 @@ export function dragged(placement, rows, cols, kind, from, to) {
   let deg = placement.rotation_deg + (a1 - a0) * 180 / Math.PI;
   deg = ((deg + 180) % 360 + 360) % 360 - 180;
   return { rotation_deg: Math.round(deg * 10) / 10 };
+}
+
+/**
+ * Face `f`'s corner vertices (corner k at the start of edge k as the face runs it), as
+ * server/scene/complex.py face_corners finds them from the edges' shared ends.
+ * @param {any} complex @param {number} f @returns {number[]}
+ */
+export function faceCorners(complex, f) {
+  const ends = complex.faces[f].edges.map((/** @type {number} */ e) => {
+    const p = complex.edges[e].points;
+    return [p[0], p[3]];
+  });
+  const [a0, b0] = ends[0];
+  const next = ends[1];
+  let at = next.includes(b0) ? b0 : a0;
+  const corners = [at === b0 ? a0 : b0];
+  for (let k = 1; k < 4; k += 1) {
+    const [a, b] = ends[k];
+    corners.push(at);
+    at = a === at ? b : a;
+  }
+  return corners;
 }
 
 /** @param {string} tag @param {Object<string, string | number>} attrs */
@@ -113,6 +135,7 @@ export function layerHandles(editor, overlay) {
     const stem = svg('line', { x1: topMid[0], y1: topMid[1], x2: knob[0], y2: knob[1], class: 'stem' });
     const scale = svg('rect', { x: quad[2][0] - r, y: quad[2][1] - r, width: 2 * r, height: 2 * r, class: 'knob scale', 'data-handle': 'scale' });
     overlay.append(body, stem, rotate, scale);
+
     for (const [el, kind] of /** @type {[SVGElement, 'move' | 'scale' | 'rotate'][]} */ ([[body, 'move'], [rotate, 'rotate'], [scale, 'scale']])) {
       const label = { move: 'Move', scale: 'Scale', rotate: 'Rotate' }[kind];
       drag(el, ([from, to]) => {
@@ -150,6 +173,78 @@ export function layerHandles(editor, overlay) {
       lights[i] = placed(to);
       editor.light = i;
       editor._edit(`Move light ${i + 1}`, { kind: 'lights', lights }, 'lights');
+    });
+  });
+  // a 2-complex layer's points and corner vectors on top (they sit inside its outline)
+  const resolved = editor.resolved;
+  if (layer && shape && resolved && resolved.layer === layer.id) {
+    complexHandles(editor, overlay, layer, resolved.complex, shape.rows, shape.cols, k, drag);
+  }
+}
+
+/**
+ * The handles of a 2-complex layer: its points (drag: move; Shift-drag: up and down in
+ * depth) and each face corner's field vector as an arrow (drag its tip: turn it, |N| ≤ 1).
+ * @param {import('./editor.js').Editor} editor @param {SVGSVGElement} overlay @param {any} layer
+ * @param {any} complex the corners resolved @param {number} rows @param {number} cols
+ * @param {number} k display px per canvas px
+ * @param {(el: SVGElement, live: (span: any) => void, save: (span: any) => void) => void} drag
+ */
+function complexHandles(editor, overlay, layer, complex, rows, cols, k, drag) {
+  const { forward: [[a, b, ox], [c, d, oy]], backward: [[ia, ib, iox], [ic, id, ioy]] } = placementMatrices(layer.placement, rows, cols);
+  const toCanvas = (/** @type {number[]} */ p) => [a * p[0] + b * p[1] + ox, c * p[0] + d * p[1] + oy];
+  const toLocal = (/** @type {number[]} */ p) => [ia * p[0] + ib * p[1] + iox, ic * p[0] + id * p[1] + ioy];
+  const m = vectorMatrix(layer.placement);
+  const det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+  const reach = 18 / k; // an arrow of |N| = 1, in canvas px
+  const used = new Set(complex.edges.flatMap((/** @type {any} */ e) => [e.points[0], e.points[3]]));
+  complex.faces.forEach((/** @type {any} */ face, /** @type {number} */ f) => {
+    if (!face.corners) return;
+    faceCorners(complex, f).forEach((vertex, corner) => {
+      const [x, y] = toCanvas(complex.points[vertex]);
+      // the corner's arrow starts a little inside its face (corners of several faces meet)
+      const inner = complex.faces[f].edges.length ? toCanvas(complex.points[faceCorners(complex, f)[(corner + 2) % 4]]) : [x, y];
+      const sx = x + (inner[0] - x) * 0.18;
+      const sy = y + (inner[1] - y) * 0.18;
+      const [n0, n1] = face.corners[corner].vector;
+      const vx = m[0][0] * n0 + m[0][1] * n1;
+      const vy = m[1][0] * n0 + m[1][1] * n1;
+      overlay.append(svg('line', { x1: sx, y1: sy, x2: sx + vx * reach, y2: sy + vy * reach, class: 'vector' }));
+      const tip = svg('circle', { cx: sx + vx * reach, cy: sy + vy * reach, r: 4.5 / k, class: 'vector-tip', 'data-handle': `corner-${f}-${corner}` });
+      overlay.append(tip);
+      const turned = (/** @type {number[]} */ to) => {
+        let [wx, wy] = [(to[0] - sx) / reach, (to[1] - sy) / reach];
+        const len = Math.hypot(wx, wy);
+        if (len > 1) [wx, wy] = [wx / len, wy / len];
+        // back to the layer's frame (the field turns with the layer)
+        const u = (m[1][1] * wx - m[0][1] * wy) / det;
+        const v = (-m[1][0] * wx + m[0][0] * wy) / det;
+        return [Math.round(u * 1e4) / 1e4, Math.round(v * 1e4) / 1e4];
+      };
+      drag(tip, ([, to]) => {
+        tip.setAttribute('cx', String(to[0]));
+        tip.setAttribute('cy', String(to[1]));
+      }, ([, to]) => {
+        editor._edit(`Turn corner ${corner} of face ${f}`, { kind: 'complexPatch', layer: layer.id,
+          patch: { corners: [{ face: f, corner, vector: turned(to), thickness: face.corners[corner].thickness }] } }, 'model');
+      });
+    });
+  });
+  complex.points.forEach((/** @type {number[]} */ point, /** @type {number} */ i) => {
+    if (!used.has(i)) return; // inner control points: edited through their edges' ends
+    const [x, y] = toCanvas(point);
+    const dot = svg('rect', { x: x - 3 / k, y: y - 3 / k, width: 6 / k, height: 6 / k, class: 'point', 'data-handle': `point-${i}` });
+    overlay.append(dot);
+    let depth = false;
+    dot.addEventListener('pointerdown', (event) => { depth = /** @type {PointerEvent} */ (event).shiftKey; });
+    drag(dot, ([, to]) => {
+      if (depth) return;
+      dot.setAttribute('x', String(to[0] - 3 / k));
+      dot.setAttribute('y', String(to[1] - 3 / k));
+    }, ([from, to]) => {
+      const moved = depth ? [null, null, Math.max(0, point[2] + (from[1] - to[1]))] : [...toLocal(to), null];
+      editor._edit(depth ? `Raise point ${i}` : `Move point ${i}`, { kind: 'complexPatch', layer: layer.id,
+        patch: { points: { [i]: moved.map((v) => (v === null ? null : Math.round(v * 100) / 100)) } } }, 'model');
     });
   });
 }

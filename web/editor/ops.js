@@ -13,7 +13,11 @@
  *   | {kind: 'addLayer', layer: any, index: number, files: Object<string, Blob>}
  *   | {kind: 'deleteLayer', layer: string}
  *   | {kind: 'channels', layer: string, files: Object<string, Blob>, remove: string[]}
- *   | {kind: 'backdrop', which: 'background' | 'environment', image: Blob | null}} Op
+ *   | {kind: 'backdrop', which: 'background' | 'environment', image: Blob | null}
+ *   | {kind: 'addComplexLayer', layer: any, index: number, complex: any}
+ *   | {kind: 'complex', layer: string, complex: any}
+ *   | {kind: 'complexPatch', layer: string, patch: any}
+ *   | {kind: 'complexOperation', layer: string, operation: string, args: any}} Op
  * @typedef {{label: string, redo: Op, undo: Op}} Change
  */
 
@@ -84,9 +88,19 @@ export async function inverseOf(op, document, images) {
     case 'order':
       return { kind: 'order', order: document.layers.map((/** @type {any} */ l) => l.id) };
     case 'addLayer':
+    case 'addComplexLayer':
       return { kind: 'deleteLayer', layer: op.layer.id };
+    case 'complex':
+    case 'complexPatch':
+    case 'complexOperation':
+      return { kind: 'complex', layer: op.layer, complex: structuredClone(layerOf(document, op.layer).complex) };
     case 'deleteLayer': {
       const layer = layerOf(document, op.layer);
+      if (layer.complex) {
+        // a 2-complex layer comes back as one (its shape and depth re-rasterised)
+        const index = document.layers.findIndex((/** @type {any} */ l) => l.id === op.layer);
+        return { kind: 'addComplexLayer', layer: structuredClone(layer), index, complex: structuredClone(layer.complex) };
+      }
       /** @type {Object<string, Blob>} */
       const files = {};
       for (const kind of Object.keys(layer.channels)) files[kind] = await images(layer.id, kind);
@@ -143,9 +157,18 @@ export async function applyOp(client, id, op, etag, transfer = {}) {
     case 'backdrop':
       return op.image ? (await client.putBackdropImage(id, op.which, op.image, etag, transfer)).etag
         : (await client.deleteBackdropImage(id, op.which, etag)).etag;
-    case 'addLayer': {
+    case 'complex':
+      return (await client.putComplex(id, op.layer, op.complex, etag)).etag;
+    case 'complexPatch':
+      return (await client.patchComplex(id, op.layer, op.patch, etag)).etag;
+    case 'complexOperation':
+      return (await client.complexOperation(id, op.layer, op.operation, op.args, etag)).etag;
+    case 'addLayer':
+    case 'addComplexLayer': {
       const { layer } = op;
-      const added = await client.addLayer(id, op.files, { name: layer.name, id: layer.id }, etag, transfer);
+      const added = op.kind === 'addLayer'
+        ? await client.addLayer(id, op.files, { name: layer.name, id: layer.id }, etag, transfer)
+        : await client.addComplexLayer(id, { id: layer.id, name: layer.name, complex: op.complex }, etag);
       let tag = added.etag;
       if (layer.placement) {
         /** @type {any} */

@@ -11,7 +11,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Response, status
+from fastapi import APIRouter, Query, Response, status
 from pydantic import BaseModel, ConfigDict, Field
 
 from server.api.deps import LayerId, ReadableDep, SettingsDep, StoreDep, WritableDep, etag
@@ -30,6 +30,7 @@ from server.storage.images import Upload
 from server.storage.store import DocumentStore
 
 router = APIRouter(prefix="/documents/{document_id}/layers", tags=["2-complexes"])
+shapes = APIRouter(tags=["2-complexes"])
 ERRORS = {**WRITE_ERRORS, **problems(409, 413)}
 
 
@@ -257,10 +258,26 @@ def create_complex_layer(
 
 
 @router.get("/{layer_id}/complex", responses={**READ_ERRORS, **problems(409)})
-def read_complex(layer_id: LayerId, record: ReadableDep, response: Response) -> Complex:
-    """The layer's 2-complex."""
+def read_complex(
+    layer_id: LayerId,
+    record: ReadableDep,
+    response: Response,
+    resolved: Annotated[
+        bool, Query(description="every face's corners given: its own, or the defaults")
+    ] = False,
+) -> Complex:
+    """The layer's 2-complex (with ``resolved``, the corners it rasterises with)."""
     response.headers["ETag"] = etag(record.document.version)
-    return _complex_of(find_layer(record.document, layer_id))
+    complex_ = _complex_of(find_layer(record.document, layer_id))
+    if not resolved:
+        return complex_
+    from server.scene.complex_raster import default_corners
+
+    faces = [
+        face.model_copy(update={"corners": corners})
+        for face, corners in zip(complex_.faces, default_corners(complex_), strict=True)
+    ]
+    return complex_.model_copy(update={"faces": faces})
 
 
 @router.put("/{layer_id}/complex", responses=ERRORS)
@@ -342,3 +359,40 @@ def apply_operation(
             422, "invalid-field", f"{body.operation}: {error}", field="body.args"
         ) from error
     return _replace(record, store, settings, response, layer_id, changed)
+
+
+class ShapeRequest(_Body):
+    """The arguments of a creation operation (server/scene/complex_shapes.py)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [{"args": {"cx": 32, "cy": 32, "radius": 20, "sides": 6}}]},
+    )
+
+    args: dict[str, Any]
+
+
+#: the creation operations, by name
+SHAPES: dict[str, Callable[..., Complex]] = {
+    "grid": ops.grid,
+    "polygon": ops.polygon,
+    "toroid": ops.toroid,
+    "thicken": ops.thicken,
+}
+
+
+@shapes.post("/complexes/{kind}", responses=problems(422))
+def make_complex(kind: str, body: ShapeRequest) -> Complex:
+    """A new 2-complex (grid, polygon, toroid, thicken) from its arguments; stored nowhere."""
+    made = SHAPES.get(kind)
+    if made is None:
+        raise ApiProblem(
+            422,
+            "unknown-operation",
+            f"no shape {kind!r} (one of {', '.join(sorted(SHAPES))})",
+            field="path.kind",
+        )
+    try:
+        return made(**body.args)
+    except (TypeError, ValueError) as error:
+        raise ApiProblem(422, "invalid-field", f"{kind}: {error}", field="body.args") from error

@@ -168,7 +168,7 @@ const MATERIAL = {
 const LAYER = {
   id: str, name: str, visible: bool, placement: PLACEMENT, z: num, tilt: 'pair', material: MATERIAL,
   shape_import: { convention: ['normal_gl', 'normal_dx', 'painted_lit_left'], blue: ['thickness', 'nz_signed', 'nz_unsigned'] },
-  channels: 'channels',
+  channels: 'channels', complex: 'complex',
 };
 const RENDER = {
   shadows: bool, soft_shadows: bool, ao: ['off', 'horizon', 'divergence', 'multiscale'], ao_directions: int,
@@ -232,6 +232,8 @@ function checkValue(value, spec, path) {
     case 'boolean': if (typeof value !== 'boolean') throw fail('true or false'); return;
     case 'string': if (typeof value !== 'string') throw fail('a string'); return;
     case 'key': if (value !== null && typeof value !== 'string') throw fail('an image key or null'); return;
+    // a 2-complex layer's geometry: the renderer reads its rasterised channels, not it
+    case 'complex': if (value !== null && !(isObject(value) && value.format === 'mock3d-complex')) throw fail('a 2-complex or null'); return;
     case 'pair': if (!isNumbers(value, 2)) throw fail('2 finite numbers'); return;
     case 'triple': if (!isNumbers(value, 3)) throw fail('3 finite numbers'); return;
     case 'rgb': if (!isNumbers(value, 3)) throw fail('3 finite numbers'); return;

@@ -198,6 +198,12 @@ function complexHandles(editor, overlay, layer, complex, rows, cols, k, drag) {
   const det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
   const reach = 18 / k; // an arrow of |N| = 1, in canvas px
   const used = new Set(complex.edges.flatMap((/** @type {any} */ e) => [e.points[0], e.points[3]]));
+  // the patches' edges, drawn over the artwork (cubic Béziers as they are)
+  const path = complex.edges.map((/** @type {any} */ e) => {
+    const [p0, p1, p2, p3] = e.points.map((/** @type {number} */ i) => toCanvas(complex.points[i]));
+    return `M${p0[0]},${p0[1]}C${p1[0]},${p1[1]} ${p2[0]},${p2[1]} ${p3[0]},${p3[1]}`;
+  }).join('');
+  overlay.append(svg('path', { d: path, class: 'edges' }));
   complex.faces.forEach((/** @type {any} */ face, /** @type {number} */ f) => {
     if (!face.corners) return;
     faceCorners(complex, f).forEach((vertex, corner) => {

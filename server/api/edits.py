@@ -72,18 +72,39 @@ def _with_layers(document: Document, layers: list[dict[str, Any]], prefix: str) 
 
 
 def add_layer(
-    document: Document, layer_id: str, name: str, channels: Mapping[str, str]
+    document: Document,
+    layer_id: str,
+    name: str,
+    channels: Mapping[str, str],
+    *,
+    complex_: Mapping[str, Any] | None = None,
+    where: str = "form",
 ) -> Document:
-    """The document with a new layer on top."""
+    """The document with a new layer on top (its geometry ``complex_``, a 2-complex's JSON,
+    if given); errors name fields under ``where`` (``form`` or ``body``)."""
     if len(document.layers) >= MAX_LAYERS:
         raise ApiProblem(
             422, "too-many-layers", f"a document has at most {MAX_LAYERS} layers", field="layers"
         )
     if any(layer.id == layer_id for layer in document.layers):
-        raise ApiProblem(409, "layer-exists", f"layer {layer_id!r} exists", field="form.id")
-    new = {"id": layer_id, "name": name, "channels": dict(channels)}
+        raise ApiProblem(409, "layer-exists", f"layer {layer_id!r} exists", field=f"{where}.id")
+    new: dict[str, Any] = {"id": layer_id, "name": name, "channels": dict(channels)}
+    if complex_ is not None:
+        new["complex"] = dict(complex_)
     layers = [layer.model_dump(mode="json") for layer in document.layers]
-    return _with_layers(document, [*layers, new], "form")
+    return _with_layers(document, [*layers, new], where)
+
+
+def set_complex(
+    document: Document, layer_id: str, complex_: Mapping[str, Any], channels: Mapping[str, str]
+) -> Document:
+    """The document with one layer's 2-complex replaced and the channels rasterised from it
+    set (its other fields kept)."""
+    index = _layer_index(document, layer_id)
+    layers = [layer.model_dump(mode="json") for layer in document.layers]
+    layers[index]["complex"] = dict(complex_)
+    layers[index]["channels"] = {**layers[index]["channels"], **channels}
+    return _with_layers(document, layers, "body")
 
 
 def update_layer(document: Document, layer_id: str, update: LayerUpdate) -> Document:

@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from bench.browser import Chromium
-from server.storage.codecs import decode_png, encode_png
+from server.storage.codecs import encode_png
 from tests.api.live import LiveServer
-from tests.browser.viewer_pages import PageProblems
+from tests.browser.viewer_pages import WAIT_LOAD, PageProblems
+from tests.browser.viewer_pages import viewer_pixels as canvas
 
 pytestmark = [pytest.mark.browser, pytest.mark.gl]
 
@@ -34,12 +35,6 @@ DROP = """([data, name, type]) => {
   document.getElementById('stage').dispatchEvent(
     new DragEvent('drop', { dataTransfer: transfer, bubbles: true, cancelable: true }));
 }"""
-WAIT_LOAD = """() => new Promise((resolve) => {
-  const viewer = document.getElementById('viewer');
-  if (viewer.loaded) { resolve('load'); return; }
-  viewer.addEventListener('load', () => resolve('load'), { once: true });
-  viewer.addEventListener('error', (event) => resolve(JSON.stringify(event.detail)), { once: true });
-})"""
 
 
 def disk(size: int = 40) -> bytes:
@@ -68,15 +63,6 @@ def stored(url: str, ident: str) -> dict[str, Any]:
     answer = httpx2.get(f"{url}/api/v1/documents/{ident}", timeout=30)
     answer.raise_for_status()
     return dict(answer.json()["document"])
-
-
-def canvas(page: Any) -> np.ndarray:
-    """The viewer's canvas as RGBA bytes."""
-    data = page.evaluate(
-        "() => document.getElementById('viewer').shadowRoot.querySelector('canvas.frame')"
-        ".toDataURL('image/png')"
-    )
-    return decode_png(base64.b64decode(data.split(",", 1)[1]))
 
 
 def settle(page: Any) -> None:
@@ -243,13 +229,13 @@ def test_user_story_from_a_picture_to_a_shared_document(
             assert visitor.evaluate(WAIT_LOAD) == "load"
             assert visitor.locator("#mat-s2, #add-image, #builder").count() == 0
             assert visitor.locator("#make-copy").count() == 1
-            one = _viewer_pixels(visitor)
+            one = canvas(visitor)
             box = visitor.locator("#viewer").bounding_box()
             visitor.mouse.move(
                 box["x"] + 0.9 * box["width"], box["y"] + 0.2 * box["height"], steps=3
             )
             visitor.evaluate("() => document.getElementById('viewer').renderFull()")
-            two = _viewer_pixels(visitor)
+            two = canvas(visitor)
             assert np.abs(one.astype(int) - two.astype(int)).mean() > 0.5
             seen.check()
         finally:
@@ -275,13 +261,13 @@ def test_user_story_from_a_picture_to_a_shared_document(
             quiet = PageProblems(offline)
             offline.goto(path.as_uri())
             assert offline.evaluate(WAIT_LOAD) == "load"
-            one = _viewer_pixels(offline)
+            one = canvas(offline)
             box = offline.locator("#viewer").bounding_box()
             offline.mouse.move(
                 box["x"] + 0.1 * box["width"], box["y"] + 0.9 * box["height"], steps=3
             )
             offline.evaluate("() => document.getElementById('viewer').renderFull()")
-            assert np.abs(one.astype(int) - _viewer_pixels(offline).astype(int)).mean() > 0.5
+            assert np.abs(one.astype(int) - canvas(offline).astype(int)).mean() > 0.5
             assert [u for u in asked if not u.startswith(("data:", path.as_uri()))] == []
             quiet.check()
         finally:
@@ -289,10 +275,6 @@ def test_user_story_from_a_picture_to_a_shared_document(
         assert final.shape == (SIZE, SIZE, 4)
     finally:
         page.close()
-
-
-def _viewer_pixels(page: Any) -> np.ndarray:
-    return canvas(page)
 
 
 def test_a_stale_write_is_kept_and_re_applied(chromium: Chromium, server: str) -> None:

@@ -3,7 +3,6 @@ log no error; screenshots of the share page at desktop and phone sizes go to art
 
 from __future__ import annotations
 
-import base64
 import json
 from collections.abc import Iterator
 from pathlib import Path
@@ -14,19 +13,12 @@ import numpy as np
 import pytest
 
 from bench.browser import Chromium
-from server.storage.codecs import decode_png
 from tests.api.live import LiveServer
-from tests.browser.viewer_pages import PageProblems, open_html
+from tests.browser.viewer_pages import WAIT_LOAD, PageProblems, open_html, viewer_pixels
 
 pytestmark = [pytest.mark.browser, pytest.mark.gl]
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts" / "browser"
-WAIT_LOAD = """() => new Promise((resolve) => {
-  const viewer = document.getElementById('viewer');
-  if (viewer.loaded) { resolve('load'); return; }
-  viewer.addEventListener('load', () => resolve('load'), { once: true });
-  viewer.addEventListener('error', (event) => resolve(JSON.stringify(event.detail)), { once: true });
-})"""
 
 
 @pytest.fixture(scope="module")
@@ -37,15 +29,6 @@ def share(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, str]]
     with LiveServer(data, demo=True, env=env) as server:
         demo = json.loads((data / "demo.json").read_text(encoding="utf-8"))["id"]
         yield server.url, demo
-
-
-def _viewer_bytes(page: Any) -> np.ndarray:
-    """The viewer's visible canvas as RGBA bytes."""
-    data = page.evaluate(
-        "() => document.getElementById('viewer').shadowRoot.querySelector('canvas.frame')"
-        ".toDataURL('image/png')"
-    )
-    return decode_png(base64.b64decode(data.split(",", 1)[1]))
 
 
 def _move_and_settle(page: Any, fraction: float) -> None:
@@ -66,10 +49,10 @@ def test_share_page_relights_and_keeps_the_lights_in_its_url(
         problems = PageProblems(page)
         page.goto(f"{url}/d/{demo}")
         assert page.evaluate(WAIT_LOAD) == "load"
-        before = _viewer_bytes(page)
+        before = viewer_pixels(page)
         readout = page.locator("#controls").inner_text()
         _move_and_settle(page, 0.9)
-        after = _viewer_bytes(page)
+        after = viewer_pixels(page)
         assert np.abs(before.astype(int) - after.astype(int)).mean() > 1.0
         assert page.locator("#controls").inner_text() != readout  # the readout follows
         page.wait_for_timeout(400)  # the page writes the fragment at most every 250 ms
@@ -124,9 +107,9 @@ def test_offline_html_relights_from_file_with_the_network_refused(
         problems = PageProblems(page)
         page.goto(path.as_uri())
         assert page.evaluate(WAIT_LOAD) == "load"
-        before = _viewer_bytes(page)
+        before = viewer_pixels(page)
         _move_and_settle(page, 0.9)
-        after = _viewer_bytes(page)
+        after = viewer_pixels(page)
         assert np.abs(before.astype(int) - after.astype(int)).mean() > 1.0
         stray = [u for u in asked if not u.startswith(("data:", path.as_uri()))]
         assert stray == [], stray

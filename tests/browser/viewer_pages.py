@@ -10,6 +10,26 @@ from typing import Any
 
 import numpy as np
 
+from server.storage.codecs import decode_png
+
+#: resolves "load" once #viewer has loaded, or the detail of its error event
+WAIT_LOAD = """() => new Promise((resolve) => {
+  const viewer = document.getElementById('viewer');
+  if (viewer.loaded) { resolve('load'); return; }
+  viewer.addEventListener('load', () => resolve('load'), { once: true });
+  viewer.addEventListener('error', (event) => resolve(JSON.stringify(event.detail)), { once: true });
+})"""
+
+
+def viewer_pixels(page: Any) -> np.ndarray:
+    """The visible canvas of the page's #viewer as RGBA bytes."""
+    data = page.evaluate(
+        "() => document.getElementById('viewer').shadowRoot.querySelector('canvas.frame')"
+        ".toDataURL('image/png')"
+    )
+    return decode_png(base64.b64decode(data.split(",", 1)[1]))
+
+
 HARNESS = """<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>harness</title>
 <script type="importmap">%(importmap)s</script>

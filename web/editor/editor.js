@@ -379,32 +379,27 @@ export class Editor {
   }
 
   undo() {
-    this.queue = this.queue.then(async () => {
-      const change = this.history.nextUndo;
-      if (!change) return;
-      try {
-        this.etag = await applyOp(this.client, this.id, change.undo, this.etag);
-        await this.history.undone();
-        await this._refresh();
-        this._status(`Undone: ${change.label}.`);
-      } catch (error) {
-        this._failed(error, `Undo ${change.label}`, change.undo, 'undo');
-      }
-    });
-    return this.queue;
+    return this._replay('undo');
   }
 
   redo() {
+    return this._replay('redo');
+  }
+
+  /** Send the op of the change undo (or redo) would take, after the writes before it.
+   *  @param {'undo' | 'redo'} way */
+  _replay(way) {
     this.queue = this.queue.then(async () => {
-      const change = this.history.nextRedo;
+      const change = way === 'undo' ? this.history.nextUndo : this.history.nextRedo;
       if (!change) return;
+      const op = way === 'undo' ? change.undo : change.redo;
       try {
-        this.etag = await applyOp(this.client, this.id, change.redo, this.etag);
-        await this.history.redone();
+        this.etag = await applyOp(this.client, this.id, op, this.etag);
+        await (way === 'undo' ? this.history.undone() : this.history.redone());
         await this._refresh();
-        this._status(`Redone: ${change.label}.`);
+        this._status(`${way === 'undo' ? 'Undone' : 'Redone'}: ${change.label}.`);
       } catch (error) {
-        this._failed(error, `Redo ${change.label}`, change.redo, 'redo');
+        this._failed(error, `${way === 'undo' ? 'Undo' : 'Redo'} ${change.label}`, op, way);
       }
     });
     return this.queue;

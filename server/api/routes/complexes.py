@@ -7,7 +7,7 @@ identity (its image is the canvas's size) and moves, scales and turns like any o
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Annotated, Any
 
 import numpy as np
@@ -15,15 +15,15 @@ from fastapi import APIRouter, Query, Response, status
 from pydantic import BaseModel, ConfigDict, Field
 
 from server.api.deps import LayerId, ReadableDep, SettingsDep, StoreDep, WritableDep, etag
-from server.api.edits import find_layer
+from server.api.edits import add_layer, find_layer, set_complex
 from server.api.errors import READ_ERRORS, WRITE_ERRORS, ApiProblem, problems
 from server.api.security import new_document_id
 from server.api.settings import Settings
 from server.api.views import commit
 from server.scene import complex_ops as ops
 from server.scene.complex import Complex, Corner
-from server.scene.complex_raster import depth_png, rasterize
-from server.scene.model import MAX_LAYERS, Document, Identifier, Layer
+from server.scene.complex_raster import default_corners, depth_png, rasterize
+from server.scene.model import Document, Identifier, Layer
 from server.storage.base import StoredDocument
 from server.storage.codecs import encode_png
 from server.storage.images import Upload
@@ -167,32 +167,17 @@ def _channels(complex_: Complex, size: tuple[int, int], settings: Settings) -> d
     }
 
 
-def _stored(
+def _committed(
     record: StoredDocument,
     store: DocumentStore,
     response: Response,
-    layer: Mapping[str, Any],
+    document: Document,
     uploads: dict[str, Upload],
-    index: int | None,
+    layer_id: str,
 ) -> Layer:
-    """The document with ``layer`` (a layer's JSON) in place ``index`` (None: on top), its
-    channels the uploads': one new version."""
-    data = record.document.model_dump(mode="json")
-    new = {
-        **layer,
-        "channels": {**layer.get("channels", {}), **{k: u.key for k, u in uploads.items()}},
-    }
-    if index is None:
-        data["layers"].append(new)
-    else:
-        data["layers"][index] = new
-    try:
-        document = Document.model_validate(data)
-    except ValueError as error:
-        raise ApiProblem(422, "invalid-field", str(error), field="body") from error
+    """Store the uploads and ``document`` as one new version; the layer as stored."""
     store.put_uploads(uploads.values())
-    stored = commit(store, record, document, response)
-    return find_layer(stored.document, str(layer["id"]))
+    return find_layer(commit(store, record, document, response).document, layer_id)
 
 
 def _replace(
@@ -204,16 +189,19 @@ def _replace(
     complex_: Complex,
 ) -> Layer:
     layer = find_layer(record.document, layer_id)
-    index = [item.id for item in record.document.layers].index(layer_id)
     canvas = record.document.canvas
     size = (canvas.width, canvas.height)
     if layer.complex is not None and "shape" in layer.channels:
         rows, cols = store.image(layer.channels["shape"]).shape[:2]
         size = (int(cols), int(rows))  # the layer's own image size, kept
     uploads = _channels(complex_, size, settings)
-    data = layer.model_dump(mode="json")
-    data["complex"] = complex_.model_dump(mode="json", exclude_none=True)
-    return _stored(record, store, response, data, uploads, index)
+    document = set_complex(
+        record.document,
+        layer_id,
+        complex_.model_dump(mode="json", exclude_none=True),
+        {kind: upload.key for kind, upload in uploads.items()},
+    )
+    return _committed(record, store, response, document, uploads, layer_id)
 
 
 def _complex_of(layer: Layer) -> Complex:
@@ -238,21 +226,17 @@ def create_complex_layer(
 ) -> Layer:
     """Add a layer on top whose geometry is a 2-complex: its shape and depth rasterised."""
     document = record.document
-    if len(document.layers) >= MAX_LAYERS:
-        raise ApiProblem(
-            422, "too-many-layers", f"a document has at most {MAX_LAYERS} layers", field="body"
-        )
     new_id = body.id or new_document_id()
-    if any(layer.id == new_id for layer in document.layers):
-        raise ApiProblem(409, "layer-exists", f"layer {new_id!r} exists", field="body.id")
     uploads = _channels(body.complex, (document.canvas.width, document.canvas.height), settings)
-    layer = {
-        "id": new_id,
-        "name": body.name,
-        "complex": body.complex.model_dump(mode="json", exclude_none=True),
-        "channels": {},
-    }
-    made = _stored(record, store, response, layer, uploads, None)
+    changed = add_layer(
+        document,
+        new_id,
+        body.name,
+        {kind: upload.key for kind, upload in uploads.items()},
+        complex_=body.complex.model_dump(mode="json", exclude_none=True),
+        where="body",
+    )
+    made = _committed(record, store, response, changed, uploads, new_id)
     response.headers["Location"] = f"/api/v1/documents/{document.id}/layers/{new_id}/complex"
     return made
 
@@ -271,8 +255,6 @@ def read_complex(
     complex_ = _complex_of(find_layer(record.document, layer_id))
     if not resolved:
         return complex_
-    from server.scene.complex_raster import default_corners
-
     faces = [
         face.model_copy(update={"corners": corners})
         for face, corners in zip(complex_.faces, default_corners(complex_), strict=True)
@@ -316,8 +298,6 @@ def patch_complex(
 
 
 def _with_corners(complex_: Complex, edits: Sequence[CornerEdit]) -> Complex:
-    from server.scene.complex_raster import default_corners
-
     defaults = default_corners(complex_)
     faces = list(complex_.faces)
     for edit in edits:

@@ -625,31 +625,28 @@ export class Editor {
   // ----- placement and material -----
 
   /**
-   * A labelled number control bound to a layer field path.
+   * A labelled slider with a number box: `live` shows a value while it is dragged or typed,
+   * `save` keeps it when released.
    * @param {string} idBase @param {string} label @param {number} value @param {[number, number, number]} range
-   * @param {(v: number) => any} patchOf the layer patch for a value @param {string} [unit] @param {string} [help]
-   * @param {(v: number) => any} [documentOf] the whole document for a live value
+   * @param {{unit?: string, help?: string, digits?: number, live: (v: number) => void, save: (v: number) => void}} how
    */
-  _number(idBase, label, value, range, patchOf, unit = '', help = '', documentOf) {
+  _slider(idBase, label, value, range, how) {
     const { doc } = this;
     const [lo, hi, step] = range;
-    const layerId = /** @type {string} */ (this.layer);
+    const { unit = '', help = '', digits } = how;
+    const shown = digits === undefined ? value : Math.round(value * 10 ** digits) / 10 ** digits;
     const slider = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'range', id: `${idBase}-range`, min: String(lo), max: String(hi), step: String(step), value: String(value), 'aria-label': `${label} slider` }));
-    const box = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: idBase, step: String(step), value: String(value), 'aria-describedby': help ? `${idBase}-help` : null }));
-    const live = (/** @type {number} */ v) => {
-      if (!Number.isFinite(v)) return;
-      this._preview(documentOf ? documentOf(v) : this._withLayer(layerId, patchOf(v)));
-    };
-    const save = (/** @type {number} */ v) => this._edit(`Set ${label.toLowerCase()}`, { kind: 'patchLayer', layer: layerId, patch: patchOf(v) }, idBase);
+    const box = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: idBase, step: String(step), value: String(shown), 'aria-describedby': help ? `${idBase}-help` : null }));
+    const live = (/** @type {number} */ v) => { if (Number.isFinite(v)) how.live(v); };
     slider.addEventListener('input', () => { box.value = slider.value; live(Number(slider.value)); });
-    slider.addEventListener('change', () => save(Number(slider.value)));
+    slider.addEventListener('change', () => how.save(Number(slider.value)));
     box.addEventListener('input', () => { if (box.value !== '') { slider.value = box.value; live(Number(box.value)); } });
     box.addEventListener('change', () => {
       if (box.value === '' || !Number.isFinite(Number(box.value))) {
         this._showError(idBase, `${label} needs a number`);
         return;
       }
-      save(Number(box.value));
+      how.save(Number(box.value));
     });
     return h(doc, 'div', { class: 'control number' }, [
       h(doc, 'label', { for: idBase }, [label, unit ? h(doc, 'span', { class: 'unit', text: ` (${unit})` }) : null]),
@@ -657,6 +654,20 @@ export class Editor {
       help ? h(doc, 'p', { class: 'help', id: `${idBase}-help`, text: help }) : null,
       h(doc, 'p', { class: 'error', id: `${idBase}-error`, role: 'alert' }),
     ]);
+  }
+
+  /**
+   * A labelled number control of a field of the selected layer.
+   * @param {string} idBase @param {string} label @param {number} value @param {[number, number, number]} range
+   * @param {(v: number) => any} patchOf the layer patch for a value @param {string} [unit] @param {string} [help]
+   */
+  _number(idBase, label, value, range, patchOf, unit = '', help = '') {
+    const layerId = /** @type {string} */ (this.layer);
+    return this._slider(idBase, label, value, range, {
+      unit, help,
+      live: (v) => this._preview(this._withLayer(layerId, patchOf(v))),
+      save: (v) => this._edit(`Set ${label.toLowerCase()}`, { kind: 'patchLayer', layer: layerId, patch: patchOf(v) }, idBase),
+    });
   }
 
   /** The document with a layer patched (for live previews). @param {string} layerId @param {any} patch */
@@ -947,15 +958,12 @@ export class Editor {
         document.lights[i] = { ...document.lights[i], ...patch };
         this._preview(document);
       };
-      const number = (/** @type {string} */ key, /** @type {string} */ label, /** @type {number} */ value, /** @type {[number, number, number]} */ range, /** @type {(v: number) => any} */ patchOf, unit = '') => {
-        const idBase = `light-${i}-${key}`;
-        const slider = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'range', id: `${idBase}-range`, min: String(range[0]), max: String(range[1]), step: String(range[2]), value: String(value), 'aria-label': `${label} slider` }));
-        const box = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: idBase, step: String(range[2]), value: String(Math.round(value * 1000) / 1000) }));
-        slider.addEventListener('input', () => { box.value = slider.value; live(patchOf(Number(slider.value))); });
-        slider.addEventListener('change', () => set(patchOf(Number(slider.value)), `Set light ${i + 1} ${label.toLowerCase()}`));
-        box.addEventListener('change', () => set(patchOf(Number(box.value)), `Set light ${i + 1} ${label.toLowerCase()}`));
-        return h(doc, 'div', { class: 'control number' }, [h(doc, 'label', { for: idBase }, [label, unit ? ` (${unit})` : '']), h(doc, 'div', { class: 'pair' }, [slider, box])]);
-      };
+      const number = (/** @type {string} */ key, /** @type {string} */ label, /** @type {number} */ value, /** @type {[number, number, number]} */ range, /** @type {(v: number) => any} */ patchOf, unit = '') =>
+        this._slider(`light-${i}-${key}`, label, value, range, {
+          unit, digits: 3,
+          live: (v) => live(patchOf(v)),
+          save: (v) => set(patchOf(v), `Set light ${i + 1} ${label.toLowerCase()}`),
+        });
       const kindSelect = /** @type {HTMLSelectElement} */ (h(doc, 'select', { id: `light-${i}-kind` }, [
         h(doc, 'option', { value: 'point', selected: light.kind === 'point' }, ['Point']),
         h(doc, 'option', { value: 'directional', selected: light.kind === 'directional' }, ['Directional'])]));
@@ -1075,18 +1083,11 @@ export class Editor {
    * @param {string} help
    */
   _docNumber(idBase, label, value, range, patchOf, help) {
-    const { doc } = this;
-    const slider = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'range', id: `${idBase}-range`, min: String(range[0]), max: String(range[1]), step: String(range[2]), value: String(value), 'aria-label': `${label} slider` }));
-    const box = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: idBase, step: String(range[2]), value: String(value), 'aria-describedby': `${idBase}-help` }));
-    const save = (/** @type {number} */ v) => this._edit(`Set ${label.toLowerCase()}`, { kind: 'patchDocument', patch: patchOf(v) }, idBase);
-    slider.addEventListener('input', () => { box.value = slider.value; this._preview(merged(this.document, patchOf(Number(slider.value)))); });
-    slider.addEventListener('change', () => save(Number(slider.value)));
-    box.addEventListener('change', () => save(Number(box.value)));
-    return h(doc, 'div', { class: 'control number' }, [
-      h(doc, 'label', { for: idBase }, [label]), h(doc, 'div', { class: 'pair' }, [slider, box]),
-      h(doc, 'p', { class: 'help', id: `${idBase}-help`, text: help }),
-      h(doc, 'p', { class: 'error', id: `${idBase}-error`, role: 'alert' }),
-    ]);
+    return this._slider(idBase, label, value, range, {
+      help,
+      live: (v) => this._preview(merged(this.document, patchOf(v))),
+      save: (v) => this._edit(`Set ${label.toLowerCase()}`, { kind: 'patchDocument', patch: patchOf(v) }, idBase),
+    });
   }
 
   renderOut() {

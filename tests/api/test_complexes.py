@@ -4,6 +4,7 @@ same version, and bad requests name what is wrong and change nothing."""
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
@@ -158,3 +159,20 @@ def test_export_and_import_keep_the_complex(client):
     assert imported.status_code == 201, imported.text
     layer = imported.json()["document"]["layers"][0]
     assert layer["complex"]["points"] == PATCH["points"]
+
+
+def test_a_complex_past_the_rasterising_budget_is_refused(client):
+    from server.api.routes.complexes import MAX_RASTER_FACES
+    from server.scene.complex import to_json
+    from server.scene.complex_shapes import grid
+
+    ident, token = create_document(client)
+    side = int(MAX_RASTER_FACES**0.5) + 1
+    many = json.loads(to_json(grid(1, 1, SIZE - 2, SIZE - 2, side, side)))
+    answer = client.post(
+        f"{API}/documents/{ident}/layers/complex",
+        json={"complex": many},
+        headers=auth(token, 1),
+    )
+    assert_problem(answer, 413, field="body.complex.faces")
+    assert client.get(f"{API}/documents/{ident}").json()["version"] == 1

@@ -136,9 +136,25 @@ OPERATIONS: dict[str, Callable[..., Complex]] = {
 }
 
 
+#: the most faces a request rasterises, and faces × pixels: a request's rasterisation stays
+#: within seconds (64 faces at 256² take about 6 s on a 2-core machine)
+MAX_RASTER_FACES = 256
+RASTER_BUDGET = 64 * 256 * 256
+
+
 def _channels(complex_: Complex, size: tuple[int, int], settings: Settings) -> dict[str, Upload]:
     """The shape map and depth of ``complex_`` at ``size`` as uploads (16-bit PNGs)."""
     width, height = size
+    faces = len(complex_.faces)
+    if faces > MAX_RASTER_FACES or faces * width * height > RASTER_BUDGET:
+        raise ApiProblem(
+            413,
+            "complex-too-large",
+            f"a 2-complex of {faces} faces at {width}×{height} is more than a request "
+            f"rasterises (at most {MAX_RASTER_FACES} faces, and faces × pixels at most "
+            f"{RASTER_BUDGET})",
+            field="body.complex.faces",
+        )
     if width * height > settings.max_build_pixels:
         raise ApiProblem(
             413,

@@ -258,7 +258,9 @@ def browser_rows(
             for step in range(1, config.frames + 1):
                 recording.mark(f"frame-{config.label}")
                 laps[config.label] = list(relighter.relight(moved(list(document.lights), step)))
-    # and again after the frames (B is the median of both sets: the host's load drifts)
+        # B between the configurations too, and after the frames (B is the median of all:
+        # the host's load drifts, and the viewer's page takes B between its frames)
+        record_baseline(recording, size, chain=CHAIN, repeats=2)
     record_baseline(recording, size, chain=CHAIN)
     with tempfile.TemporaryDirectory(prefix="mock3d-plan-") as temp:
         result = chromium.replay(recording.write_plan(Path(temp)), timeout_s=1800.0)
@@ -394,7 +396,9 @@ def _print(rows: list[dict[str, Any]], *, header: bool) -> None:
             f"{'err':>6}  passes (ms)"
         )
     for row in rows:
-        passes = " ".join(f"{k}={v:.0f}" for k, v in row["passes"].items())
+        passes = " ".join(
+            f"{k}={v:.2f}" if v < 10 else f"{k}={v:.0f}" for k, v in row["passes"].items()
+        )
         err = "-" if row["err"] is None else f"{row['err']:.3f}"
         print(
             f"{row['backend']:40} {row['size']:>5} {row['light']:12} {row['B_ms']:8.2f} "

@@ -5,11 +5,14 @@ The case's document is imported into a `mock3d serve` app run in this process on
 (static files, shaders, the bundle), and one ``<mock3d-viewer quality=LEVEL>`` of the
 canvas's size (device pixel ratio 1) shows it in headless Chromium. Per level: the light is
 moved ``frames`` times through ``viewer.lights`` and each frame's ``render`` event gives its
-time T (relight and the copy to the viewer's canvas, waits for the GPU included) and its JS
-time (T less the time spent waiting in ``finish``); B is taken on the shared context as the
-replay takes it: five chains of 16 copies before the frames and five after, the median per
-copy. Also: the time from the element's
-start to its ``load`` event (download, decode, shader compiles, the first frame).
+time T (the passes issued, the one wait for the GPU, and the hand-over to the viewer's
+canvas) and its JS time (T less the time spent waiting in ``finish`` and less the
+hand-over); B is taken on the shared context as the replay takes it: five chains of 16
+copies before the frames, one after each frame and five after, the median per copy. Also:
+the JS time of the same level's frames on a 64 px viewer (``js_64px``: the page's own work
+with the GPU's next to nothing; at 1024² a software GPU's threads share the cores with the
+page), and the time from the element's start to its ``load`` event (download, decode,
+shader compiles, the first frame).
 """
 
 from __future__ import annotations
@@ -49,11 +52,11 @@ PAGE = """<!doctype html>
     const frame = (await sharedRenderer(location.href)).frame;
     // B as the replay takes it (bench/browser.py record_baseline, times_ms): chains of 16
     // copies ending in a finish, 5 before and 5 after the frames, the median per copy
-    const chains = () => {
+    const chains = (count = 5) => {
       const pair = [frame.target(size, size), frame.target(size, size)];
       try {
         frame.copyChain(pair, 16); // warm-up (as baseline-warmup)
-        return Array.from({ length: 5 }, () => {
+        return Array.from({ length: count }, () => {
           const start = performance.now();
           frame.copyChain(pair, 16);
           return (performance.now() - start) / 1000 / 16;
@@ -71,12 +74,26 @@ PAGE = """<!doctype html>
         viewer.addEventListener('render', (event) => resolve(event.detail), { once: true }));
       viewer.lights = lights[step];
       const detail = await drawn;
+      baselines.push(...chains(1)); // between the frames too: the host's load drifts
       times.push(detail.ms);
       js.push(detail.jsMs);
       show.push(detail.showMs);
     }
     baselines.push(...chains());
-    return { times, js, show, baselines };
+    // the JS time of the same level's frames where the GPU's work is negligible (a 64 px
+    // viewer): at 1024² a software GPU's threads share this machine's two cores with the
+    // page, and the page's own time per frame grows with the frame
+    viewer.style.width = '64px';
+    await new Promise((resolve) => setTimeout(resolve, 100)); // the ResizeObserver's turn
+    await viewer.renderFull();
+    const idle = [];
+    for (let step = 0; step < 4 * frames; step += 1) {
+      const drawn = new Promise((resolve) =>
+        viewer.addEventListener('render', (event) => resolve(event.detail), { once: true }));
+      viewer.lights = lights[step %% frames];
+      idle.push((await drawn).jsMs);
+    }
+    return { times, js, show, baselines, idle };
   };
 </script></body></html>"""
 
@@ -173,6 +190,7 @@ def viewer_rows(
                     "passes": {
                         "js": round(statistics.median(got["js"]), 2),
                         "show": round(statistics.median(got["show"]), 2),
+                        "js_64px": round(statistics.median(got["idle"]), 2),
                         "load_to_first_frame": round(load_ms),
                     },
                     "err": None,

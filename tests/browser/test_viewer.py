@@ -219,6 +219,40 @@ def test_render_full_to_blob_equals_render_png(chromium: Chromium, served: Serve
         page.close()
 
 
+def test_a_moving_frame_drawn_on_the_canvas_equals_the_kept_frame(
+    chromium: Chromium, served: Served
+) -> None:
+    """A moving light's frame goes straight onto the canvas (no presented texture, no copy);
+    toBlob() then draws the same lights into a kept texture: the two are the same image."""
+    page = chromium.new_page(viewport=(300, 300))
+    try:
+        problems = open_viewer(page, served, width=VIEWER_PX, quality="quarter")
+        on_screen = page.evaluate(
+            """async () => {
+          const viewer = document.querySelector('mock3d-viewer');
+          const drawn = new Promise((resolve) =>
+            viewer.addEventListener('render', (event) => resolve(event.detail), { once: true }));
+          // as many lights as before (another count rebuilds the atlases: a kept frame)
+          viewer.lights = viewer.lights.map((light) => (light.kind === 'point'
+            ? { ...light, position: [30, 60, light.position[2]] }
+            : { ...light, direction: [-light.direction[0], light.direction[1], light.direction[2]] }));
+          await drawn;
+          return viewer._session.relighter('quarter').onScreen;
+        }"""
+        )
+        assert on_screen is True
+        shown = _canvas(page)
+        kept = decode_png(base64.b64decode(page.evaluate("() => window.viewerBlob()")))
+        assert shown.shape == kept.shape == (VIEWER_PX, VIEWER_PX, 4)
+        opaque = (shown[..., 3] == 255) & (kept[..., 3] == 255)
+        assert opaque.mean() > 0.9
+        delta = np.abs(shown.astype(int) - kept.astype(int))[opaque]
+        assert delta.max() <= 1 and delta.mean() <= 0.1, (delta.max(), delta.mean())
+        problems.check()
+    finally:
+        page.close()
+
+
 def test_context_loss_recovers_and_renders_the_same_frame(
     chromium: Chromium, served: Served
 ) -> None:

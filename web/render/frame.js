@@ -208,6 +208,7 @@ export class Frame extends FrameBase {
     this._last = null;
     this._scratch = gl.createFramebuffer();
     this._pixel = new Float32Array(4);
+    this._screenPixel = new Uint8Array(4);
     /** @type {(WebGLTexture | null)[]} the texture bound to each unit (draw() binds only changes) */
     this._bound = [];
     // GL state as last set here, so that a frame's few hundred calls hold no repeats (each
@@ -448,7 +449,10 @@ export class Frame extends FrameBase {
   finish() {
     const gl = this.gl;
     const start = performance.now();
-    if (!this._last || !this._last.handle) {
+    if (this._last && this._last.id === 0) { // the canvas
+      gl.bindFramebuffer(gl.READ_FRAMEBUFFER, null);
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, this._screenPixel);
+    } else if (!this._last || !this._last.handle) {
       gl.finish();
     } else {
       gl.bindFramebuffer(gl.READ_FRAMEBUFFER, this._last.handle);
@@ -576,14 +580,26 @@ export class Frame extends FrameBase {
   }
 
   /**
-   * Show a presented texture on the canvas (the default framebuffer, whose row 0 is the
-   * bottom, as `present` laid it out): one texel copy.
+   * The canvas (the default framebuffer, whose row 0 is the bottom, as `present` lays a
+   * frame out) as a Framebuffer of width × height; the canvas takes that size.
+   * @param {number} width @param {number} height @returns {Framebuffer}
+   */
+  screen(width, height) {
+    const canvas = this.gl.canvas;
+    if (canvas.width !== width || canvas.height !== height) {
+      canvas.width = width;
+      canvas.height = height;
+    }
+    return { kind: 'framebuffer', id: 0, size: [width, height], colorAttachments: [],
+      mask: [true, true, true, true] };
+  }
+
+  /**
+   * Show a presented texture on the canvas: one texel copy.
    * @param {Texture} texture @param {number} width @param {number} height
    */
   show(texture, width, height) {
-    /** @type {Framebuffer} */
-    const screen = { kind: 'framebuffer', id: 0, size: [width, height], colorAttachments: [],
-      mask: [true, true, true, true] };
-    this.draw('copy', screen, [0, 0, width, height], {}, { u_source: texture });
+    this.draw('copy', this.screen(width, height), [0, 0, width, height], {},
+      { u_source: texture });
   }
 }

@@ -105,6 +105,8 @@ export class Relighter {
     /** @type {Light[]} */
     this._lights = [];
     this._fullPasses = true;
+    /** whether the last frame went straight to the canvas (relightSteps `screen`) */
+    this.onScreen = false;
     /** @type {Object<string, number>} the last frame's pass times (s) */
     this._laps = {};
     try {
@@ -184,8 +186,9 @@ export class Relighter {
 
   /**
    * Draw one frame under `lights` (the document's by default) and keep it for read() (and,
-   * with fullPasses, passes()); the passes' wall times (s).
-   * @param {Light[] | null} [lights] @param {{fullPasses?: boolean}} [options]
+   * with fullPasses, passes()); the passes' wall times (s). The options are relightSteps'.
+   * @param {Light[] | null} [lights]
+   * @param {{fullPasses?: boolean, timed?: boolean, screen?: Framebuffer | null}} [options]
    */
   relight(lights = null, options = {}) {
     const steps = this.relightSteps(lights, options);
@@ -199,12 +202,16 @@ export class Relighter {
    * frames and drop the rest when the light moves again. Not in relight.py: the server
    * draws each frame in one go.
    * `timed: false` leaves out the waits (a page then learns when a slice is done from a
-   * fence instead of blocking on it).
-   * @param {Light[] | null} [lights] @param {{fullPasses?: boolean, timed?: boolean}} [options]
+   * fence instead of blocking on it). With `screen` (the canvas's framebuffer, of the
+   * document's size), a frame whose last step is one draw (present, or the one layer of the
+   * over path) draws it there instead of into a kept texture: a viewer then shows it with no
+   * copy, and read() and presented() have nothing until a frame without `screen`.
+   * @param {Light[] | null} [lights]
+   * @param {{fullPasses?: boolean, timed?: boolean, screen?: Framebuffer | null}} [options]
    * @returns {Generator<string, void, void>} the name of each slice issued
    */
   * relightSteps(lights = null, options = {}) {
-    const { fullPasses = false, timed = true } = options;
+    const { fullPasses = false, timed = true, screen = null } = options;
     const lamps = [...(lights === null ? this.document.lights : lights)];
     checkLimits(this.document, lamps, this.frame.maxTexture);
     this.frame.release(...this._last);
@@ -232,7 +239,7 @@ export class Relighter {
     }
     this._fullPasses = smallTextures === null;
     this._atlases = { prepared: /** @type {Canvas} */ (this.full).prepared, ...geometry };
-    this._shade(lamps, smallTextures);
+    this.onScreen = this._shade(lamps, smallTextures, screen);
     clock.lap('shading+composite');
     this._laps = clock.laps;
     yield 'shading+composite';
@@ -306,8 +313,10 @@ export class Relighter {
     return textures[0];
   }
 
-  /** @param {Light[]} lamps @param {Object<string, Texture> | null} small */
-  _shade(lamps, small) {
+  /** Shade and composite; whether the frame went to `screen` (relightSteps).
+   * @param {Light[]} lamps @param {Object<string, Texture> | null} small
+   * @param {Framebuffer | null} screen @returns {boolean} */
+  _shade(lamps, small, screen) {
     const frame = this.frame;
     const full = /** @type {Canvas} */ (this.full);
     const low = /** @type {Canvas} */ (this.small);
@@ -339,23 +348,32 @@ export class Relighter {
       u_surface_normal: normal,
       u_surface_specular: specular,
     };
-    // the over path's bottom layer, and present, write every pixel
-    const out = frame.target(width, height, 1, { cleared: false });
-    this._last.push(...out[0], out[1]);
-    this._atlases.presented = out;
+    // the over path's bottom layer, and present, write every pixel; blending more layers
+    // stays on a float target (the canvas's 8 bits would round each one)
+    const direct = screen !== null && !(this.over && full.layers.length > 1);
+    /** @type {Framebuffer} */
+    let last;
+    if (direct) {
+      last = /** @type {Framebuffer} */ (screen);
+    } else {
+      const out = frame.target(width, height, 1, { cleared: false });
+      this._last.push(...out[0], out[1]);
+      this._atlases.presented = out;
+      last = out[1];
+    }
     /** @type {import('./frame.js').Rect} */
     const rect = [0, 0, width, height];
     const background = /** @type {Texture} */ (this.background);
     const env = /** @type {[Texture, number, [number, number]]} */ (this.env);
     if (this.over && full.layers.length) {
       // each layer painted over the background in the rows the present pass would give
-      paintPass(frame, this.document, full.layers, lamps, shading, env, out[1], width, height,
+      paintPass(frame, this.document, full.layers, lamps, shading, env, last, width, height,
         { over: background, extra: reduced, merged, plainBackground: this.plainBackground });
-      return;
+      return direct;
     }
     if (this.over) {
-      frame.draw('present', out[1], rect, {}, { u_source: background });
-      return;
+      frame.draw('present', last, rect, {}, { u_source: background });
+      return direct;
     }
     const paint = this._target(full, 1, 3);
     this._atlases.paint = paint;
@@ -370,26 +388,35 @@ export class Relighter {
     const [final, made] = composePass(frame, this.document, full.layers, background, composed,
       width, height);
     this._last.push(...made);
-    frame.draw('present', out[1], rect, {}, { u_source: final });
+    frame.draw('present', last, rect, {}, { u_source: final });
+    return direct;
+  }
+
+  /** The kept target of the last frame (`what` names the caller in the error).
+   *  @param {string} what @returns {Target} */
+  _kept(what) {
+    const target = this._atlases.presented;
+    if (target) return target;
+    if (this.onScreen) {
+      throw new Error(`${what}: the last frame went straight to the canvas ` +
+        '(relight without `screen` to keep one)');
+    }
+    throw new Error(`${what}: no frame has been drawn yet (call relight first)`);
   }
 
   /** The texture of the last frame as `present` laid it out (for Frame.show). */
   presented() {
-    const target = this._atlases.presented;
-    if (!target) throw new Error('presented: no frame has been drawn yet (call relight first)');
-    return target[0][0];
+    return this._kept('presented')[0][0];
   }
 
   /** The last frame: straight RGBA floats (float64, as relight.py's read), row 0 = top. */
   read() {
-    const target = this._atlases.presented;
-    if (!target) throw new Error('read: no frame has been drawn yet (call relight first)');
-    return unpremultiply(this.frame.readPresented(target[1]));
+    return unpremultiply(this.frame.readPresented(this._kept('read')[1]));
   }
 
   /** The last frame's intermediate passes, read back. @returns {FramePasses} */
   passes() {
-    if (!this._atlases.presented) {
+    if (!this._atlases.heights) {
       throw new Error('passes: no frame has been drawn yet (call relight first)');
     }
     if (!this._fullPasses) {

@@ -481,8 +481,8 @@ export class Mock3dViewer extends HTMLElement {
     await this.renderFull();
     const session = this._session;
     if (!session) throw new Error('toBlob: no document is shown');
-    const { rows, cols, data } = session.relighter(this.quality === 'auto' ? 'full' : this.quality)
-      .read();
+    const { rows, cols, data } = session
+      .kept(this.quality === 'auto' ? 'full' : this.quality, this._lights).read();
     // rint(255·v), half to even, as the server writes render.png
     const bytes = Uint8Array.from(data, (v) => roundHalfEven(v * 255));
     const type = options.type || 'image/png';

@@ -100,20 +100,26 @@ export class SharedRenderer {
   }
 
   /**
-   * Put a presented texture of width × height on a viewer's canvas (`target`: its
-   * bitmaprenderer context, or a 2D one where OffscreenCanvas is missing).
-   * @param {import('../render/frame.js').Texture} texture
+   * The shared canvas as a framebuffer of width × height, for a frame drawn straight onto
+   * it (Relighter.relightSteps `screen`); show(null, …) then puts it on a viewer's canvas.
+   * @param {number} width @param {number} height
+   */
+  screen(width, height) {
+    return /** @type {Frame} */ (this.frame).screen(width, height);
+  }
+
+  /**
+   * Put a frame of width × height on a viewer's canvas (`target`: its bitmaprenderer
+   * context, or a 2D one where OffscreenCanvas is missing): a presented texture, copied to
+   * the shared canvas first, or (null) what was drawn on the shared canvas already.
+   * @param {import('../render/frame.js').Texture | null} texture
    * @param {number} width @param {number} height
    * @param {ImageBitmapRenderingContext | CanvasRenderingContext2D} target
    */
   show(texture, width, height, target) {
     const canvas = this.canvas;
-    if (canvas.width !== width || canvas.height !== height) {
-      canvas.width = width;
-      canvas.height = height;
-    }
     const frame = /** @type {Frame} */ (this.frame);
-    frame.show(texture, width, height); // row 0 of the default framebuffer is the bottom
+    if (texture) frame.show(texture, width, height); // row 0 of the default framebuffer is the bottom
     if ('transferToImageBitmap' in canvas && 'transferFromImageBitmap' in target) {
       target.transferFromImageBitmap(canvas.transferToImageBitmap());
       return;

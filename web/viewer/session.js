@@ -98,21 +98,46 @@ export class Session {
   }
 
   /**
-   * Draw one frame of `name` under `lights` into `target` at once.
+   * Draw one frame of `name` under `lights` into `target` at once: its passes issued with
+   * no wait between them, the last one straight onto the shared canvas where it can be
+   * (Relighter.relightSteps `screen`: no copy), and one wait for the GPU at the end.
    * @param {string} name @param {Light[]} lights
    * @param {ImageBitmapRenderingContext | CanvasRenderingContext2D} target
    * @returns {Drawn}
    */
   draw(name, lights, target) {
     const relighter = this.relighter(name);
+    const [width, height] = this.size;
     const waited = this.frame.waitedMs;
     const start = performance.now();
-    relighter.relight(this.scaled(lights));
+    this._relight(relighter, lights, this.renderer.screen(width, height));
     const relit = performance.now();
-    this.renderer.show(relighter.presented(), this.size[0], this.size[1], target);
+    this.renderer.show(relighter.onScreen ? null : relighter.presented(), width, height, target);
     const ms = performance.now() - start;
     return { level: name, ms, jsMs: relit - start - (this.frame.waitedMs - waited),
       showMs: performance.now() - relit };
+  }
+
+  /**
+   * One frame of `relighter` as draw() issues it, waited for (the time a moving light's
+   * frame costs: what calibrate() measures).
+   * @param {Relighter} relighter @param {Light[]} lights
+   * @param {import('../render/frame.js').Framebuffer | null} screen
+   */
+  _relight(relighter, lights, screen) {
+    relighter.relight(this.scaled(lights), { timed: false, screen });
+    this.frame.finish();
+  }
+
+  /**
+   * A kept frame of level `name` under `lights` (read() and presented() have it): drawn
+   * again when the last one went straight to the canvas.
+   * @param {string} name @param {Light[]} lights @returns {Relighter}
+   */
+  kept(name, lights) {
+    const relighter = this.relighter(name);
+    if (relighter.onScreen) this._relight(relighter, lights, null);
+    return relighter;
   }
 
   /**
@@ -165,12 +190,12 @@ export class Session {
     const costs = {};
     for (const candidate of REALTIME) {
       const relighter = this.relighter(candidate.name);
-      relighter.relight(this.scaled(lights));
+      this._relight(relighter, lights, null);
       yield;
       const times = [];
       for (let k = 0; k < 3; k += 1) {
         const start = performance.now();
-        relighter.relight(this.scaled(lights));
+        this._relight(relighter, lights, null);
         times.push((performance.now() - start) / 1000);
         yield;
       }

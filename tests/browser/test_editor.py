@@ -373,11 +373,29 @@ def test_bad_input_is_named_and_changes_nothing(chromium: Chromium, server: str)
         page.close()
 
 
+CLIENT_OF = """([x, y]) => {
+  const box = document.getElementById('handles').getBoundingClientRect();
+  const k = box.width / window.mock3dEditor.document.canvas.width;
+  return [box.left + x * k, box.top + y * k];
+}"""
+
+
+def _pick(page: Any, at: list[float]) -> tuple[str, str]:
+    """Click canvas point ``at`` (a 2-complex layer's own px: its placement is the
+    identity); the Model section's face and edge then."""
+    x, y = page.evaluate(CLIENT_OF, at)
+    page.mouse.click(x, y)
+    page.wait_for_selector("#model-face")
+    return page.input_value("#model-face"), page.input_value("#model-edge")
+
+
 def test_modeling_a_patch_corner_vector_relights_where_the_patch_is(
     chromium: Chromium, server: str
 ) -> None:
-    """A 2-complex layer added through the editor; dragging one corner's field vector on the
-    canvas stores the new vector and changes the rendered image inside the patch only."""
+    """A 2-complex layer added through the editor: a click picks a face and an edge; dragging
+    one corner's field vector relights the canvas while the pointer moves (rasterised in the
+    page, nothing stored yet), and releasing it stores the new vector: the stored render is
+    the one shown during the drag, changed inside the patch only."""
     url = server
     page = chromium.new_page((1280, 800))
     try:
@@ -393,12 +411,33 @@ def test_modeling_a_patch_corner_vector_relights_where_the_patch_is(
         layer = stored(url, ident)["layers"][0]
         assert layer["complex"] is not None and len(layer["complex"]["faces"]) == 4
         version = stored(url, ident)["version"]
+        # picking: the middle of face 3, then the middle of edge 5 (a Bézier at t = ½)
+        points = np.array(layer["complex"]["points"])
+        ends = [
+            i
+            for e in layer["complex"]["faces"][3]["edges"]
+            for i in layer["complex"]["edges"][e]["points"][::3]
+        ]
+        face, _ = _pick(page, list(points[sorted(set(ends))][:, :2].mean(axis=0)))
+        assert face == "3"
+        assert page.locator('#handles [data-picked="face-3"]').count() == 1
+        ctrl = points[layer["complex"]["edges"][5]["points"]][:, :2]
+        _, edge = _pick(page, list((ctrl[0] + 3 * ctrl[1] + 3 * ctrl[2] + ctrl[3]) / 8))
+        assert edge == "5"
+        assert page.locator('#handles [data-picked="edge-5"]').count() == 1
+        assert stored(url, ident)["version"] == version  # picking stores nothing
+        settle(page)
         tip = page.locator('#handles [data-handle="corner-0-0"]')
         box = tip.bounding_box()
         x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
         page.mouse.move(x, y)
         page.mouse.down()
         page.mouse.move(x + 25, y + 5, steps=4)
+        page.wait_for_function("() => window.mock3dEditor.liveRasterMs > 0")
+        page.evaluate("() => document.getElementById('viewer').renderFull()")
+        live = canvas(page)
+        assert stored(url, ident)["version"] == version  # nothing stored while dragging
+        assert np.abs(live.astype(int) - before.astype(int))[..., :3].max() > 2
         page.mouse.up()
         page.wait_for_function(
             "(v) => window.mock3dEditor.document.version > v", arg=version, timeout=30_000
@@ -407,6 +446,10 @@ def test_modeling_a_patch_corner_vector_relights_where_the_patch_is(
         corners = stored(url, ident)["layers"][0]["complex"]["faces"][0]["corners"]
         assert corners is not None
         after = canvas(page)
+        # the drag showed what was stored (a small layer: the page rasterised it with the
+        # server's 5² samples per pixel)
+        shown = np.abs(after.astype(int) - live.astype(int))[..., :3]
+        assert shown.max() <= 1, (shown.mean(), shown.max())
         changed = np.abs(after.astype(int) - before.astype(int))[..., :3].max(axis=2) > 2
         rows, cols = np.nonzero(changed)
         assert rows.size > 0

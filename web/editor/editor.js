@@ -8,6 +8,7 @@
 import { readBundle } from '../render/scene/bundle.js';
 import { decodePng } from '../render/scene/png.js';
 import { ApiError, Client } from './api.js';
+import { rasterisedChannels } from './complex_live.js';
 import { layerHandles } from './handles.js';
 import { History, indexedDbKeeper } from './history.js';
 import { MATERIAL, RENDER, hexOf, rgbOf } from './labels.js';
@@ -133,6 +134,11 @@ export class Editor {
     this.resolved = null;
     this.modelFace = 0;
     this.modelEdge = 0;
+    /** @type {{layerId: string, complex: any} | null} a 2-complex being dragged (_previewComplex) */
+    this.liveComplex = null;
+    this.liveComplexFrame = 0;
+    this.liveSupersample = 5;
+    this.liveRasterMs = 0;
     // the page's parts (made by _skeleton)
     const none = /** @type {any} */ (null);
     /** @type {Viewer} */ this.viewer = none;
@@ -378,6 +384,40 @@ export class Editor {
     });
   }
 
+  /**
+   * Show a 2-complex layer with `complex` at once (a drag of its points or corner vectors):
+   * its channels rasterised in the page (complex_live.js, as the server will when the drag
+   * is saved) at the layer's image size, at most once per animation frame; supersampled
+   * as the server does (5²) while that takes at most 25 ms, less past it.
+   * @param {string} layerId @param {any} complex the stored form, edited
+   */
+  _previewComplex(layerId, complex) {
+    this.liveComplex = { layerId, complex };
+    if (this.liveComplexFrame) return;
+    this.liveComplexFrame = requestAnimationFrame(() => {
+      this.liveComplexFrame = 0;
+      const live = this.liveComplex;
+      if (!live) return;
+      try {
+        const document = structuredClone(this.document);
+        const layer = layerOf(document, live.layerId);
+        const image = this.viewer.images?.get(layer.channels.shape);
+        if (!image) return;
+        const start = performance.now();
+        const { shape, depth } = rasterisedChannels(live.complex, image.cols, image.rows, this.liveSupersample);
+        this.liveRasterMs = performance.now() - start;
+        // the server's 5² samples while they fit a frame's share, fewer past it
+        const ms = this.liveRasterMs * 25 / (this.liveSupersample ** 2);
+        this.liveSupersample = ms <= 25 ? 5 : ms * 9 / 25 <= 40 ? 3 : 1;
+        layer.complex = live.complex;
+        layer.channels = { ...layer.channels, shape: 'live:shape', depth: 'live:depth' };
+        this.viewer.update(document, new Map([['live:shape', shape], ['live:depth', depth]]));
+      } catch (error) {
+        this._status(`This shape cannot be shown: ${said(error)}`, true);
+      }
+    });
+  }
+
   undo() {
     return this._replay('undo');
   }
@@ -540,7 +580,7 @@ export class Editor {
     const f = () => Number(face.value);
     const e = () => Number(edge.value);
     return this._section('model', 'Model (2-complex)', [
-      h(doc, 'p', { class: 'note', text: `${c.faces.length} faces, ${c.edges.length} edges, ${c.points.length} points. On the canvas: drag a point to move it (Shift: up and down in depth), drag a corner's arrow to turn its field vector.` }),
+      h(doc, 'p', { class: 'note', text: `${c.faces.length} faces, ${c.edges.length} edges, ${c.points.length} points. On the canvas: click a face or an edge to pick it (outlined), drag a point to move it (Shift: up and down in depth), drag a corner's arrow to turn its field vector; the relit shape follows the pointer.` }),
       h(doc, 'div', { class: 'row' }, [h(doc, 'label', { for: 'model-face' }, ['Face']), face, h(doc, 'label', { for: 'model-edge' }, ['Edge']), edge]),
       h(doc, 'p', { class: 'row' }, [
         run('split-face', 'Split face', () => ({ face: f() })),

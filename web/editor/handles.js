@@ -4,7 +4,9 @@
 // the centre), and a dot per point light (drag to move it; directional lights sit on the rim
 // at their azimuth). Drags relight live; the change is saved when the pointer is released.
 
+import { faceCorners } from '../render/scene/complex.js';
 import { placementMatrices, vectorMatrix } from '../render/scene/geometry.js';
+import { faceLoop, movedPoints, pickAt, withCorners } from './complex_live.js';
 
 const SVG = 'http://www.w3.org/2000/svg';
 
@@ -43,28 +45,6 @@ export function dragged(placement, rows, cols, kind, from, to) {
   return { rotation_deg: Math.round(deg * 10) / 10 };
 }
 
-/**
- * Face `f`'s corner vertices (corner k at the start of edge k as the face runs it), as
- * server/scene/complex.py face_corners finds them from the edges' shared ends.
- * @param {any} complex @param {number} f @returns {number[]}
- */
-export function faceCorners(complex, f) {
-  const ends = complex.faces[f].edges.map((/** @type {number} */ e) => {
-    const p = complex.edges[e].points;
-    return [p[0], p[3]];
-  });
-  const [a0, b0] = ends[0];
-  const next = ends[1];
-  let at = next.includes(b0) ? b0 : a0;
-  const corners = [at === b0 ? a0 : b0];
-  for (let k = 1; k < 4; k += 1) {
-    const [a, b] = ends[k];
-    corners.push(at);
-    at = a === at ? b : a;
-  }
-  return corners;
-}
-
 /** @param {string} tag @param {Object<string, string | number>} attrs */
 function svg(tag, attrs) {
   const el = document.createElementNS(SVG, tag);
@@ -92,8 +72,9 @@ export function layerHandles(editor, overlay) {
   const images = viewer.images;
   const layer = d.layers.find((/** @type {any} */ l) => l.id === editor.layer);
   /** @typedef {[[number, number], [number, number]]} Span from where the drag started to where it is
-   *  @param {SVGElement} el @param {(span: Span) => void} live @param {(span: Span) => void} save */
-  const drag = (el, live, save) => {
+   *  @param {SVGElement} el @param {(span: Span) => void} live @param {(span: Span) => void} save
+   *  @param {(at: [number, number]) => void} [click] a press and release without a move */
+  const drag = (el, live, save, click) => {
     el.addEventListener('pointerdown', (event) => {
       const e = /** @type {PointerEvent} */ (event);
       e.preventDefault();
@@ -110,6 +91,7 @@ export function layerHandles(editor, overlay) {
         el.removeEventListener('pointercancel', up);
         delete overlay.dataset.dragging;
         if (last[0] !== start[0] || last[1] !== start[1]) save([start, last]);
+        else if (click) click(start);
         else layerHandles(editor, overlay);
       };
       el.addEventListener('pointermove', move);
@@ -136,13 +118,23 @@ export function layerHandles(editor, overlay) {
     const scale = svg('rect', { x: quad[2][0] - r, y: quad[2][1] - r, width: 2 * r, height: 2 * r, class: 'knob scale', 'data-handle': 'scale' });
     overlay.append(body, stem, rotate, scale);
 
+    // a click (no move) on a 2-complex layer picks the face and the edge under it
+    const { backward: [[ia, ib, iox], [ic, id, ioy]] } = placementMatrices(layer.placement, rows, cols);
+    const pick = layer.complex ? (/** @type {[number, number]} */ at) => {
+      const local = [ia * at[0] + ib * at[1] + iox, ic * at[0] + id * at[1] + ioy];
+      const picked = pickAt(layer.complex, local, 8 / k / Math.max(layer.placement.scale, 1e-6));
+      if (picked.face !== null) editor.modelFace = picked.face;
+      if (picked.edge !== null) editor.modelEdge = picked.edge;
+      editor.render();
+    } : undefined;
     for (const [el, kind] of /** @type {[SVGElement, 'move' | 'scale' | 'rotate'][]} */ ([[body, 'move'], [rotate, 'rotate'], [scale, 'scale']])) {
       const label = { move: 'Move', scale: 'Scale', rotate: 'Rotate' }[kind];
       drag(el, ([from, to]) => {
         const patch = { placement: dragged(layer.placement, rows, cols, kind, from, to) };
         editor._preview(editor._withLayer(layer.id, patch));
       }, ([from, to]) => { editor._edit(`${label} ${layer.name || layer.id}`,
-        { kind: 'patchLayer', layer: layer.id, patch: { placement: dragged(layer.placement, rows, cols, kind, from, to) } }, 'placement'); });
+        { kind: 'patchLayer', layer: layer.id, patch: { placement: dragged(layer.placement, rows, cols, kind, from, to) } }, 'placement'); },
+      kind === 'move' ? pick : undefined);
     }
   }
   d.lights.forEach((/** @type {any} */ light, /** @type {number} */ i) => {
@@ -204,12 +196,23 @@ function complexHandles(editor, overlay, layer, complex, rows, cols, k, drag) {
     return `M${p0[0]},${p0[1]}C${p1[0]},${p1[1]} ${p2[0]},${p2[1]} ${p3[0]},${p3[1]}`;
   }).join('');
   overlay.append(svg('path', { d: path, class: 'edges' }));
+  // the picked face and edge (what the Model section's operations act on)
+  const outline = (/** @type {number[][]} */ loop) => `M${loop.map((p) => toCanvas(p).join(',')).join('L')}Z`;
+  if (editor.modelFace < complex.faces.length) {
+    overlay.append(svg('path', { d: outline(faceLoop(complex, editor.modelFace)), class: 'face picked', 'data-picked': `face-${editor.modelFace}` }));
+  }
+  const picked = complex.edges[editor.modelEdge];
+  if (picked) {
+    const [p0, p1, p2, p3] = picked.points.map((/** @type {number} */ i) => toCanvas(complex.points[i]));
+    overlay.append(svg('path', { d: `M${p0[0]},${p0[1]}C${p1[0]},${p1[1]} ${p2[0]},${p2[1]} ${p3[0]},${p3[1]}`, class: 'edge picked', 'data-picked': `edge-${editor.modelEdge}` }));
+  }
   complex.faces.forEach((/** @type {any} */ face, /** @type {number} */ f) => {
     if (!face.corners) return;
-    faceCorners(complex, f).forEach((vertex, corner) => {
+    const { corners } = faceCorners(complex, f);
+    corners.forEach((vertex, corner) => {
       const [x, y] = toCanvas(complex.points[vertex]);
       // the corner's arrow starts a little inside its face (corners of several faces meet)
-      const inner = complex.faces[f].edges.length ? toCanvas(complex.points[faceCorners(complex, f)[(corner + 2) % 4]]) : [x, y];
+      const inner = toCanvas(complex.points[corners[(corner + 2) % 4]]);
       const sx = x + (inner[0] - x) * 0.18;
       const sy = y + (inner[1] - y) * 0.18;
       const [n0, n1] = face.corners[corner].vector;
@@ -230,6 +233,8 @@ function complexHandles(editor, overlay, layer, complex, rows, cols, k, drag) {
       drag(tip, ([, to]) => {
         tip.setAttribute('cx', String(to[0]));
         tip.setAttribute('cy', String(to[1]));
+        editor._previewComplex(layer.id, withCorners(layer.complex,
+          [{ face: f, corner, vector: turned(to), thickness: face.corners[corner].thickness }]));
       }, ([, to]) => {
         editor._edit(`Turn corner ${corner} of face ${f}`, { kind: 'complexPatch', layer: layer.id,
           patch: { corners: [{ face: f, corner, vector: turned(to), thickness: face.corners[corner].thickness }] } }, 'model');
@@ -243,14 +248,19 @@ function complexHandles(editor, overlay, layer, complex, rows, cols, k, drag) {
     overlay.append(dot);
     let depth = false;
     dot.addEventListener('pointerdown', (event) => { depth = /** @type {PointerEvent} */ (event).shiftKey; });
-    drag(dot, ([, to]) => {
-      if (depth) return;
-      dot.setAttribute('x', String(to[0] - 3 / k));
-      dot.setAttribute('y', String(to[1] - 3 / k));
+    const movedTo = (/** @type {number[]} */ from, /** @type {number[]} */ to) => (depth
+      ? [null, null, Math.max(0, point[2] + (from[1] - to[1]))] : [...toLocal(to), null])
+      .map((v) => (v === null ? null : Math.round(v * 100) / 100));
+    drag(dot, ([from, to]) => {
+      if (!depth) {
+        dot.setAttribute('x', String(to[0] - 3 / k));
+        dot.setAttribute('y', String(to[1] - 3 / k));
+      }
+      editor._previewComplex(layer.id, movedPoints(layer.complex, { [i]: movedTo(from, to) }));
     }, ([from, to]) => {
-      const moved = depth ? [null, null, Math.max(0, point[2] + (from[1] - to[1]))] : [...toLocal(to), null];
+      const moved = movedTo(from, to);
       editor._edit(depth ? `Raise point ${i}` : `Move point ${i}`, { kind: 'complexPatch', layer: layer.id,
-        patch: { points: { [i]: moved.map((v) => (v === null ? null : Math.round(v * 100) / 100)) } } }, 'model');
+        patch: { points: { [i]: moved } } }, 'model');
     });
   });
 }

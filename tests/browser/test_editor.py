@@ -380,11 +380,15 @@ CLIENT_OF = """([x, y]) => {
 }"""
 
 
-def _pick(page: Any, at: list[float]) -> tuple[str, str]:
+def _pick(page: Any, at: list[float], *, shift: bool = False) -> tuple[str, str]:
     """Click canvas point ``at`` (a 2-complex layer's own px: its placement is the
-    identity); the Model section's face and edge then."""
+    identity), with Shift held if asked; the Model section's face and edge then."""
     x, y = page.evaluate(CLIENT_OF, at)
+    if shift:
+        page.keyboard.down("Shift")
     page.mouse.click(x, y)
+    if shift:
+        page.keyboard.up("Shift")
     page.wait_for_selector("#model-face")
     return page.input_value("#model-face"), page.input_value("#model-edge")
 
@@ -413,14 +417,23 @@ def test_modeling_a_patch_corner_vector_relights_where_the_patch_is(
         version = stored(url, ident)["version"]
         # picking: the middle of face 3, then the middle of edge 5 (a Bézier at t = ½)
         points = np.array(layer["complex"]["points"])
-        ends = [
-            i
-            for e in layer["complex"]["faces"][3]["edges"]
-            for i in layer["complex"]["edges"][e]["points"][::3]
-        ]
-        face, _ = _pick(page, list(points[sorted(set(ends))][:, :2].mean(axis=0)))
+
+        def middle(f: int) -> list[float]:
+            ends = [
+                i
+                for e in layer["complex"]["faces"][f]["edges"]
+                for i in layer["complex"]["edges"][e]["points"][::3]
+            ]
+            return list(points[sorted(set(ends))][:, :2].mean(axis=0))
+
+        face, _ = _pick(page, middle(3))
         assert face == "3"
         assert page.locator('#handles [data-picked="face-3"]').count() == 1
+        # Shift-click adds face 1: the two are extruded together
+        face, _ = _pick(page, middle(1), shift=True)
+        assert face == "1"
+        assert page.locator('#handles [data-picked^="face-"]').count() == 2
+        assert page.inner_text("#op-extrude") == "Extrude the 2 faces"
         ctrl = points[layer["complex"]["edges"][5]["points"]][:, :2]
         _, edge = _pick(page, list((ctrl[0] + 3 * ctrl[1] + 3 * ctrl[2] + ctrl[3]) / 8))
         assert edge == "5"

@@ -133,6 +133,8 @@ export class Editor {
     /** @type {{key: string, layer: string, complex: any} | null} the selected 2-complex, corners resolved */
     this.resolved = null;
     this.modelFace = 0;
+    /** @type {number[]} faces picked with Shift besides modelFace (extrude and wrinkle take them all) */
+    this.modelGroup = [];
     this.modelEdge = 0;
     /** @type {{layerId: string, complex: any} | null} a 2-complex being dragged (_previewComplex) */
     this.liveComplex = null;
@@ -549,6 +551,29 @@ export class Editor {
     ]);
   }
 
+  /**
+   * Pick face `f` (the one the Face box shows); with `add`, it joins the faces picked
+   * before, or leaves them if it was one.
+   * @param {number} f @param {boolean} add
+   */
+  pickFace(f, add) {
+    const group = new Set(add ? [this.modelFace, ...this.modelGroup] : []);
+    if (add && group.has(f) && group.size > 1) {
+      group.delete(f);
+      this.modelFace = [...group][0];
+    } else {
+      group.add(f);
+      this.modelFace = f;
+    }
+    group.delete(this.modelFace);
+    this.modelGroup = [...group].sort((a, b) => a - b);
+  }
+
+  /** The picked faces (Face box first) that a complex of `count` faces has. @param {number} count */
+  pickedFaces(count) {
+    return [this.modelFace, ...this.modelGroup].filter((f) => f >= 0 && f < count);
+  }
+
   /** The selected layer's 2-complex with every corner resolved (for its handles), fetched
    *  once per version. */
   async _resolve() {
@@ -571,16 +596,17 @@ export class Editor {
     const c = layer.complex;
     const face = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: 'model-face', min: '0', max: String(c.faces.length - 1), step: '1', value: String(Math.min(this.modelFace || 0, c.faces.length - 1)) }));
     const edge = /** @type {HTMLInputElement} */ (h(doc, 'input', { type: 'number', id: 'model-edge', min: '0', max: String(c.edges.length - 1), step: '1', value: String(Math.min(this.modelEdge || 0, c.edges.length - 1)) }));
-    face.addEventListener('change', () => { this.modelFace = Number(face.value); });
+    face.addEventListener('change', () => { this.modelFace = Number(face.value); this.modelGroup = []; this._drawHandles(); });
     edge.addEventListener('change', () => { this.modelEdge = Number(edge.value); });
     const run = (/** @type {string} */ operation, /** @type {string} */ label, /** @type {() => any} */ args) => h(doc, 'button', {
       type: 'button', id: `op-${operation}`,
       onclick: () => this._edit(`${label} (${layer.name || layer.id})`, { kind: 'complexOperation', layer: layer.id, operation, args: args() }, 'model'),
     }, [label]);
     const f = () => Number(face.value);
+    const group = this.pickedFaces(c.faces.length);
     const e = () => Number(edge.value);
     return this._section('model', 'Model (2-complex)', [
-      h(doc, 'p', { class: 'note', text: `${c.faces.length} faces, ${c.edges.length} edges, ${c.points.length} points. On the canvas: click a face or an edge to pick it (outlined), drag a point to move it (Shift: up and down in depth), drag a corner's arrow to turn its field vector; the relit shape follows the pointer.` }),
+      h(doc, 'p', { class: 'note', text: `${c.faces.length} faces, ${c.edges.length} edges, ${c.points.length} points. On the canvas: click a face or an edge to pick it (outlined; Shift-click adds faces to extrude or wrinkle together), drag a point to move it (Shift: up and down in depth), drag a corner's arrow to turn its field vector; the relit shape follows the pointer.` }),
       h(doc, 'div', { class: 'row' }, [h(doc, 'label', { for: 'model-face' }, ['Face']), face, h(doc, 'label', { for: 'model-edge' }, ['Edge']), edge]),
       h(doc, 'p', { class: 'row' }, [
         run('split-face', 'Split face', () => ({ face: f() })),
@@ -588,8 +614,8 @@ export class Editor {
         run('remove-quad', 'Remove face', () => ({ face: f() })),
         run('insert-quad', 'Add a quad on the edge', () => ({ edge: e(), distance: Math.max(4, this.document.canvas.width / 8) })),
         run('insert-handle', 'Insert a handle on the edge', () => ({ edge: e(), offset: [this.document.canvas.width / 8, -this.document.canvas.height / 8, 0] })),
-        run('extrude', 'Extrude the face', () => ({ faces: [f()], offset: [0, 0, 4] })),
-        run('wrinkle', 'Wrinkle the face', () => ({ faces: [f()], amplitude: 3, waves: 2 })),
+        run('extrude', group.length > 1 ? `Extrude the ${group.length} faces` : 'Extrude the face', () => ({ faces: this.pickedFaces(c.faces.length), offset: [0, 0, 4] })),
+        run('wrinkle', group.length > 1 ? `Wrinkle the ${group.length} faces` : 'Wrinkle the face', () => ({ faces: this.pickedFaces(c.faces.length), amplitude: 3, waves: 2 })),
       ]),
       h(doc, 'p', { class: 'error', id: 'model-error', role: 'alert' }),
     ]);

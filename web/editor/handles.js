@@ -73,7 +73,8 @@ export function layerHandles(editor, overlay) {
   const layer = d.layers.find((/** @type {any} */ l) => l.id === editor.layer);
   /** @typedef {[[number, number], [number, number]]} Span from where the drag started to where it is
    *  @param {SVGElement} el @param {(span: Span) => void} live @param {(span: Span) => void} save
-   *  @param {(at: [number, number]) => void} [click] a press and release without a move */
+   *  @param {(at: [number, number], shift: boolean) => void} [click] a press and release
+   *    without a move (whether Shift was held) */
   const drag = (el, live, save, click) => {
     el.addEventListener('pointerdown', (event) => {
       const e = /** @type {PointerEvent} */ (event);
@@ -83,6 +84,7 @@ export function layerHandles(editor, overlay) {
       const origin = overlay.getBoundingClientRect();
       const at = (/** @type {PointerEvent} */ p) => /** @type {[number, number]} */ ([(p.clientX - origin.left) / k, (p.clientY - origin.top) / k]);
       const start = at(e);
+      const shift = e.shiftKey;
       let last = start;
       const move = (/** @type {Event} */ m) => { last = at(/** @type {PointerEvent} */ (m)); live([start, last]); };
       const up = () => {
@@ -91,7 +93,7 @@ export function layerHandles(editor, overlay) {
         el.removeEventListener('pointercancel', up);
         delete overlay.dataset.dragging;
         if (last[0] !== start[0] || last[1] !== start[1]) save([start, last]);
-        else if (click) click(start);
+        else if (click) click(start, shift);
         else layerHandles(editor, overlay);
       };
       el.addEventListener('pointermove', move);
@@ -120,10 +122,11 @@ export function layerHandles(editor, overlay) {
 
     // a click (no move) on a 2-complex layer picks the face and the edge under it
     const { backward: [[ia, ib, iox], [ic, id, ioy]] } = placementMatrices(layer.placement, rows, cols);
-    const pick = layer.complex ? (/** @type {[number, number]} */ at) => {
+    // (Shift: the face joins the picked group, or leaves it)
+    const pick = layer.complex ? (/** @type {[number, number]} */ at, /** @type {boolean} */ shift) => {
       const local = [ia * at[0] + ib * at[1] + iox, ic * at[0] + id * at[1] + ioy];
       const picked = pickAt(layer.complex, local, 8 / k / Math.max(layer.placement.scale, 1e-6));
-      if (picked.face !== null) editor.modelFace = picked.face;
+      if (picked.face !== null) editor.pickFace(picked.face, shift);
       if (picked.edge !== null) editor.modelEdge = picked.edge;
       editor.render();
     } : undefined;
@@ -198,8 +201,8 @@ function complexHandles(editor, overlay, layer, complex, rows, cols, k, drag) {
   overlay.append(svg('path', { d: path, class: 'edges' }));
   // the picked face and edge (what the Model section's operations act on)
   const outline = (/** @type {number[][]} */ loop) => `M${loop.map((p) => toCanvas(p).join(',')).join('L')}Z`;
-  if (editor.modelFace < complex.faces.length) {
-    overlay.append(svg('path', { d: outline(faceLoop(complex, editor.modelFace)), class: 'face picked', 'data-picked': `face-${editor.modelFace}` }));
+  for (const f of editor.pickedFaces(complex.faces.length)) {
+    overlay.append(svg('path', { d: outline(faceLoop(complex, f)), class: 'face picked', 'data-picked': `face-${f}` }));
   }
   const picked = complex.edges[editor.modelEdge];
   if (picked) {

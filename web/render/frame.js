@@ -544,7 +544,10 @@ export class Frame extends FrameBase {
       gl.useProgram(compiled.program);
       this._program = compiled.program;
     }
-    Object.entries(textures).forEach(([sampler, texture], unit) => {
+    let unit = -1;
+    for (const sampler in textures) { // (a plain loop: draw() runs a few dozen times a frame)
+      unit += 1;
+      const texture = textures[sampler];
       if (!texture.handle) throw glError(`draw ${name}: ${sampler} was released`);
       if (this._bound[unit] !== texture.handle) {
         if (this._unit !== unit) {
@@ -554,13 +557,14 @@ export class Frame extends FrameBase {
         gl.bindTexture(gl.TEXTURE_2D, texture.handle);
         this._bound[unit] = texture.handle;
       }
-      const where = uniformLocation(gl, compiled, sampler);
-      if (where && compiled.units.get(sampler) !== unit) {
-        gl.uniform1i(where, unit);
+      if (compiled.units.get(sampler) !== unit) {
+        const where = uniformLocation(gl, compiled, sampler);
+        if (where) gl.uniform1i(where, unit);
         compiled.units.set(sampler, unit);
       }
-    });
-    for (const [key, value] of Object.entries(uniforms)) {
+    }
+    for (const key in uniforms) {
+      const value = uniforms[key];
       const spec = compiled.uniforms[key];
       if (!spec || spec.type === 'sampler2D') continue; // set_uniforms skips what was dropped
       const where = uniformLocation(gl, compiled, key);

@@ -192,8 +192,14 @@ export function setUniform(gl, location, spec, active, value, where, last, name)
   const flat = buffer.subarray(0, Math.min(count, size * active));
   if (last && name !== undefined) {
     const before = last.get(name);
-    if (before && before.length === flat.length && before.every((v, i) => v === flat[i])) return;
-    last.set(name, flat.slice());
+    if (before && before.length === flat.length) {
+      let same = true;
+      for (let i = 0; i < flat.length && same; i += 1) same = before[i] === flat[i];
+      if (same) return;
+      before.set(flat); // the same length: kept in place
+    } else {
+      last.set(name, flat.slice());
+    }
   }
   if (t === 'float') gl.uniform1fv(location, flat);
   else if (t === 'vec2') gl.uniform2fv(location, flat);

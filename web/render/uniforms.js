@@ -94,5 +94,7 @@ export function layerInputs(layer, images, width, height) {
  * @template T @param {T[]} values @param {number} length @param {T} fill @returns {T[]}
  */
 export function padded(values, length, fill) {
-  return [...values, ...Array.from({ length: length - values.length }, () => fill)];
+  const out = values.slice();
+  while (out.length < length) out.push(fill);
+  return out;
 }

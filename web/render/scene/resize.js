@@ -23,9 +23,13 @@ import { repr, roundHalfEven } from './numeric.js';
  * @returns {Light}
  */
 function scaledLight(light, k) {
-  if (light.kind === 'directional') return structuredClone(light);
+  // copied field by field (every frame scales its lights: structuredClone costs more)
+  if (light.kind === 'directional') {
+    return { ...light, direction: [...light.direction], color: [...light.color] };
+  }
   const [x, y, z] = light.position;
-  return { ...structuredClone(light), position: [x * k, y * k, z * k], radius_px: light.radius_px * k };
+  return { ...light, color: [...light.color], position: [x * k, y * k, z * k],
+    radius_px: light.radius_px * k };
 }
 
 /**

@@ -19,8 +19,9 @@ time per frame and the time from its start to its first frame).
 Per row: the baseline pass B of that back end (one dependent full-canvas texel copy: a
 ping-pong chain of copies ending in a finish on GL and in the page, a bilinear copy in
 numpy; on GL measured before the frames and after each, the median, per configuration; in the
-browser before and after the frames, the median of both sets: the machine's speed drifts
-over a run, and B must be taken over the same moments as the frames), the frame
+browser before the frames, after each configuration's and at the end, the median of all (in
+the viewer's page also after each frame): the machine's speed drifts over a run, and B must
+be taken over the same moments as the frames), the frame
 time T (GL and browser: a document set up once, then the median of ``--frames`` relight
 frames with the light moving every frame, one frame for the walk, three for full-quality
 scans; numpy: one render), ρ = T/B, the last frame's passes and ``err``, the

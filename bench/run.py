@@ -201,14 +201,21 @@ def moved(lights: list[Light], step: int) -> list[Light]:
 
 
 def gl_rows(
-    frame: Frame, case: Case, kinds: list[str], frames: int, reference: np.ndarray | None
+    frame: Frame,
+    case: Case,
+    kinds: list[str],
+    frames: int,
+    reference: np.ndarray | None,
+    only: set[str] | None = None,
 ) -> list[dict[str, Any]]:
-    """Per config: set the document up, one frame at the document's light (its image gives
-    ``err``), then ``frames`` frames with the light moving; T is their median."""
+    """Per config (those labelled in ``only``, if given): set the document up, one frame at
+    the document's light (its image gives ``err``), then ``frames`` frames with the light
+    moving; T is their median."""
     document, images, size, light = case
     word = renderer_string(frame.ctx).split(" ")[0]
     measured = []
-    for config in (c for kind in kinds for c in configs(kind, frames)):
+    chosen = [c for kind in kinds for c in configs(kind, frames)]
+    for config in (c for c in chosen if only is None or c.label in only):
         quality, method = config.quality, config.method
         with Relighter(frame, document, images, heights=method, quality=quality) as relighter:
             relighter.relight()
@@ -238,16 +245,17 @@ def browser_rows(
     kinds: list[str],
     frames: int,
     reference: np.ndarray | None,
+    only: set[str] | None = None,
 ) -> list[dict[str, Any]]:
-    """The rows of ``gl_rows`` recorded in one plan with the baseline chain (``frame``
-    answers a mid-frame read) and replayed in ``chromium`` (a bench/browser.py
-    ``Chromium``), timed in the page."""
+    """The rows of ``gl_rows`` (``only`` as there) recorded in one plan with the baseline
+    chain (``frame`` answers a mid-frame read) and replayed in ``chromium`` (a
+    bench/browser.py ``Chromium``), timed in the page."""
     from browser import record_baseline, renderer_word  # bench/browser.py, beside this file
 
     document, images, size, light = case
     recording = RecordingFrame(live=frame)
     record_baseline(recording, size, chain=CHAIN)
-    chosen = [c for kind in kinds for c in configs(kind, frames)]
+    chosen = [c for kind in kinds for c in configs(kind, frames) if only is None or c.label in only]
     laps: dict[str, list[str]] = {}
     for config in chosen:
         recording.mark(f"setup-{config.label}")

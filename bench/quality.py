@@ -1,0 +1,228 @@
+"""The error–cost table of the "faster and closer" issue: each scene at the interactive and
+the refined level, on llvmpipe and SwiftShader, against the exact reference.
+
+    python bench/quality.py [--size 1024] [--backends gl browser] [--frames 8]
+                            [--scenes relight-inside relight-outside relight-directional
+                                      relight-4 demo] [--json OUT.json] [--crops DIR]
+                            [--before bench/quality-before-512.json]
+
+Rows: ``interactive`` is the real-time level the viewer shows while a light moves (the best
+of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``), and
+``refined`` what it shows at rest (``full``: the scans at full quality). Per row: B, T and
+ρ = T/B as bench/run.py takes them (T the median of ``--frames`` frames with the light
+moving), and the error of the frame at the document's lights against the exact reference
+(the GL per-pixel walk, which the tests hold to the numpy oracle): the mean and the 99th
+percentile of |Δ| over every channel of every pixel, in 8-bit steps, and where the error
+sits: the 64 px window with the largest mean error (its place, and its share of the whole
+frame's error). ``--crops`` writes, per row, that window of ours | the reference | |Δ|×8
+as a PNG. ``relight-4`` is the relight scene under four lights; its interactive row also
+reports its T over the one-light frame's (the directional light's). ``--before`` prints a
+saved run's figures (``--json`` of an earlier run) beside this one's:
+``bench/quality-before-512.json`` is the table at 512² before the issue's changes (the
+exact walk's reference costs about an hour for the five scenes at 1024² on 2 cores).
+
+Never a test: the numbers belong to the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from run import browser_rows, gl_rows, relight_scene  # bench/run.py, beside this file
+
+from server.render.context import create_context, renderer_string
+from server.render.frame import Frame
+from server.scene.demo import build_demo
+from server.scene.model import DirectionalLight, PointLight
+from server.storage.codecs import encode_png
+
+SCENES = ["relight-inside", "relight-outside", "relight-directional", "relight-4", "demo"]
+#: the table's levels: its row names and the bench/run.py kinds that give them
+LEVELS = {"interactive": "quarter", "refined": "scan"}
+WINDOW = 64
+
+
+def scene(name: str, size: int) -> tuple[Any, dict[str, np.ndarray]]:
+    """The document and images of a table scene at ``size``²."""
+    if name == "demo":
+        return build_demo(size)
+    if name == "relight-4":
+        document, images = relight_scene(size, "directional")
+        lights = [
+            PointLight(position=(0.42 * size, 0.38 * size, 0.5 * size)),
+            PointLight(position=(-0.4 * size, 0.3 * size, 0.6 * size)),
+            DirectionalLight(direction=(0.7, 0.35, 0.6)),
+            PointLight(position=(0.8 * size, 0.9 * size, 0.4 * size), color=(0.6, 0.7, 1.0)),
+        ]
+        return document.model_copy(update={"lights": lights}), images
+    return relight_scene(size, name.removeprefix("relight-"))
+
+
+def _codes(rgba: np.ndarray) -> np.ndarray:
+    return np.rint(np.clip(rgba, 0.0, 1.0) * 255.0)
+
+
+def error_figures(ours: np.ndarray, reference: np.ndarray) -> dict[str, Any]:
+    """Mean and p99 of |Δ| (8-bit steps, every channel), and the worst 64 px window."""
+    delta = np.abs(_codes(ours) - _codes(reference))
+    per_pixel = delta.mean(axis=2)
+    rows, cols = per_pixel.shape
+    w = min(WINDOW, rows, cols)
+    # window sums from the summed-area table, every 8 px
+    table = np.pad(per_pixel, ((1, 0), (1, 0))).cumsum(0).cumsum(1)
+    ys = np.arange(0, rows - w + 1, 8)
+    xs = np.arange(0, cols - w + 1, 8)
+    sums = (
+        table[ys[:, None] + w, xs[None, :] + w]
+        - table[ys[:, None], xs[None, :] + w]
+        - table[ys[:, None] + w, xs[None, :]]
+        + table[ys[:, None], xs[None, :]]
+    )
+    i, j = np.unravel_index(int(np.argmax(sums)), sums.shape)
+    total = float(per_pixel.sum())
+    return {
+        "err": float(delta.mean()),
+        "p99": float(np.percentile(delta, 99)),
+        "worst": {
+            "x": int(xs[j]),
+            "y": int(ys[i]),
+            "size": int(w),
+            "mean": float(sums[i, j]) / (w * w),
+            "share": float(sums[i, j]) / total if total > 0 else 0.0,
+        },
+    }
+
+
+def crop_png(ours: np.ndarray, reference: np.ndarray, worst: dict[str, int]) -> bytes:
+    """The worst window: ours | the reference | |Δ|×8, RGB over black, 4× enlarged."""
+    y, x, w = worst["y"], worst["x"], worst["size"]
+    a = _codes(ours[y : y + w, x : x + w])
+    b = _codes(reference[y : y + w, x : x + w])
+
+    def rgb(codes: np.ndarray) -> np.ndarray:
+        return np.rint(codes[..., :3] * codes[..., 3:4] / 255.0)
+
+    diff = np.clip(np.abs(a - b)[..., :3].max(axis=2, keepdims=True) * 8.0, 0, 255)
+    strip = np.concatenate([rgb(a), rgb(b), np.repeat(diff, 3, axis=2)], axis=1)
+    big = np.repeat(np.repeat(strip, 4, axis=0), 4, axis=1)
+    return encode_png(big.astype(np.uint8))
+
+
+def table_rows(
+    frame: Frame,
+    chromium: Any,
+    name: str,
+    size: int,
+    backends: list[str],
+    frames: int,
+    crops: Path | None,
+) -> list[dict[str, Any]]:
+    """The rows of one scene: per back end, the interactive and the refined level."""
+    document, images = scene(name, size)
+    case = (document, images, size, name)
+    walk = gl_rows(frame, case, ["gl"], 1, None)[0]
+    reference = walk["image"]
+    made: list[dict[str, Any]] = []
+    if "gl" in backends:
+        made += gl_rows(frame, case, ["gl-rt", "gl-scan"], frames, None, set(LEVELS.values()))
+    if "browser" in backends and chromium is not None:
+        kinds = ["browser-rt", "browser-scan"]
+        made += browser_rows(chromium, frame, case, kinds, frames, None, set(LEVELS.values()))
+    rows = []
+    for row in made:
+        label = row["backend"].split("-")[1]
+        level = next(key for key, kind in LEVELS.items() if label == kind)
+        figures = error_figures(row["image"], reference)
+        out = {
+            "scene": name,
+            "level": level,
+            "backend": row["backend"],
+            "size": size,
+            "B_ms": row["B_ms"],
+            "T_ms": row["T_ms"],
+            "rho": row["rho"],
+            "walk_rho": walk["T_ms"] / walk["B_ms"],
+            **figures,
+        }
+        if crops is not None:
+            crops.mkdir(parents=True, exist_ok=True)
+            path = crops / f"{name}-{level}-{row['backend']}-{size}.png"
+            path.write_bytes(crop_png(row["image"], reference, figures["worst"]))
+        rows.append(out)
+    return rows
+
+
+def _key(row: dict[str, Any]) -> tuple[str, str, str, int]:
+    word = row["backend"].rsplit("-", 1)[-1]
+    return row["scene"], row["level"], word, row["size"]
+
+
+def print_table(rows: list[dict[str, Any]], before: list[dict[str, Any]]) -> None:
+    """The table, with a saved run's ρ, err and p99 beside each row where it has one."""
+    saved = {_key(row): row for row in before}
+    one_light = {
+        (r["backend"], r["size"]): r["T_ms"]
+        for r in rows
+        if r["scene"] == "relight-directional" and r["level"] == "interactive"
+    }
+    print(
+        f"{'scene':22}{'level':12}{'backend':34}{'size':>5}{'B ms':>8}{'T ms':>9}{'rho':>8}"
+        f"{'err':>7}{'p99':>6}  worst window (share)        before: rho / err / p99"
+    )
+    for row in rows:
+        w = row["worst"]
+        extra = ""
+        if row["scene"] == "relight-4" and row["level"] == "interactive":
+            base = one_light.get((row["backend"], row["size"]))
+            if base:
+                extra = f"  ×{row['T_ms'] / base:.2f} the one-light frame"
+        old = saved.get(_key(row))
+        then = f"{old['rho']:8.0f} / {old['err']:.2f} / {old['p99']:.0f}" if old else "        -"
+        print(
+            f"{row['scene']:22}{row['level']:12}{row['backend']:34}{row['size']:5d}"
+            f"{row['B_ms']:8.2f}{row['T_ms']:9.0f}{row['rho']:8.0f}{row['err']:7.2f}"
+            f"{row['p99']:6.0f}  ({w['x']:4d},{w['y']:4d}) {w['mean']:5.1f}/255 "
+            f"{100 * w['share']:4.1f} %{then}{extra}"
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--size", type=int, default=1024)
+    parser.add_argument("--scenes", nargs="+", default=SCENES, choices=SCENES)
+    parser.add_argument(
+        "--backends", nargs="+", default=["gl", "browser"], choices=["gl", "browser"]
+    )
+    parser.add_argument("--frames", type=int, default=8)
+    parser.add_argument("--json", type=Path)
+    parser.add_argument("--crops", type=Path)
+    parser.add_argument("--before", type=Path)
+    args = parser.parse_args()
+    before = json.loads(args.before.read_text(encoding="utf-8")) if args.before else []
+    frame = Frame(create_context())
+    print(f"GL: {renderer_string(frame.ctx)}")
+    rows: list[dict[str, Any]] = []
+    with ExitStack() as stack:
+        chromium = None
+        if "browser" in args.backends:
+            from browser import Chromium  # bench/browser.py, beside this file
+
+            chromium = stack.enter_context(Chromium())
+        for name in args.scenes:
+            rows += table_rows(
+                frame, chromium, name, args.size, args.backends, args.frames, args.crops
+            )
+            print_table(rows[-4:] if "browser" in args.backends else rows[-2:], before)
+    print()
+    print_table(rows, before)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()

@@ -5,6 +5,7 @@ the refined level, on llvmpipe and SwiftShader, against the exact reference.
                             [--scenes relight-inside relight-outside relight-directional
                                       relight-4 demo] [--json OUT.json] [--crops DIR]
                             [--before bench/quality-before-512.json]
+                            [--references DIR]
 
 Rows: ``interactive`` is the real-time level the viewer shows while a light moves (the best
 of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``), and
@@ -19,7 +20,8 @@ as a PNG. ``relight-4`` is the relight scene under four lights; its interactive 
 reports its T over the one-light frame's (the directional light's). ``--before`` prints a
 saved run's figures (``--json`` of an earlier run) beside this one's:
 ``bench/quality-before-512.json`` is the table at 512² before the issue's changes (the
-exact walk's reference costs about an hour for the five scenes at 1024² on 2 cores).
+exact walk's reference costs about an hour for the five scenes at 1024² on 2 cores:
+``--references DIR`` keeps it between runs).
 
 Never a test: the numbers belong to the machine.
 """
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
@@ -113,6 +116,46 @@ def crop_png(ours: np.ndarray, reference: np.ndarray, worst: dict[str, int]) -> 
     return encode_png(big.astype(np.uint8))
 
 
+def _commit() -> str:
+    """The checkout's commit (and '+' when it has changes), or '?' outside git."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain"], cwd=root, capture_output=True, text=True
+        ).stdout.strip()
+    except OSError:
+        return "?"
+    return f"{head}{'+' if dirty else ''}" if head else "?"
+
+
+def reference_walk(frame: Frame, case: tuple[Any, ...], folder: Path | None) -> dict[str, Any]:
+    """The exact walk's frame of ``case`` (its image, B and T): from ``folder`` where an
+    earlier run left it (``<scene>-<size>.npz``, with the commit it was made at), else
+    rendered (minutes at 1024²) and left there. Delete a file to have it made again (after a
+    change to the walk itself)."""
+    _, _, size, name = case
+    path = folder / f"{name}-{size}.npz" if folder is not None else None
+    if path is not None and path.exists():
+        with np.load(path) as saved:
+            made = str(saved["commit"])
+            print(f"reference {name} {size}²: {path} (made at {made})")
+            return {
+                "image": saved["image"],
+                "B_ms": float(saved["B_ms"]),
+                "T_ms": float(saved["T_ms"]),
+            }
+    walk = gl_rows(frame, case, ["gl"], 1, None)[0]
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(
+            path, image=walk["image"], B_ms=walk["B_ms"], T_ms=walk["T_ms"], commit=_commit()
+        )
+    return walk
+
+
 def table_rows(
     frame: Frame,
     chromium: Any,
@@ -121,11 +164,13 @@ def table_rows(
     backends: list[str],
     frames: int,
     crops: Path | None,
+    references: Path | None = None,
 ) -> list[dict[str, Any]]:
-    """The rows of one scene: per back end, the interactive and the refined level."""
+    """The rows of one scene: per back end, the interactive and the refined level (the
+    reference from ``references`` where it is kept, see reference_walk)."""
     document, images = scene(name, size)
     case = (document, images, size, name)
-    walk = gl_rows(frame, case, ["gl"], 1, None)[0]
+    walk = reference_walk(frame, case, references)
     reference = walk["image"]
     made: list[dict[str, Any]] = []
     if "gl" in backends:
@@ -202,6 +247,11 @@ def main() -> None:
     parser.add_argument("--json", type=Path)
     parser.add_argument("--crops", type=Path)
     parser.add_argument("--before", type=Path)
+    parser.add_argument(
+        "--references",
+        type=Path,
+        help="a folder keeping the exact walk's frames between runs (see reference_walk)",
+    )
     args = parser.parse_args()
     before = json.loads(args.before.read_text(encoding="utf-8")) if args.before else []
     frame = Frame(create_context())
@@ -215,7 +265,14 @@ def main() -> None:
             chromium = stack.enter_context(Chromium())
         for name in args.scenes:
             rows += table_rows(
-                frame, chromium, name, args.size, args.backends, args.frames, args.crops
+                frame,
+                chromium,
+                name,
+                args.size,
+                args.backends,
+                args.frames,
+                args.crops,
+                args.references,
             )
             print_table(rows[-4:] if "browser" in args.backends else rows[-2:], before)
     print()

@@ -2,6 +2,7 @@
 the refined level, on llvmpipe and SwiftShader, against the exact reference.
 
     python bench/quality.py [--size 1024] [--backends gl browser] [--frames 8]
+                            [--levels interactive refined]
                             [--scenes relight-inside relight-outside relight-directional
                                       relight-4 demo] [--json OUT.json] [--crops DIR]
                             [--before bench/quality-before-512.json]
@@ -165,6 +166,7 @@ def table_rows(
     frames: int,
     crops: Path | None,
     references: Path | None = None,
+    levels: tuple[str, ...] = tuple(LEVELS),
 ) -> list[dict[str, Any]]:
     """The rows of one scene: per back end, the interactive and the refined level (the
     reference from ``references`` where it is kept, see reference_walk)."""
@@ -173,11 +175,12 @@ def table_rows(
     walk = reference_walk(frame, case, references)
     reference = walk["image"]
     made: list[dict[str, Any]] = []
+    labels = {LEVELS[level] for level in levels}
     if "gl" in backends:
-        made += gl_rows(frame, case, ["gl-rt", "gl-scan"], frames, None, set(LEVELS.values()))
+        made += gl_rows(frame, case, ["gl-rt", "gl-scan"], frames, None, labels)
     if "browser" in backends and chromium is not None:
         kinds = ["browser-rt", "browser-scan"]
-        made += browser_rows(chromium, frame, case, kinds, frames, None, set(LEVELS.values()))
+        made += browser_rows(chromium, frame, case, kinds, frames, None, labels)
     rows = []
     for row in made:
         label = row["backend"].split("-")[1]
@@ -244,6 +247,7 @@ def main() -> None:
         "--backends", nargs="+", default=["gl", "browser"], choices=["gl", "browser"]
     )
     parser.add_argument("--frames", type=int, default=8)
+    parser.add_argument("--levels", nargs="+", default=list(LEVELS), choices=list(LEVELS))
     parser.add_argument("--json", type=Path)
     parser.add_argument("--crops", type=Path)
     parser.add_argument("--before", type=Path)
@@ -273,8 +277,10 @@ def main() -> None:
                 args.frames,
                 args.crops,
                 args.references,
+                tuple(args.levels),
             )
-            print_table(rows[-4:] if "browser" in args.backends else rows[-2:], before)
+            shown = len(args.levels) * (2 if "browser" in args.backends else 1)
+            print_table(rows[-shown:], before)
     print()
     print_table(rows, before)
     if args.json:

@@ -65,6 +65,8 @@ PROGRAMS = (
     "paint_over_packed_plain",
     "paint_over_packed_matte",
     "paint_over_packed_plain_matte",
+    "paint_over_merged_lights",
+    "paint_over_packed_lights",
     "surface_packed",
     "merge",
     "ao_envelope",

@@ -323,13 +323,15 @@ class Relighter:
             "ao": ([textures[2]], fbo),
         }
 
-    def _merge(self, small: Mapping[str, moderngl.Texture]) -> moderngl.Texture:
-        """Light 0's small heights, visibility and AO in one texture (merge.frag)."""
+    def _merge(self, small: Mapping[str, moderngl.Texture], rows: int) -> moderngl.Texture:
+        """Each light's small heights, visibility and AO in one texture, a row per light
+        (merge.frag)."""
         low = self.small
-        textures, fbo = self._target(low, linear=True, cleared=False)
+        textures, fbo = self._target(low, rows=rows, linear=True, cleared=False)
         samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis", "ao")}
         samplers["u_small_prepared"] = low.prepared[0][0]
-        self.frame.draw("merge", fbo, (0, 0, low.columns * low.width, low.height), {}, samplers)
+        rect = (0, 0, low.columns * low.width, rows * low.height)
+        self.frame.draw("merge", fbo, rect, {}, samplers)
         return textures[0]
 
     def _shade(self, lamps: list[Light], small: dict[str, moderngl.Texture] | None) -> None:
@@ -343,9 +345,9 @@ class Relighter:
             "u_k": self.k,
         }
         geometry = small or {key: atlases[key] for key in ("heights", "vis", "ao")}
-        merged = small is not None and len(lamps) <= 1
+        merged = small is not None
         if merged:
-            geometry["merged"] = self._merge(geometry)
+            geometry["merged"] = self._merge(geometry, max(1, len(lamps)))
         shading = {
             "u_small_heights": geometry["heights"],
             "u_small_vis": geometry["vis"],

@@ -175,7 +175,9 @@ def _paint_program(
     if not over:
         return "paint_one_light" if lights <= 1 else "paint"
     if lights > 1:
-        return "paint"
+        if not merged:
+            return "paint"
+        return "paint_over_packed_lights" if packed else "paint_over_merged_lights"
     if not merged:
         return "paint_over"
     if not packed:

@@ -74,8 +74,10 @@ def test_reduced_levels_stay_close_to_the_full_frame(gl_frame: Frame, level: Qua
 
 def test_painting_from_the_small_atlases_equals_upsampling_them_first(gl_frame: Frame) -> None:
     """Layers painted straight onto the composite read the reduced heights, visibility and
-    AO themselves (lib/upsample.glsl); asked for full passes, the frame upsamples them into
-    canvas-sized atlases first. Both give the same image."""
+    AO themselves (the merged atlas, a row per light: lib/upsample.glsl); asked for full
+    passes, the frame upsamples them into canvas-sized atlases first. Both give the same
+    image, within the packed surface's rounding (1.5/255) and the merged fetch's stand-in for
+    the upsample's weights at the domain's rim (one pixel of 16 384 is 1.6/255 off: 2/255)."""
     document, images = dome_document(64, A + B, radius=20.0, soft_shadows=False)
     level = Quality(scale=0.5, oversample=1.0, name="half")
     with Relighter(gl_frame, document, images, heights="scan", quality=level) as relighter:
@@ -86,7 +88,7 @@ def test_painting_from_the_small_atlases_equals_upsampling_them_first(gl_frame: 
         with pytest.raises(RuntimeError, match="full_passes"):
             relighter.passes()
         assert "upsample" in relighter.relight(full_passes=True)
-        np.testing.assert_allclose(direct, relighter.read(), atol=1e-5)
+        np.testing.assert_allclose(direct, relighter.read(), atol=2.0 / 255)
 
 
 @pytest.mark.parametrize(
@@ -96,17 +98,28 @@ def test_painting_from_the_small_atlases_equals_upsampling_them_first(gl_frame: 
         ("background image", "paint_over_packed_matte"),
         ("specular", "paint_over_packed_plain"),
         ("specular image", "paint_over_merged"),
+        ("three lights", "paint_over_packed_lights"),
+        ("three lights, specular image", "paint_over_merged_lights"),
     ],
 )
-def test_the_one_light_paint_variants_match_the_upsampled_frame(
+def test_the_merged_paint_variants_match_the_upsampled_frame(
     gl_frame: Frame, monkeypatch: pytest.MonkeyPatch, case: str, program: str
 ) -> None:
-    """With one light a reduced frame paints from the merged small atlas, and from the packed
-    surface (8-bit colours, 12-bit normals) where the layer has no specular image; over a
-    plain background without fetching it; without the specular term where it is 0. Each matches the frame that upsamples first and
-    paints from the canvas-size atlases, within the packing's rounding (1.5/255; the ground
-    layer is packed in every case)."""
+    """A reduced frame paints from the merged small atlas (a row per light), and from the
+    packed surface (8-bit colours, 12-bit normals) where the layer has no specular image;
+    with one light over a plain background without fetching it, and without the specular
+    term where it is 0. Each matches the frame that upsamples first and paints from the
+    canvas-size atlases, within the packing's rounding (1.5/255; the ground layer is packed
+    in every case)."""
     document, images = dome_document(64, B, radius=20.0, soft_shadows=False)
+    if case.startswith("three lights"):
+        lights = [
+            *document.lights,
+            PointLight(position=(10.0, 50.0, 30.0), color=(0.5, 0.8, 1.0)),
+            DirectionalLight(direction=(-0.6, -0.3, 0.74), intensity=0.6),
+        ]
+        document = document.model_copy(update={"lights": lights})
+        case = case.removeprefix("three lights").removeprefix(", ") or "specular"
     rows = np.linspace(0.0, 1.0, 64)
     if case == "background image":
         images["bg"] = np.stack(np.broadcast_arrays(rows[:, None], rows[None, :], 0.3), -1)

@@ -16,7 +16,8 @@ export const PROGRAMS = [
   'heights_lookup_depth', 'band_warp', 'band_step', 'band_first', 'band_query', 'band_merge',
   'upsample', 'compose_opaque', 'surface', 'paint_one_light', 'paint_over', 'paint_over_merged',
   'paint_over_packed', 'paint_over_packed_plain', 'paint_over_packed_matte',
-  'paint_over_packed_plain_matte', 'surface_packed', 'merge', 'ao_envelope', 'ao_multiscale',
+  'paint_over_packed_plain_matte', 'paint_over_merged_lights', 'paint_over_packed_lights',
+  'surface_packed', 'merge', 'ao_envelope', 'ao_multiscale',
 ];
 
 /**

@@ -300,16 +300,16 @@ export class Relighter {
     return { heights: [[textures[0]], fbo], vis: [[textures[1]], fbo], ao: [[textures[2]], fbo] };
   }
 
-  /** Light 0's small heights, visibility and AO in one texture (merge.frag).
-   *  @param {Object<string, Texture>} small */
-  _merge(small) {
+  /** Each light's small heights, visibility and AO in one texture, a row per light
+   *  (merge.frag). @param {Object<string, Texture>} small @param {number} rows */
+  _merge(small, rows) {
     const low = /** @type {Canvas} */ (this.small);
-    const [textures, fbo] = this._target(low, 1, 1, { linear: true, cleared: false });
+    const [textures, fbo] = this._target(low, rows, 1, { linear: true, cleared: false });
     /** @type {Object<string, Texture>} */
     const samplers = {};
     for (const key of ['heights', 'vis', 'ao']) samplers[`u_small_${key}`] = small[key];
     samplers.u_small_prepared = low.prepared[0][0];
-    this.frame.draw('merge', fbo, [0, 0, low.columns * low.width, low.height], {}, samplers);
+    this.frame.draw('merge', fbo, [0, 0, low.columns * low.width, rows * low.height], {}, samplers);
     return textures[0];
   }
 
@@ -330,8 +330,8 @@ export class Relighter {
     /** @type {Object<string, Texture>} */
     const geometry = small ? { ...small }
       : { heights: atlases.heights, vis: atlases.vis, ao: atlases.ao };
-    const merged = small !== null && lamps.length <= 1;
-    if (merged) geometry.merged = this._merge(geometry);
+    const merged = small !== null;
+    if (merged) geometry.merged = this._merge(geometry, Math.max(1, lamps.length));
     /** @type {Object<string, Texture>} */
     const shading = {
       u_small_heights: geometry.heights,

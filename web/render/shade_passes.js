@@ -160,7 +160,10 @@ export function paintPass(frame, document, layers, lights, atlases, env, fbo, wi
  */
 function paintProgram(lights, over, merged, packed, plain, specular) {
   if (!over) return lights <= 1 ? 'paint_one_light' : 'paint';
-  if (lights > 1) return 'paint';
+  if (lights > 1) {
+    if (!merged) return 'paint';
+    return packed ? 'paint_over_packed_lights' : 'paint_over_merged_lights';
+  }
   if (!merged) return 'paint_over';
   if (!packed) return 'paint_over_merged';
   return `paint_over_packed${plain ? '_plain' : ''}${specular ? '' : '_matte'}`;

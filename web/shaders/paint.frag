@@ -20,7 +20,7 @@ const int MAX_LIGHTS = 4;
 // The real-time variants (registry: paint_over, paint_over_merged) compile only what they
 // use, since llvmpipe runs both sides of every branch. PAINT_OVER 1: only the "over"
 // output (u_over is 1). GEOMETRY: where heights, visibility and AO come from: 0 u_reduced
-// decides, 1 the canvas-size atlases, 2 the merged small atlas (upsampleMerged; light 0).
+// decides, 1 the canvas-size atlases, 2 the merged small atlas (upsampleMerged: a row per light).
 #ifndef PAINT_OVER
 #define PAINT_OVER 0
 #endif
@@ -171,7 +171,7 @@ void main() {
 #endif
 #if GEOMETRY == 2
     float base = 0.0;  // the merged height is base + F0
-    Upsampled g = upsampleMerged(p, u_layer);
+    Upsampled g = upsampleMerged(p, u_layer, 0);
     vec4 vis = g.vis;
     float ao = g.ao;
     float firstHeight = g.heights.x;
@@ -205,11 +205,21 @@ void main() {
             break;
         }
         float f0 = firstHeight;
+        float seen = vis[i];
+#if GEOMETRY == 2
+        if (i > 0) {
+            // the merged atlas's row i: base + F0 and the visibility of light i
+            Upsampled gi = upsampleMerged(p, u_layer, i);
+            f0 = gi.heights.x;
+            seen = gi.vis.x;
+        }
+#else
         if (i > 0) {
             f0 = GEOMETRY == 0 && u_reduced == 1 ? upsampleAt(p, u_layer, i, false).heights.x
                 : texelFetch(u_heights, ivec2(u_layer * u_canvas.x, i * u_canvas.y) + texel, 0).x;
         }
-        addLight(u_light_kinds[i], u_lights[i], u_light_colors[i] * vis[i], u_light_decays[i],
+#endif
+        addLight(u_light_kinds[i], u_lights[i], u_light_colors[i] * seen, u_light_decays[i],
             vec3(p, base + f0), n, ks, maxSide, total, spec);
     }
 #endif

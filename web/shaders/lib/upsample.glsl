@@ -57,14 +57,15 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
     return result;
 }
 
-// upsampleAt(p, layer, 0, true) from the merged atlas (merge.frag), but heights.x is base +
-// F0 (the front's height): one bilinear fetch (the atlas is filtered) in place of twelve
-// texel fetches of three atlases and their weights, for the real-time paint variants, which
-// have one light. Inside texels outweigh outside ones a million to one, which stands in for
-// upsampleAt's weights; the footprint is clamped to the layer's column as it clamps texels.
-Upsampled upsampleMerged(vec2 p, int layer) {
+// upsampleAt(p, layer, light, true) from the merged atlas (merge.frag), but heights.x is
+// base + F0 (the front's height) and vis.x the light's visibility: one bilinear fetch (the
+// atlas is filtered) in place of twelve texel fetches of three atlases and their weights,
+// for the real-time paint variants. Inside texels outweigh outside ones a million to one,
+// which stands in for upsampleAt's weights; the footprint is clamped to the layer's column
+// and the light's row as it clamps texels.
+Upsampled upsampleMerged(vec2 p, int layer, int light) {
     vec2 small = clamp(p * u_k, vec2(0.5), vec2(u_small_size) - 0.5);
-    vec2 column = vec2(float(layer * u_small_size.x), 0.0);
+    vec2 column = vec2(float(layer * u_small_size.x), float(light * u_small_size.y));
     vec2 at = (column + small) / vec2(textureSize(u_small_merged, 0));
     vec4 m = textureLod(u_small_merged, at, 0.0);
     vec3 value = m.xyz / m.w;

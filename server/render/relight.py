@@ -340,19 +340,12 @@ class Relighter:
         atlases = {name: target[0][0] for name, target in self._atlases.items()}
         dark, light, normal, specular = self.surface[0]
         reduced = {
-            "u_reduced": int(small is not None),
             "u_small_size": (self.small.width, self.small.height),
             "u_k": self.k,
         }
-        geometry = small or {key: atlases[key] for key in ("heights", "vis", "ao")}
         merged = small is not None
-        if merged:
-            geometry["merged"] = self._merge(geometry, max(1, len(lamps)))
         shading = {
-            "u_small_heights": geometry["heights"],
-            "u_small_vis": geometry["vis"],
-            "u_small_ao": geometry["ao"],
-            **({"u_small_merged": geometry["merged"]} if merged else {}),
+            **({"u_small_merged": self._merge(small, max(1, len(lamps)))} if small else {}),
             **({"u_surface_packed": self.packed[0][0]} if merged and self.packed else {}),
             "u_prepared": atlases["prepared"],
             "u_heights": atlases["heights"],

@@ -135,7 +135,6 @@ def paint_pass(
         "u_toward": tuple(float(v) for v in toward),
         "u_env_size": env[2],
         "u_env_levels": env[1],
-        "u_reduced": 0,
         **(extra or {}),
     }
     samplers = {**atlases, "u_env": env[0]}

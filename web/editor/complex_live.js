@@ -7,6 +7,7 @@
 // a click.
 
 import { defaultCorners, depthCodes, faceCorners, rasterize } from '../render/scene/complex_raster.js';
+import { roundHalfEven } from '../render/scene/numeric.js';
 
 /**
  * @typedef {{format: string, version: number, points: number[][],
@@ -68,7 +69,7 @@ export function rasterisedChannels(complex, cols, rows, supersample = 5) {
   const { shape } = raster;
   const data = new Uint16Array(shape.length);
   for (let i = 0; i < shape.length; i += 1) {
-    data[i] = Math.round(Math.min(1, Math.max(0, shape[i])) * 65535);
+    data[i] = roundHalfEven(Math.min(1, Math.max(0, shape[i])) * 65535); // np.rint, as the server
   }
   return { shape: { rows, cols, channels: 4, data }, depth: { rows, cols, channels: 1, data: codes } };
 }

@@ -325,19 +325,11 @@ export class Relighter {
     const atlases = Object.fromEntries(
       Object.entries(this._atlases).map(([name, target]) => [name, target[0][0]]));
     const [dark, light, normal, specular] = /** @type {Target} */ (this.surface)[0];
-    const reduced = { u_reduced: small !== null ? 1 : 0, u_small_size: [low.width, low.height],
-      u_k: this.k };
-    /** @type {Object<string, Texture>} */
-    const geometry = small ? { ...small }
-      : { heights: atlases.heights, vis: atlases.vis, ao: atlases.ao };
+    const reduced = { u_small_size: [low.width, low.height], u_k: this.k };
     const merged = small !== null;
-    if (merged) geometry.merged = this._merge(geometry, Math.max(1, lamps.length));
     /** @type {Object<string, Texture>} */
     const shading = {
-      u_small_heights: geometry.heights,
-      u_small_vis: geometry.vis,
-      u_small_ao: geometry.ao,
-      ...(merged ? { u_small_merged: geometry.merged } : {}),
+      ...(small ? { u_small_merged: this._merge(small, Math.max(1, lamps.length)) } : {}),
       ...(merged && this.packed ? { u_surface_packed: this.packed[0][0] } : {}),
       u_prepared: atlases.prepared,
       u_heights: atlases.heights,

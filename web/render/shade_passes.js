@@ -125,7 +125,6 @@ export function paintPass(frame, document, layers, lights, atlases, env, fbo, wi
     u_toward: [...toward],
     u_env_size: env[2],
     u_env_levels: env[1],
-    u_reduced: 0,
     ...extra,
   };
   /** @type {Object<string, Texture>} */

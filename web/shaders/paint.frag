@@ -19,8 +19,9 @@ const int MAX_LIGHTS = 4;
 #endif
 // The real-time variants (registry: paint_over, paint_over_merged) compile only what they
 // use, since llvmpipe runs both sides of every branch. PAINT_OVER 1: only the "over"
-// output (u_over is 1). GEOMETRY: where heights, visibility and AO come from: 0 u_reduced
-// decides, 1 the canvas-size atlases, 2 the merged small atlas (upsampleMerged: a row per light).
+// output (u_over is 1). GEOMETRY: where heights, visibility and AO come from: 0 and 1 the
+// canvas-size atlases, 2 the merged small atlas (upsampleMerged: a row per light; every
+// reduced frame painted straight onto the composite reads it).
 #ifndef PAINT_OVER
 #define PAINT_OVER 0
 #endif
@@ -64,7 +65,6 @@ uniform sampler2D u_surface_light;     // (light.rgb, coverage)
 uniform sampler2D u_surface_normal;    // (n.xyz, base)
 uniform sampler2D u_surface_specular;  // (ks.rgb, 0)
 uniform int u_over;
-uniform int u_reduced;          // 1: heights, vis and AO from the small atlases (lib/upsample.glsl)
 uniform int u_under;            // over: 1 for the bottom layer, drawn unblended over u_background
 uniform sampler2D u_background; // premultiplied, texel row i = scene row i
 uniform vec4 u_background_color;  // BACKGROUND 1: the premultiplied background colour
@@ -177,19 +177,9 @@ void main() {
     float firstHeight = g.heights.x;
 #else
     float base = normalBase.w;
-    vec4 vis;
-    float ao;
-    float firstHeight;
-    if (GEOMETRY == 0 && u_reduced == 1) {
-        Upsampled g = upsampleAt(p, u_layer, 0, true);
-        vis = g.vis;
-        ao = g.ao;
-        firstHeight = g.heights.x;
-    } else {
-        vis = texelFetch(u_vis, column + texel, 0);
-        ao = texelFetch(u_ao, column + texel, 0).r;
-        firstHeight = texelFetch(u_heights, column + texel, 0).x;
-    }
+    vec4 vis = texelFetch(u_vis, column + texel, 0);
+    float ao = texelFetch(u_ao, column + texel, 0).r;
+    float firstHeight = texelFetch(u_heights, column + texel, 0).x;
 #endif
     float maxSide = float(max(u_canvas.x, u_canvas.y));
     vec3 total = vec3(u_ambient);
@@ -215,8 +205,7 @@ void main() {
         }
 #else
         if (i > 0) {
-            f0 = GEOMETRY == 0 && u_reduced == 1 ? upsampleAt(p, u_layer, i, false).heights.x
-                : texelFetch(u_heights, ivec2(u_layer * u_canvas.x, i * u_canvas.y) + texel, 0).x;
+            f0 = texelFetch(u_heights, ivec2(u_layer * u_canvas.x, i * u_canvas.y) + texel, 0).x;
         }
 #endif
         addLight(u_light_kinds[i], u_lights[i], u_light_colors[i] * seen, u_light_decays[i],

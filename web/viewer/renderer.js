@@ -100,18 +100,10 @@ export class SharedRenderer {
   }
 
   /**
-   * The shared canvas as a framebuffer of width × height, for a frame drawn straight onto
-   * it (Relighter.relightSteps `screen`); show(null, …) then puts it on a viewer's canvas.
-   * @param {number} width @param {number} height
-   */
-  screen(width, height) {
-    return /** @type {Frame} */ (this.frame).screen(width, height);
-  }
-
-  /**
    * Put a frame of width × height on a viewer's canvas (`target`: its bitmaprenderer
    * context, or a 2D one where OffscreenCanvas is missing): a presented texture, copied to
-   * the shared canvas first, or (null) what was drawn on the shared canvas already.
+   * the shared canvas first, or (null) what was drawn on the shared canvas already (a frame
+   * drawn onto Frame.screen: Relighter.relightSteps `screen`).
    * @param {import('../render/frame.js').Texture | null} texture
    * @param {number} width @param {number} height
    * @param {ImageBitmapRenderingContext | CanvasRenderingContext2D} target

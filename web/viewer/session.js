@@ -110,7 +110,7 @@ export class Session {
     const [width, height] = this.size;
     const waited = this.frame.waitedMs;
     const start = performance.now();
-    this._relight(relighter, lights, this.renderer.screen(width, height));
+    this._relight(relighter, lights, this.frame.screen(width, height));
     const relit = performance.now();
     this.renderer.show(relighter.onScreen ? null : relighter.presented(), width, height, target);
     const ms = performance.now() - start;

@@ -45,6 +45,9 @@ from server.scene.model import (
 )
 from server.storage.codecs import decode_png, encode_png
 
+#: frames at rest after the first in the demo's extra case
+REST_FRAMES = 2
+
 
 def _bytes(image: np.ndarray, bits: int = 8) -> np.ndarray:
     top, dtype = (255, np.uint8) if bits == 8 else (65535, np.uint16)
@@ -178,27 +181,36 @@ def write_cases(out: Path, live: Frame) -> list[dict[str, Any]]:
             (out / name).write_bytes(png)
             files[key] = name
             decoded[key] = decode_png(png)
-        for light_name, lights in lights_for(document).items():
-            for level in LEVELS:
-                name = f"{doc_name}-{light_name}-{level.name}"
-                recording = _Answering(live)
-                render(recording, document, decoded, lights, quality=level)
-                plan = recording.write_plan(out / name)
-                answers = []
-                for k, answer in enumerate(recording.answers):
-                    (out / name / f"answer-{k}.f32").write_bytes(answer.tobytes())
-                    answers.append(f"{name}/answer-{k}.f32")
-                cases.append(
-                    {
-                        "name": name,
-                        "document": json.loads(document.model_dump_json()),
-                        "images": files,
-                        "lights": [json.loads(light.model_dump_json()) for light in lights],
-                        "quality": level.name,
-                        "plan": plan.relative_to(out).as_posix(),
-                        "answers": answers,
-                    }
-                )
+        runs = [
+            (light_name, lights, level, 0)
+            for light_name, lights in lights_for(document).items()
+            for level in LEVELS
+        ]
+        if doc_name == "demo":
+            # two frames at rest: the first only adds to the means, the second makes the grid
+            # of 3 phases whole and shades them
+            runs.append(("two", lights_for(document)["two"], LEVELS[0], REST_FRAMES))
+        for light_name, lights, level, rest in runs:
+            name = f"{doc_name}-{light_name}-{level.name}" + ("-rest" if rest else "")
+            recording = _Answering(live)
+            render(recording, document, decoded, lights, quality=level, rest=rest)
+            plan = recording.write_plan(out / name)
+            answers = []
+            for k, answer in enumerate(recording.answers):
+                (out / name / f"answer-{k}.f32").write_bytes(answer.tobytes())
+                answers.append(f"{name}/answer-{k}.f32")
+            cases.append(
+                {
+                    "name": name,
+                    "document": json.loads(document.model_dump_json()),
+                    "images": files,
+                    "lights": [json.loads(light.model_dump_json()) for light in lights],
+                    "quality": level.name,
+                    "rest": rest,
+                    "plan": plan.relative_to(out).as_posix(),
+                    "answers": answers,
+                }
+            )
     (out / "cases.json").write_text(json.dumps(cases, indent=1), encoding="utf-8")
     return cases
 

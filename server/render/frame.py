@@ -35,6 +35,7 @@ from server.render.uniforms import set_uniforms
 POOL_BYTES = 768 * 2**20  # render targets kept for reuse
 PROGRAMS = (
     "copy",
+    "accumulate",
     "present",
     "place",
     "downsample",

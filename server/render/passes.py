@@ -196,9 +196,12 @@ def visibility_pass(
     method: str = "walk",
     oversample: float = SCAN_OVERSAMPLE,
     angular: float = 1.0,
+    ray_phase: float = 0.5,
 ) -> None:
     """Visibility of every light on every layer: marched, or (``scan``) hard shadows by
-    band scans along rays (``shadow_passes``) and the rest marched."""
+    band scans along rays (``shadow_passes``) and the rest marched. ``ray_phase``: where in
+    its share of the light's diameter each soft ray lies (0.5: the middle; the frames at
+    rest step it, Relighter.converge)."""
     use_scan = [
         method == "scan"
         and document.render.shadows
@@ -216,6 +219,7 @@ def visibility_pass(
             1e30,
         ),
         "u_shadow_step": document.render.shadow_step_px,
+        "u_ray_phase": ray_phase,
         "u_light_skip": padded([int(flag) for flag in use_scan], MAX_LIGHTS, 0),
     }
     for index, inputs in enumerate(layers):
@@ -245,8 +249,11 @@ def ao_pass(
     height: int,
     *,
     max_samples: int | None = None,
+    phase: float = 0.5,
 ) -> None:
-    """AO of every receiving layer; ``max_samples`` caps the samples per direction."""
+    """AO of every receiving layer; ``max_samples`` caps the samples per direction, and
+    ``phase`` places the horizon directions in their share of the circle (0.5: the middle;
+    the frames at rest step it, Relighter.converge)."""
     settings = document.render
     radius = settings.ao_radius * width
     samples = max(2, min(16, int(math.ceil(radius))))
@@ -259,6 +266,7 @@ def ao_pass(
         "u_directions": settings.ao_directions,
         "u_samples": samples,
         "u_strength": settings.ao_strength,
+        "u_phase": phase,
     }
     receivers = [
         index

@@ -22,6 +22,7 @@ from typing import Any
 import moderngl
 import numpy as np
 
+from server.render.converge import Rest, Schedule
 from server.render.frame import Frame
 from server.render.limits import check_limits
 from server.render.passes import (
@@ -123,6 +124,8 @@ class Relighter:
         self.quality = quality
         self._setup: list[Any] = []
         self._last: list[Any] = []
+        self._shaded: list[Any] = []
+        self._rest: Rest | None = None
         self._atlases: dict[str, Target] = {}
         self._lights: list[Light] = []
         self._full_passes = True
@@ -190,8 +193,9 @@ class Relighter:
 
     def close(self) -> None:
         """Release every GL object of the document (the relighter is unusable after)."""
-        self.frame.release(*self._last, *self._setup)
-        self._last, self._setup = [], []
+        self._release_frame()
+        self.frame.release(*self._setup)
+        self._setup = []
 
     def __enter__(self) -> Relighter:
         return self
@@ -220,8 +224,7 @@ class Relighter:
         them into canvas-sized atlases first, as the other documents need anyway."""
         lamps = list(self.document.lights if lights is None else lights)
         check_limits(self.document, lamps, self.frame.max_texture)
-        self.frame.release(*self._last)
-        self._last = []
+        self._release_frame()
         self._lights = lamps
         clock = _Clock(self.frame)
         ray_lights = lamps or [OVERHEAD]
@@ -235,9 +238,68 @@ class Relighter:
                 small = {name: target[0][0] for name, target in geometry.items()}
         self._full_passes = small is None
         self._atlases = {"prepared": self.full.prepared, **geometry}
+        # at a reduced level the full one replaces AO and shadows at rest: nothing to add
+        full = self.small is self.full
+        schedule = Schedule.of(self.small.document, lamps) if full else Schedule(1, 1)
+        self._rest = Rest(schedule, geometry["vis"], geometry["ao"])
         self._shade(lamps, small)
         clock.lap("shading+composite")
         return clock.laps
+
+    def converge(self) -> bool:
+        """One more frame at rest under the last frame's lights (converge.py): AO and soft
+        shadows at their next phase, into their running means, and the frame shaded again
+        with them (:meth:`read` then has it); False, drawing nothing, once the image is the
+        dense one, or at a reduced level (the viewer shows the full one at rest). The frame
+        is shaded again only where the frames so far make whole grids of phases
+        (:attr:`rest_complete`); the others only add to the means."""
+        if self._rest is None:
+            raise RuntimeError("converge: no frame has been drawn yet (call relight first)")
+        if not self._rest.advance(self.frame, self._rest_sample):
+            return False
+        if self._rest.complete:
+            self._atlases.update(self._rest.means)
+            self._shade(self._lights, None)
+        return True
+
+    @property
+    def rest_complete(self) -> bool:
+        """Whether the last :meth:`converge` shaded a new image."""
+        return self._rest is not None and self._rest.complete
+
+    @property
+    def rest_frames(self) -> int:
+        """Frames to the dense image at rest (1: the last frame is), see :meth:`converge`."""
+        return 1 if self._rest is None else self._rest.schedule.frames
+
+    def _rest_sample(self, name: str, phase: float) -> Target:
+        """The visibility or AO of the last frame's lights at ``phase`` (converge.py)."""
+        canvas, frame = self.full, self.frame
+        made = frame.target(canvas.columns * canvas.width, canvas.height)
+        heights = self._atlases["heights"][0][0]
+        size = (canvas.width, canvas.height)
+        if name == "vis":
+            quality = self.quality
+            visibility_pass(
+                frame, canvas.document, canvas.layers, self._lights, heights, made[1], *size,
+                method=self.method, oversample=quality.oversample, angular=quality.angular,
+                ray_phase=phase,
+            )  # fmt: skip
+        else:
+            prepared = canvas.prepared[0][0]
+            ao_pass(
+                frame, canvas.document, canvas.layers, heights, prepared, made[1], *size,
+                max_samples=self.quality.ao_samples, phase=phase,
+            )  # fmt: skip
+        return made
+
+    def _release_frame(self) -> None:
+        if self._rest is not None:
+            self._rest.release(self.frame)
+            self._rest = None
+        self.frame.release(*self._last, *self._shaded)
+        self._last = []
+        self._shaded = []
 
     def _geometry(self, canvas: _Canvas, lamps: list[Light], clock: Any) -> dict[str, Target]:
         """Heights, visibility and AO of ``canvas`` under ``lamps``."""
@@ -357,8 +419,10 @@ class Relighter:
             "u_surface_specular": specular,
         }
         # the over path's bottom layer, and present, write every pixel
+        frame.release(*self._shaded)
+        self._shaded = []
         out = frame.target(width, height, cleared=False)
-        self._last.extend([*out[0], out[1]])
+        self._shaded.extend([*out[0], out[1]])
         self._atlases["presented"] = out
         rect = (0, 0, width, height)
         if self.over and full.layers:
@@ -383,7 +447,8 @@ class Relighter:
         if self.over:
             frame.draw("present", out[1], rect, {}, {"u_source": self.background})
             return
-        paint = self._target(full, attachments=3)
+        paint = frame.target(full.columns * width, height, 3)
+        self._shaded.extend([*paint[0], paint[1]])
         self._atlases["paint"] = paint
         paint_pass(
             frame, self.document, full.layers, lamps, shading, self.env, paint[1], width, height
@@ -398,7 +463,7 @@ class Relighter:
         final, made = compose_pass(
             frame, self.document, full.layers, self.background, composed, width, height
         )
-        self._last.extend(made)
+        self._shaded.extend(made)
         frame.draw("present", out[1], rect, {}, {"u_source": final})
 
     def read(self) -> np.ndarray:
@@ -442,10 +507,14 @@ class Relighter:
         )
 
     def frame_result(
-        self, lights: Sequence[Light] | None = None, *, passes: bool = False
+        self, lights: Sequence[Light] | None = None, *, passes: bool = False, rest: int = 0
     ) -> FrameResult:
-        """One frame drawn and read back (with its passes if asked)."""
+        """One frame drawn and read back (with its passes if asked), after ``rest`` frames
+        at rest (:meth:`converge`; ``rest_frames - 1`` makes the dense image)."""
         timings = self.relight(lights, full_passes=passes)
+        for _ in range(rest):
+            if not self.converge():
+                break
         rgba = self.read()
         return FrameResult(rgba=rgba, passes=self.passes() if passes else None, timings_s=timings)
 
@@ -488,16 +557,18 @@ def render(
     passes: bool = False,
     heights: str = "scan",
     quality: Quality = FULL,
+    rest: int = 0,
 ) -> FrameResult:
     """Render ``document`` on ``frame``; with ``passes`` also read every intermediate pass back.
 
     ``heights``: ``scan`` (scans along rays, the default: within 1e-3 of the walk and
     held to the renderer tests' bounds) or ``walk`` (the reference's per-pixel march).
-    ``quality``: the resolution of the light-dependent passes (``quality.py``).
+    ``quality``: the resolution of the light-dependent passes (``quality.py``). ``rest``:
+    frames at rest after the first (:meth:`Relighter.converge`).
     One set-up and one frame of a :class:`Relighter`.
     """
     with Relighter(frame, document, images, heights=heights, quality=quality) as relighter:
-        return relighter.frame_result(lights, passes=passes)
+        return relighter.frame_result(lights, passes=passes, rest=rest)
 
 
 class _Clock:

@@ -11,7 +11,7 @@ import { compilePrograms, glError, setUniform, uniformLocation } from './gl.js';
 
 export const POOL_BYTES = 768 * 2 ** 20; // render targets kept for reuse (frame.py)
 export const PROGRAMS = [
-  'copy', 'present', 'place', 'downsample', 'prepare', 'heights', 'visibility', 'ao', 'paint',
+  'copy', 'accumulate', 'present', 'place', 'downsample', 'prepare', 'heights', 'visibility', 'ao', 'paint',
   'compose', 'scan_warp', 'scan_step', 'scan_carry', 'scan_corners', 'heights_lookup',
   'heights_lookup_depth', 'band_warp', 'band_step', 'band_first', 'band_query', 'band_merge',
   'upsample', 'compose_opaque', 'surface', 'paint_one_light', 'paint_over', 'paint_over_merged',

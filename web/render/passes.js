@@ -187,11 +187,14 @@ export function ceilings(frame, layers, lights, heights, width, height) {
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Light[]} lights @param {Texture} heights @param {Framebuffer} fbo
  * @param {number} width @param {number} height
- * @param {{method?: string, oversample?: number, angular?: number}} [options]
+ * `rayPhase`: where in its share of the light's diameter each soft ray lies (0.5: the
+ * middle; the frames at rest step it, Relighter.converge).
+ * @param {{method?: string, oversample?: number, angular?: number, rayPhase?: number}} [options]
  */
 export function visibilityPass(frame, document, layers, lights, heights, fbo, width, height,
   options = {}) {
-  const { method = 'walk', oversample = SCAN_OVERSAMPLE, angular = 1.0 } = options;
+  const { method = 'walk', oversample = SCAN_OVERSAMPLE, angular = 1.0, rayPhase = 0.5 } =
+    options;
   const useScan = lights.map((light) => method === 'scan' && document.render.shadows &&
     scannable(frame, document, light, oversample, angular));
   const marched = !useScan.every(Boolean);
@@ -202,6 +205,7 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
     u_ceilings: padded(marched ? ceilings(frame, layers, lights, heights, width, height) : [],
       MAX_LIGHTS, 1e30),
     u_shadow_step: document.render.shadow_step_px,
+    u_ray_phase: rayPhase,
     u_light_skip: padded(useScan.map((flag) => (flag ? 1 : 0)), MAX_LIGHTS, 0),
   };
   layers.forEach((inputs, index) => {
@@ -226,13 +230,16 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
 }
 
 /**
- * AO of every receiving layer; `maxSamples` caps the samples per direction.
+ * AO of every receiving layer; `maxSamples` caps the samples per direction, and `phase`
+ * places the horizon directions in their share of the circle (0.5: the middle; the frames
+ * at rest step it, Relighter.converge).
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Texture} heights @param {Texture} prepared @param {Framebuffer} fbo
  * @param {number} width @param {number} height @param {number | null} [maxSamples]
+ * @param {number} [phase]
  */
 export function aoPass(frame, document, layers, heights, prepared, fbo, width, height,
-  maxSamples = null) {
+  maxSamples = null, phase = 0.5) {
   const settings = document.render;
   const radius = settings.ao_radius * width;
   let samples = Math.max(2, Math.min(16, Math.ceil(radius)));
@@ -244,6 +251,7 @@ export function aoPass(frame, document, layers, heights, prepared, fbo, width, h
     u_directions: settings.ao_directions,
     u_samples: samples,
     u_strength: settings.ao_strength,
+    u_phase: phase,
   };
   /** @type {number[]} */
   const receivers = [];

@@ -2,6 +2,7 @@
 // A document set up once on a frame and relit many times (mirrors server/render/relight.py,
 // whose header explains what is done once and what every frame).
 
+import { Rest, Schedule } from './converge.js';
 import { checkLimits } from './limits.js';
 import { aoPass, atlasBlock, heightsPass, preparePass, visibilityPass } from './passes.js';
 import { FULL, applyQuality } from './quality.js';
@@ -100,6 +101,10 @@ export class Relighter {
     this._setup = [];
     /** @type {(Texture | Framebuffer)[]} */
     this._last = [];
+    /** @type {(Texture | Framebuffer)[]} the last shading's targets */
+    this._shaded = [];
+    /** @type {Rest | null} */
+    this._rest = null;
     /** @type {Object<string, Target>} */
     this._atlases = {};
     /** @type {Light[]} */
@@ -169,9 +174,19 @@ export class Relighter {
 
   /** Release every GL object of the document (the relighter is unusable after). */
   close() {
-    this.frame.release(...this._last, ...this._setup);
-    this._last = [];
+    this._releaseFrame();
+    this.frame.release(...this._setup);
     this._setup = [];
+  }
+
+  _releaseFrame() {
+    if (this._rest !== null) {
+      this._rest.release(this.frame);
+      this._rest = null;
+    }
+    this.frame.release(...this._last, ...this._shaded);
+    this._last = [];
+    this._shaded = [];
   }
 
   /** A frame's target of `canvas`'s atlas size.
@@ -214,8 +229,7 @@ export class Relighter {
     const { fullPasses = false, timed = true, screen = null } = options;
     const lamps = [...(lights === null ? this.document.lights : lights)];
     checkLimits(this.document, lamps, this.frame.maxTexture);
-    this.frame.release(...this._last);
-    this._last = [];
+    this._releaseFrame();
     this._atlases = {};
     this._lights = lamps;
     const clock = new Clock(this.frame, timed);
@@ -239,10 +253,67 @@ export class Relighter {
     }
     this._fullPasses = smallTextures === null;
     this._atlases = { prepared: /** @type {Canvas} */ (this.full).prepared, ...geometry };
+    // at a reduced level the full one replaces AO and shadows at rest: nothing to add
+    const schedule = this.small === this.full ? Schedule.of(small.document, lamps)
+      : new Schedule(1, 1);
+    this._rest = new Rest(schedule, geometry.vis, geometry.ao);
     this.onScreen = this._shade(lamps, smallTextures, screen);
     clock.lap('shading+composite');
     this._laps = clock.laps;
     yield 'shading+composite';
+  }
+
+  /**
+   * One more frame at rest under the last frame's lights (converge.js): AO and soft shadows
+   * at their next phase, into their running means, and the frame shaded again with them
+   * (onto `screen` as relightSteps does) where the frames so far make whole grids of phases
+   * (restComplete); false, drawing nothing, once the image is the dense one, or at a reduced
+   * level (the viewer shows the full one at rest). Not timed: the page learns when it is
+   * done from a fence.
+   * @param {{screen?: Framebuffer | null}} [options] @returns {boolean}
+   */
+  converge(options = {}) {
+    const { screen = null } = options;
+    if (this._rest === null) {
+      throw new Error('converge: no frame has been drawn yet (call relight first)');
+    }
+    if (!this._rest.advance(this.frame, (name, phase) => this._restSample(name, phase))) {
+      return false;
+    }
+    if (this._rest.complete) {
+      Object.assign(this._atlases, this._rest.means);
+      delete this._atlases.presented;
+      this.onScreen = this._shade(this._lights, null, screen);
+    }
+    return true;
+  }
+
+  /** Whether the last converge() shaded a new image. */
+  get restComplete() {
+    return this._rest !== null && this._rest.complete;
+  }
+
+  /** Frames to the dense image at rest (1: the last frame is), see converge(). */
+  get restFrames() {
+    return this._rest === null ? 1 : this._rest.schedule.frames;
+  }
+
+  /** The visibility or AO of the last frame's lights at `phase` (converge.js).
+   *  @param {string} name @param {number} phase @returns {Target} */
+  _restSample(name, phase) {
+    const { frame, quality } = this;
+    const canvas = /** @type {Canvas} */ (this.full);
+    const made = frame.target(canvas.columns * canvas.width, canvas.height);
+    const heights = this._atlases.heights[0][0];
+    if (name === 'vis') {
+      visibilityPass(frame, canvas.document, canvas.layers, this._lights, heights, made[1],
+        canvas.width, canvas.height, { method: this.method, oversample: quality.oversample,
+          angular: quality.angular, rayPhase: phase });
+    } else {
+      aoPass(frame, canvas.document, canvas.layers, heights, canvas.prepared[0][0], made[1],
+        canvas.width, canvas.height, quality.ao_samples, phase);
+    }
+    return made;
   }
 
   /** Heights, visibility and AO of `canvas` under `lamps`, into `out`, a slice each.
@@ -343,13 +414,15 @@ export class Relighter {
     // the over path's bottom layer, and present, write every pixel; blending more layers
     // stays on a float target (the canvas's 8 bits would round each one)
     const direct = screen !== null && !(this.over && full.layers.length > 1);
+    frame.release(...this._shaded);
+    this._shaded = [];
     /** @type {Framebuffer} */
     let last;
     if (direct) {
       last = /** @type {Framebuffer} */ (screen);
     } else {
       const out = frame.target(width, height, 1, { cleared: false });
-      this._last.push(...out[0], out[1]);
+      this._shaded.push(...out[0], out[1]);
       this._atlases.presented = out;
       last = out[1];
     }
@@ -367,7 +440,8 @@ export class Relighter {
       frame.draw('present', last, rect, {}, { u_source: background });
       return direct;
     }
-    const paint = this._target(full, 1, 3);
+    const paint = frame.target(full.columns * width, height, 3);
+    this._shaded.push(...paint[0], paint[1]);
     this._atlases.paint = paint;
     paintPass(frame, this.document, full.layers, lamps, shading, env, paint[1], width, height);
     const composed = {
@@ -379,7 +453,7 @@ export class Relighter {
     };
     const [final, made] = composePass(frame, this.document, full.layers, background, composed,
       width, height);
-    this._last.push(...made);
+    this._shaded.push(...made);
     frame.draw('present', last, rect, {}, { u_source: final });
     return direct;
   }
@@ -439,14 +513,19 @@ export class Relighter {
 }
 
 /**
- * Render `document` on `frame`: one set-up and one frame of a Relighter (relight.py render).
+ * Render `document` on `frame`: one set-up and one frame of a Relighter (relight.py render),
+ * and `rest` frames at rest after it (converge()).
  * @param {Frame} frame @param {Document} document @param {Images} images
- * @param {Light[] | null} [lights] @param {{heights?: string, quality?: Quality}} [options]
+ * @param {Light[] | null} [lights]
+ * @param {{heights?: string, quality?: Quality, rest?: number}} [options]
  */
 export function render(frame, document, images, lights = null, options = {}) {
   const relighter = new Relighter(frame, document, images, options);
   try {
     relighter.relight(lights);
+    for (let i = 0; i < (options.rest ?? 0); i += 1) {
+      if (!relighter.converge()) break;
+    }
     return relighter.read();
   } finally {
     relighter.close();

@@ -15,6 +15,7 @@ uniform float u_radius;      // R_ao (px)
 uniform int u_directions;
 uniform int u_samples;
 uniform float u_strength;
+uniform float u_phase;       // direction k at 2 pi (k + u_phase) / u_directions (0.5: centred)
 uniform sampler2D u_prepared; // atlas: (field.xy, alpha, base) per layer at (l*W, 0)
 
 out vec4 o_color;
@@ -58,7 +59,7 @@ float horizonAo(vec2 p, float z) {
         if (k >= u_directions) {
             break;
         }
-        float theta = 2.0 * PI * (float(k) + 0.5) / float(u_directions);
+        float theta = 2.0 * PI * (float(k) + u_phase) / float(u_directions);
         vec2 e = vec2(cos(theta), sin(theta));
         float tangent = frontSlope(u_receiver, p, z, e);
         float floorValue = tangent / sqrt(1.0 + tangent * tangent);

@@ -33,6 +33,7 @@ out vec4 o_color;
 
 const float PI2 = 6.28318530717959;
 const float FLOOR_WEIGHT = 1e-4;  // rayscan.py: _FLOOR_WEIGHT
+const float BORDER_PX = 1.0;
 
 
 // Corner (a, j) from scan_corners.frag: G0 and the segment start (in samples; and as ray
@@ -60,9 +61,38 @@ float spreadOn(vec4 v, vec4 on) {
     return max(max(high.x, high.y), max(high.z, high.w)) - min(min(low.x, low.y), min(low.z, low.w));
 }
 
+// Whether a canvas point is on the border of the layer's shape map (where rays entering
+// the whole image start: the canvas border of a full-canvas layer).
+bool onBorder(vec2 point) {
+    vec2 local = toLocal(point);
+    vec2 gap = min(abs(local), abs(local - vec2(textureSize(u_shape, 0))));
+    return min(gap.x, gap.y) <= BORDER_PX;
+}
+
+// The point of p's own ray at sample j (the rays' layout, through p rather than on a ray).
+vec2 ownRayPoint(vec2 p, float j) {
+    if (u_parallel == 1) {
+        return p + (u_v0 + j * u_h - dot(p, u_ray_dir)) * u_ray_dir;
+    }
+    vec2 offset = p - u_foot;
+    float r = length(offset);
+    vec2 dir = r < 1e-6 ? u_default_dir : offset / r;
+    return u_foot + (u_r0 + j * u_h) * dir;
+}
+
 // F0 at p (inside the domain), bilinear between the corners of the two nearest rays and
 // samples; `exact` where they disagree (the walk's pixels).
-float scannedHeight(vec2 p, out bool exact) {
+// Where the only disagreement is that the four corners' segments start far apart along
+// their rays, all on the shape map's border (rays entering a full-canvas layer at a slant),
+// the pixel's own ray differs from theirs only before the last of those starts: past it
+// (sample m), each corner's rise from m on is blended, and the pixel walks only from its
+// own ray's sample m to its entry (`shortFrom`, at most `shortSteps` steps) and adds that
+// walk; a walk that does not exit within them takes the whole walk. Pixels before sample
+// m walk from themselves, with the same bound. (Not past restarts: near a hole's tangent
+// rays the pixel's own ray can cross the hole where its neighbours do not.)
+float scannedHeight(vec2 p, out bool exact, out vec2 shortFrom, out int shortSteps) {
+    shortFrom = p;
+    shortSteps = 0;
     float af;
     float jf;
     if (u_parallel == 1) {
@@ -113,6 +143,32 @@ float scannedHeight(vec2 p, out bool exact) {
         + floorWeight);
     w /= max(dot(w, vec4(1.0)), 1e-30);
     float height = -u_s0 * dot(w, v);
+#if LOOKUP_DEPTH == 0
+    if (exact && !walk && count == 4.0 && min(min(s.x, s.y), min(s.z, s.w)) >= 0.0) {
+        float first = min(min(s.x, s.y), min(s.z, s.w));
+        int m = int(ceil(max(max(s.x, s.y), max(s.z, s.w))));
+        if (m <= j0) {
+            float vm0;
+            float vm1;
+            vec4 sm;  // the starts at m: each ray's corners still on the segment they start
+            vec2 unused;
+            int c0 = cornerValue(a0, m, vm0, sm.x, unused);
+            int c1 = cornerValue(a1, m, vm1, sm.z, unused);
+            sm.yw = sm.xz;
+            if (c0 == ON_SEGMENT && c1 == ON_SEGMENT && all(equal(sm, s))
+                && onBorder(rayPoint(a0, s.x)) && onBorder(rayPoint(a1, s.z))) {
+                height = -u_s0 * (dot(w, v) - (w.x + w.y) * vm0 - (w.z + w.w) * vm1);
+                shortFrom = ownRayPoint(p, float(m));
+                shortSteps = int(ceil((float(m) - first + 2.0) * u_h / u_step));
+                exact = false;
+            }
+        } else {
+            height = 0.0;
+            shortSteps = int(ceil((jf - first + 2.0) * u_h / u_step));
+            exact = false;
+        }
+    }
+#endif
 #if LOOKUP_DEPTH == 1
     // G1: the corners' K1 = G1 - Z is minus Z where their segments start, and the pixel adds
     // its own Z
@@ -132,7 +188,17 @@ void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
     ShapeSample here = sampleShape(p);
     bool exact = false;
-    float f0 = here.alpha >= INSIDE ? scannedHeight(p, exact) : 0.0;
+    vec2 shortFrom = p;
+    int shortSteps = 0;
+    float f0 = here.alpha >= INSIDE ? scannedHeight(p, exact, shortFrom, shortSteps) : 0.0;
+    // the short walk from the pixel's own ray at the corners' last start (scannedHeight)
+    ShapeSample from = sampleShape(shortFrom);
+    bool exited = false;
+    float near = walkHeight(shortFrom, from.field, from.alpha >= INSIDE ? shortSteps : 0, exited);
+    if (shortSteps > 0) {
+        f0 += near;
+        exact = !exited;
+    }
     // the walk where the lookup cannot serve: its steps run only while some pixel of a block
     // walks (a bound of 0 for the others)
     float walked = walkHeight(p, here.field, exact ? u_max_steps : 0);

@@ -21,6 +21,7 @@ uniform vec3 u_lights[MAX_LIGHTS];
 uniform float u_light_radii[MAX_LIGHTS];   // point: radius (px); directional: angular radius (rad)
 uniform int u_light_rays[MAX_LIGHTS];      // 1 = hard shadow
 uniform float u_shadow_step;
+uniform float u_ray_phase;                 // soft ray m at (m + u_ray_phase) / rays across the light (0.5: centred)
 uniform float u_ceilings[MAX_LIGHTS];      // highest point of any casting solid, per light
 uniform int u_light_skip[MAX_LIGHTS];      // 1: this light's shadows come from the band scan
 
@@ -55,7 +56,7 @@ float lightVisibility(int light, vec2 p, float z) {
     int rays = u_light_rays[light];
     float slopes[MAX_RAYS];
     for (int m = 0; m < MAX_RAYS; ++m) {
-        float offset = rays == 1 ? 0.0 : (float(m) + 0.5) / float(rays) * 2.0 - 1.0;
+        float offset = rays == 1 ? 0.0 : (float(m) + u_ray_phase) / float(rays) * 2.0 - 1.0;
         slopes[m] = tan(clamp(beta + alpha * offset, -MAX_ELEVATION, MAX_ELEVATION));
     }
     uint full = rays >= 32 ? 0xffffffffu : (1u << uint(rays)) - 1u;

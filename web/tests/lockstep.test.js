@@ -123,7 +123,8 @@ test('the JS orchestrator records the Python plan for every case', () => {
       return { rows, cols, data };
     });
     const recording = new RecordingFrame({ tables, maxTexture: plan.max_texture, answers });
-    render(recording, item.document, images, item.lights, { quality: level(item.quality) });
+    render(recording, item.document, images, item.lights,
+      { quality: level(item.quality), rest: item.rest });
     const theirs = plan.segments.flatMap((/** @type {any} */ s) => s.ops);
     const ours = recording.ops;
     const count = Math.min(ours.length, theirs.length);
@@ -136,7 +137,8 @@ test('the JS orchestrator records the Python plan for every case', () => {
   }
   // the set exercises the scan, band, walk, compose and real-time paint variants
   for (const name of ['scan_warp', 'band_query', 'heights', 'visibility', 'compose',
-    'compose_opaque', 'paint_over_packed_matte', 'paint_over_merged', 'ao_multiscale', 'upsample']) {
+    'compose_opaque', 'paint_over_packed_matte', 'paint_over_merged', 'ao_multiscale', 'upsample',
+    'accumulate']) {
     assert.ok(programs.has(name), `no case draws ${name}`);
   }
 });

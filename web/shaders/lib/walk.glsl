@@ -72,8 +72,10 @@ float exitFraction(vec2 pos, vec2 d) {
 
 // -s0*G0 + s1*G1 at a pixel inside the domain whose field there is `field`, in at most
 // `steps` steps (u_max_steps; 0 for pixels a caller does not walk, so that they do not keep
-// a block in the loop where the rasteriser runs masked-out pixels along).
-float walkHeight(vec2 p, vec2 field, int steps) {
+// a block in the loop where the rasteriser runs masked-out pixels along); `exited`: whether
+// the walk left the domain within them (a walk cut short is not the pixel's height).
+float walkHeight(vec2 p, vec2 field, int steps, out bool exited) {
+    exited = false;
     vec2 d = rayDirection(u_light_kind, u_light, p, u_default_dir);
     float g0 = 0.0;
     float g1 = 0.0;
@@ -94,6 +96,7 @@ float walkHeight(vec2 p, vec2 field, int steps) {
             if (u_has_depth == 1) {
                 g1 += depthStep(zPrev, depthAt(b), h);
             }
+            exited = true;
             break;
         }
         g0 += u_step * 0.5 * (fPrev + f);
@@ -106,6 +109,11 @@ float walkHeight(vec2 p, vec2 field, int steps) {
         fPrev = f;
     }
     return -u_s0 * g0 + u_s1 * g1;
+}
+
+float walkHeight(vec2 p, vec2 field, int steps) {
+    bool exited;
+    return walkHeight(p, field, steps, exited);
 }
 
 #endif

@@ -55,8 +55,11 @@ class RenderService:
         images: Mapping[str, np.ndarray],
         lights: Sequence[Light] | None,
         size: tuple[int, int],
+        *,
+        converged: bool = False,
     ) -> bytes:
-        """The PNG of ``document`` at ``size = (width, height)``, from the cache if there.
+        """The PNG of ``document`` at ``size = (width, height)``, from the cache if there;
+        ``converged``: the image at rest (server/render/converge.py).
 
         ``key`` must identify the document version and every parameter.
         """
@@ -64,7 +67,7 @@ class RenderService:
         if cached is not None:
             return cached
         try:
-            rgba = self._render(document, images, lights, size)
+            rgba = self._render(document, images, lights, size, converged)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
             # valid models can still be degenerate (a placement scale of 1e-320 is > 0)
             raise UnrenderableError(f"{type(error).__name__}: {error}") from error
@@ -78,10 +81,13 @@ class RenderService:
         images: Mapping[str, np.ndarray],
         lights: Sequence[Light] | None,
         size: tuple[int, int],
+        converged: bool,
     ) -> np.ndarray:
         if self._gl is not None and self._gl_failure is None:
             try:
-                rgba = self._gl.render(document, images, lights=lights, size=size).rgba
+                rgba = self._gl.render(
+                    document, images, lights=lights, size=size, converged=converged
+                ).rgba
                 self.last_backend = "gl"
                 return rgba
             except GLUnavailableError as error:
@@ -93,7 +99,7 @@ class RenderService:
                 if self.backend == "gl":
                     raise
                 log.info("document %s beyond the GPU path (%s); numpy", document.id, error)
-        return self._render_numpy(document, images, lights, size)
+        return self._render_numpy(document, images, lights, size, converged)
 
     def _render_numpy(
         self,
@@ -101,11 +107,14 @@ class RenderService:
         images: Mapping[str, np.ndarray],
         lights: Sequence[Light] | None,
         size: tuple[int, int],
+        converged: bool,
     ) -> np.ndarray:
         if not self._slots.acquire(blocking=False):
             raise RendererBusyError("the numpy render queue is full")
         try:
-            rendered = render_with(document, images, lights=lights, backend="numpy", size=size)
+            rendered = render_with(
+                document, images, lights=lights, backend="numpy", size=size, converged=converged
+            )
         finally:
             self._slots.release()
         self.last_backend = "numpy"

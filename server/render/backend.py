@@ -14,6 +14,7 @@ from typing import Literal
 import numpy as np
 
 from server.render.context import GLUnavailableError
+from server.render.converge import dense_document
 from server.render.limits import GPULimitError
 from server.render.renderer import GLRenderer
 from server.scene.model import Document, Light
@@ -41,6 +42,7 @@ def render_with(
     backend: Backend = "auto",
     renderer: GLRenderer | None = None,
     size: tuple[int, int] | None = None,
+    converged: bool = False,
 ) -> Rendered:
     """Render ``document`` with the requested back end (straight RGBA, row 0 = top).
 
@@ -51,6 +53,9 @@ def render_with(
     size : (width, height), optional
         Render the same scene on a canvas of this size (``scene.resize``): a sharp
         thumbnail, not a resampled picture.
+    converged : bool
+        The image at rest (``converge.py``): the GL path's frames at rest, numpy's render at
+        the dense reference's settings.
 
     Raises
     ------
@@ -64,16 +69,18 @@ def render_with(
     if size is not None:
         document, lights = resized(document, images, lights, size)
     if backend == "numpy":
-        return Rendered(render_document(document, images, lights=lights).rgba, "numpy")
+        dense = dense_document(document) if converged else document
+        return Rendered(render_document(dense, images, lights=lights).rgba, "numpy")
     try:
         if renderer is not None:
-            rgba = renderer.render(document, images, lights=lights).rgba
+            rgba = renderer.render(document, images, lights=lights, converged=converged).rgba
         else:
             with GLRenderer(queue_size=1) as own:
-                rgba = own.render(document, images, lights=lights).rgba
+                rgba = own.render(document, images, lights=lights, converged=converged).rgba
         return Rendered(rgba, "gl")
     except (GLUnavailableError, GPULimitError) as error:
         if backend == "gl":
             raise
-        reference = render_document(document, images, lights=lights).rgba
+        dense = dense_document(document) if converged else document
+        reference = render_document(dense, images, lights=lights).rgba
         return Rendered(reference, "numpy", f"GL renderer not used ({error}); rendered with numpy")

@@ -29,7 +29,20 @@ from server.scene.model import Document, Light, PointLight
 DENSE_AO_DIRECTIONS = 64
 DENSE_SOFT_RAYS = 256
 
+#: ``rest`` frames (relight.render) that are sure to reach the dense image
+ALL_FRAMES = 1 << 30
+
 Target = tuple[list[moderngl.Texture], moderngl.Framebuffer]
+
+
+def dense_document(document: Document) -> Document:
+    """``document`` at the dense reference's settings (the numpy oracle's image at rest)."""
+    settings = document.render
+    dense = {
+        "ao_directions": max(settings.ao_directions, DENSE_AO_DIRECTIONS),
+        "soft_shadow_rays": max(settings.soft_shadow_rays, DENSE_SOFT_RAYS),
+    }
+    return document.model_copy(update={"render": settings.model_copy(update=dense)})
 
 
 def frames_needed(per_frame: int, dense: int) -> int:

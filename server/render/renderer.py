@@ -18,6 +18,7 @@ from typing import TypeVar
 import numpy as np
 
 from server.render.context import create_context, renderer_string
+from server.render.converge import ALL_FRAMES
 from server.render.frame import Frame
 from server.render.relight import FrameResult, render
 from server.scene.model import Document, Light
@@ -83,11 +84,13 @@ class GLRenderer:
         size: tuple[int, int] | None = None,
         passes: bool = False,
         heights: str = "scan",
+        converged: bool = False,
     ) -> FrameResult:
         """Render ``document`` (straight RGBA float64, row 0 = top) and, if asked, its passes.
 
         ``size = (width, height)`` renders the same scene on a canvas of that size
-        (``scene.resize``), e.g. for thumbnails; ``heights`` as in ``relight.render``.
+        (``scene.resize``), e.g. for thumbnails; ``heights`` as in ``relight.render``;
+        ``converged``: the image at rest, every frame at rest drawn (``converge.py``).
 
         Raises
         ------
@@ -100,8 +103,11 @@ class GLRenderer:
         """
         if size is not None:
             document, lights = resized(document, images, lights, size)
+        rest = ALL_FRAMES if converged else 0
         return self._submit(
-            lambda frame: render(frame, document, images, lights, passes=passes, heights=heights)
+            lambda frame: render(
+                frame, document, images, lights, passes=passes, heights=heights, rest=rest
+            )
         )
 
     def info(self) -> str:

@@ -77,6 +77,11 @@ def test_render_is_cached_by_version_and_parameters(one_slot, counted):
     c = client.get(f"{url}/render.png?light=point:30,30,20")
     assert counted["calls"] == 2 and c.headers["etag"] != a.headers["etag"]
     assert not np.array_equal(decode_png(a.content), decode_png(c.content))
+    # the image at rest (the dense reference's settings on numpy) is another render
+    d = client.get(f"{url}/render.png?converged=true")
+    assert d.status_code == 200 and counted["calls"] == 3
+    assert d.headers["etag"] not in (a.headers["etag"], c.headers["etag"])
+    assert client.get(f"{url}/render.png?converged=maybe").status_code == 422
 
 
 def test_render_width_keeps_aspect(client):

@@ -200,13 +200,20 @@ def test_pointer_moves_the_light_and_the_shadow_moves_away(
         page.close()
 
 
-def test_render_full_to_blob_equals_render_png(chromium: Chromium, served: Served) -> None:
-    """renderFull() then toBlob() at the document's lights is the server's render.png of that size."""
+def test_to_blob_is_the_image_at_rest_of_render_png(chromium: Chromium, served: Served) -> None:
+    """toBlob() at the document's lights, once the frames at rest are shown, is the server's
+    render.png?converged=true of that size; the render events at rest say how many frames
+    each image took in (1 + 2, 1 + 8, 1 + 26 for the demo: whole grids of phases)."""
     page = chromium.new_page(viewport=(300, 300))
     try:
         problems = open_viewer(page, served, width=VIEWER_PX)
         ours = decode_png(base64.b64decode(page.evaluate("() => window.viewerBlob()")))
-        url = f"{served.url}{served.document_url}/render.png?width={VIEWER_PX}"
+        rests = page.evaluate(
+            "() => window.viewerEvents.filter((e) => e.name === 'render' && e.detail.rest)"
+            ".map((e) => e.detail.rest)"
+        )
+        assert rests == [2, 8, 26], rests
+        url = f"{served.url}{served.document_url}/render.png?width={VIEWER_PX}&converged=true"
         png = httpx2.get(url, timeout=120)
         assert png.status_code == 200
         theirs = decode_png(png.content)

@@ -6,7 +6,9 @@
 //
 // Frames: while the light moves, the real-time level that fits the frame budget (calibrated
 // in the page); when it rests, refinement up to the full level, one slice per animation
-// frame, dropped at the next move. Nothing is drawn when nothing changes.
+// frame, dropped at the next move, then (once calibrated) the frames at rest that add AO
+// directions and soft-shadow rays up to the dense image (Session.converge). Nothing is drawn
+// when nothing changes.
 
 import { encode } from 'fast-png';
 
@@ -76,10 +78,13 @@ export class Mock3dViewer extends HTMLElement {
     this._lastMove = -Infinity;
     /** @type {Generator<any, void, void> | null} */ this._refining = null;
     /** @type {Generator<void, void, void> | null} */ this._calibrating = null;
+    /** @type {Generator<any, void, void> | null} */ this._resting = null;
+    this._rested = -1; // the version whose frames at rest are all shown
     this._shown = { level: '', version: -1 };
     this._version = 0;
     this._frameRequest = 0;
     /** @type {(() => void)[]} */ this._fullWaiters = [];
+    /** @type {(() => void)[]} */ this._restWaiters = [];
     this._started = false;
     this._revealed = false;
     this._lost = false;
@@ -290,6 +295,7 @@ export class Mock3dViewer extends HTMLElement {
     this.dispatchEvent(new CustomEvent('error', {
       detail: { type: unsupported ? 'unsupported' : 'loadfailure', message } }));
     this._fullWaiters.splice(0).forEach((resolve) => resolve());
+    this._restWaiters.splice(0).forEach((resolve) => resolve());
     this._firstFrame?.();
     this._firstFrame = null;
   }
@@ -329,6 +335,8 @@ export class Mock3dViewer extends HTMLElement {
     this._session?.close();
     this._refining = null;
     this._calibrating = null;
+    this._resting = null;
+    this._rested = -1; // a new session has shown nothing at rest
     const size = this._workingSize();
     this._canvas.width = size[0];
     this._canvas.height = size[1];
@@ -382,6 +390,7 @@ export class Mock3dViewer extends HTMLElement {
   _invalidate() {
     this._moved = true;
     this._refining = null;
+    this._resting = null;
     this._schedule();
   }
 
@@ -435,6 +444,19 @@ export class Mock3dViewer extends HTMLElement {
         if (!this._calibrating) this._calibrating = session.calibrate(this._lights);
         if (this._calibrating.next().done) this._calibrating = null;
         this._schedule();
+        return;
+      }
+      if (target === 'full' && this._rested !== this._version) {
+        if (!this._resting) this._resting = session.converge(this._ctx);
+        const step = this._resting.next();
+        if (step.done) {
+          this._resting = null;
+          this._rested = this._version;
+          this._restWaiters.splice(0).forEach((resolve) => resolve());
+        } else if (step.value) {
+          this._drawn(step.value);
+        }
+        this._schedule();
       }
     } catch (error) {
       this._fail(error);
@@ -472,13 +494,25 @@ export class Mock3dViewer extends HTMLElement {
     return new Promise((resolve) => this._fullWaiters.push(() => resolve(undefined)));
   }
 
+  /** Resolves once the canvas holds the image at rest of the current lights: the full frame
+   *  and every frame at rest after it (Session.converge; at a fixed reduced quality, that
+   *  level's frame: nothing is added at rest). */
+  async renderConverged() {
+    await this.renderFull();
+    const full = this.quality === 'auto' || this.quality === 'full';
+    if (full && this._session && this._rested !== this._version) {
+      await new Promise((resolve) => this._restWaiters.push(() => resolve(undefined)));
+    }
+  }
+
   /**
-   * The full-quality frame of the current lights as an image (PNG: straight RGBA, 8 bits,
-   * rounded as the server's render.png is).
+   * The image at rest of the current lights (renderConverged(); the server's
+   * render.png?converged=true) as an image (PNG: straight RGBA, 8 bits, rounded as the
+   * server's render.png is).
    * @param {{type?: string}} [options] @returns {Promise<Blob>}
    */
   async toBlob(options = {}) {
-    await this.renderFull();
+    await this.renderConverged();
     const session = this._session;
     if (!session) throw new Error('toBlob: no document is shown');
     const { rows, cols, data } = session

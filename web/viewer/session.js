@@ -15,9 +15,10 @@ import { resized, scaleLights } from '../render/scene/resize.js';
  * @typedef {Map<string, import('../render/scene/png.js').Image>} Images
  * @typedef {{shadows: boolean, ao: boolean, specular: boolean, reflection: boolean,
  *   refraction: boolean}} Effects
- * @typedef {{level: string, ms: number, jsMs: number, showMs: number}} Drawn frame time, the
- *   relight's own time on the main thread (its waits for the GPU left out), and the copy
- *   into the viewer's canvas
+ * @typedef {{level: string, ms: number, jsMs: number, showMs: number, rest?: number}} Drawn
+ *   frame time, the relight's own time on the main thread (its waits for the GPU left out),
+ *   and the copy into the viewer's canvas; `rest`: the frames at rest the image has taken in
+ *   (converge(); 0 or missing: none)
  */
 
 /** The frame budget while the light moves (s). */
@@ -175,6 +176,33 @@ export class Session {
       this.renderer.show(relighter.presented(), this.size[0], this.size[1], target);
       const showMs = performance.now() - shown;
       yield { level: name, ms: ms + showMs, jsMs: js, showMs };
+    }
+  }
+
+  /**
+   * The full level's frames at rest (Relighter.converge: more AO directions and soft-shadow
+   * rays) as slices, one frame each: its passes issued without waiting, then yields until a
+   * fence says the GPU is done; each image a whole grid of phases completes is shown (its
+   * Drawn, with `rest`, is the generator's value). The full level's last frame must be of
+   * the lights shown (refine() drew it).
+   * @param {ImageBitmapRenderingContext | CanvasRenderingContext2D} target
+   * @returns {Generator<Drawn | null, void, void>}
+   */
+  * converge(target) {
+    const relighter = this.relighter('full');
+    let begun = performance.now();
+    for (let rest = 1; ; rest += 1) {
+      const start = performance.now();
+      if (!relighter.converge()) return;
+      const js = performance.now() - start;
+      const done = this.renderer.fence();
+      while (!done()) yield null;
+      if (!relighter.restComplete) continue;
+      const shown = performance.now();
+      this.renderer.show(relighter.presented(), this.size[0], this.size[1], target);
+      const showMs = performance.now() - shown;
+      yield { level: 'full', ms: performance.now() - begun, jsMs: js, showMs, rest };
+      begun = performance.now();
     }
   }
 

@@ -20,6 +20,15 @@ Width = Annotated[
     int | None,
     Query(ge=1, le=8192, description="pixels; the height keeps the canvas's aspect ratio"),
 ]
+Converged = Annotated[
+    bool,
+    Query(
+        description=(
+            "the image at rest: horizon AO in 64 directions or more and soft shadows with 256 "
+            "rays or more (the viewer's frames at rest; slower)"
+        )
+    ),
+]
 Lights = Annotated[
     list[str] | None,
     Query(
@@ -76,14 +85,16 @@ def render(
     settings: SettingsDep,
     width: Width = None,
     light: Lights = None,
+    converged: Converged = False,
 ) -> Response:
     """Render the document (its own lights, or those given); cached per version."""
     document = record.document
     lights = [parse_light(spec, i) for i, spec in enumerate(light)] if light else None
     size = render_size(document, width, settings.max_render_px)
     specs = tuple(item.model_dump_json() for item in lights) if lights is not None else None
-    key = (document.id, document.version, size, specs)
-    png = renderer.render_png(key, document, store.images(document), lights, size)
+    key = (document.id, document.version, size, specs, converged)
+    images = store.images(document)
+    png = renderer.render_png(key, document, images, lights, size, converged=converged)
     tag = hashlib.sha256(repr(key).encode()).hexdigest()[:16]
     headers = {"ETag": f'"{document.version}-{tag}"', "Cache-Control": "private, no-cache"}
     return Response(png, media_type="image/png", headers=headers)

@@ -6,7 +6,7 @@ the refined level, on llvmpipe and SwiftShader, against the exact reference.
                             [--scenes relight-inside relight-outside relight-directional
                                       relight-4 demo] [--json OUT.json] [--crops DIR]
                             [--before bench/quality-before-512.json]
-                            [--references DIR]
+                            [--references DIR] [--rest-size 256]
 
 Rows: ``interactive`` is the real-time level the viewer shows while a light moves (the best
 of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``), and
@@ -24,6 +24,12 @@ saved run's figures (``--json`` of an earlier run) beside this one's:
 exact walk's reference costs about an hour for the five scenes at 1024² on 2 cores:
 ``--references DIR`` keeps it between runs).
 
+Then the convergence at rest (``--rest-size``, 0 to leave it out): the demo's full frame
+and each image the frames at rest shade (server/render/converge.py), against the dense
+reference (the numpy oracle at 64 AO directions and 256 soft rays, kept in ``--references``
+too): err and p99 per image, the directions and rays it has taken in, and the GL time of the
+frames at rest that made it (ms and in B).
+
 Never a test: the numbers belong to the machine.
 """
 
@@ -32,6 +38,7 @@ from __future__ import annotations
 import argparse
 import json
 import subprocess
+import time
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
@@ -40,9 +47,12 @@ import numpy as np
 from run import browser_rows, gl_rows, relight_scene  # bench/run.py, beside this file
 
 from server.render.context import create_context, renderer_string
+from server.render.converge import Schedule, dense_document
 from server.render.frame import Frame
+from server.render.relight import Relighter
 from server.scene.demo import build_demo
 from server.scene.model import DirectionalLight, PointLight
+from server.scene.render import render_document
 from server.storage.codecs import encode_png
 
 SCENES = ["relight-inside", "relight-outside", "relight-directional", "relight-4", "demo"]
@@ -157,6 +167,75 @@ def reference_walk(frame: Frame, case: tuple[Any, ...], folder: Path | None) -> 
     return walk
 
 
+def dense_reference(size: int, folder: Path | None) -> np.ndarray:
+    """The demo at ``size``² by the numpy oracle at the dense settings (kept in
+    ``folder`` as ``demo-dense-<size>.npz``: minutes at 256²)."""
+    path = folder / f"demo-dense-{size}.npz" if folder is not None else None
+    if path is not None and path.exists():
+        with np.load(path) as saved:
+            return np.asarray(saved["image"])
+    document, images = build_demo(size)
+    image = render_document(dense_document(document), images).rgba
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, image=image, commit=_commit())
+    return image
+
+
+def rest_rows(frame: Frame, size: int, references: Path | None) -> list[dict[str, Any]]:
+    """The demo's full frame, then each image its frames at rest shade, against the
+    dense reference: err, p99, what the image has taken in, and the frames' GL time."""
+    dense = dense_reference(size, references)
+    document, images = build_demo(size)
+    settings = document.render
+    rows = []
+    with Relighter(frame, document, images) as relighter:
+        start = time.perf_counter()
+        relighter.relight()
+        frame.finish()
+        spent = time.perf_counter() - start
+        schedule = Schedule.of(document, document.lights)
+        taken = 1
+        while True:
+            if taken == 1 or relighter.rest_complete:
+                figures = error_figures(relighter.read(), dense)
+                rows.append(
+                    {
+                        "frames": taken,
+                        "ao_directions": settings.ao_directions * min(taken, schedule.ao_frames),
+                        "soft_rays": settings.soft_shadow_rays * min(taken, schedule.ray_frames),
+                        "ms": 1000 * spent,
+                        "err": figures["err"],
+                        "p99": figures["p99"],
+                    }
+                )
+                spent = 0.0
+            start = time.perf_counter()
+            more = relighter.converge()
+            frame.finish()
+            spent += time.perf_counter() - start
+            if not more:
+                break
+            taken += 1
+    b = frame.baseline_s(size, size)
+    for row in rows:
+        row["B_ms"] = 1000 * b
+    return rows
+
+
+def print_rest(rows: list[dict[str, Any]], size: int) -> None:
+    """The convergence table: one row per image shown at rest."""
+    print()
+    print(f"demo at rest, {size}², against the dense reference (numpy, 64 AO directions, 256 rays)")
+    print(f"{'frames':>7}{'AO dirs':>9}{'soft rays':>10}{'err':>8}{'p99':>6}{'ms':>9}{'rho':>8}")
+    for row in rows:
+        rho = row["ms"] / row["B_ms"]
+        print(
+            f"{row['frames']:7d}{row['ao_directions']:9d}{row['soft_rays']:10d}"
+            f"{row['err']:8.3f}{row['p99']:6.0f}{row['ms']:9.0f}{rho:8.0f}"
+        )
+
+
 def table_rows(
     frame: Frame,
     chromium: Any,
@@ -252,12 +331,16 @@ def main() -> None:
     parser.add_argument("--crops", type=Path)
     parser.add_argument("--before", type=Path)
     parser.add_argument(
+        "--rest-size", type=int, default=256, help="the convergence at rest's size (0: none)"
+    )
+    parser.add_argument(
         "--references",
         type=Path,
         help="a folder keeping the exact walk's frames between runs (see reference_walk)",
     )
     args = parser.parse_args()
-    before = json.loads(args.before.read_text(encoding="utf-8")) if args.before else []
+    saved = json.loads(args.before.read_text(encoding="utf-8")) if args.before else []
+    before = [row for row in saved if "scene" in row]
     frame = Frame(create_context())
     print(f"GL: {renderer_string(frame.ctx)}")
     rows: list[dict[str, Any]] = []
@@ -283,8 +366,12 @@ def main() -> None:
             print_table(rows[-shown:], before)
     print()
     print_table(rows, before)
+    rest = rest_rows(frame, args.rest_size, args.references) if args.rest_size else []
+    if rest:
+        print_rest(rest, args.rest_size)
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
+        out = [*rows, *({"rest": row, "size": args.rest_size} for row in rest)]
+        args.json.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -60,6 +60,8 @@ PROGRAMS = (
     "compose_opaque",
     "surface",
     "paint_one_light",
+    "paint_merged",
+    "paint_merged_one_light",
     "paint_over",
     "paint_over_merged",
     "paint_over_packed",

@@ -146,7 +146,11 @@ class Relighter:
         self.surface = self._surface(attachments=4)
         # nothing transmits and the order is the list's: each layer is painted straight
         # onto the composite with "over" blending (no paint atlas, no compositing steps)
-        self.over = not transmits(full.layers) and layer_order(document, full.layers) == "list"
+        listed = layer_order(document, full.layers) == "list"
+        self.over = not transmits(full.layers) and listed
+        # at a reduced level, paint reads the merged small atlas wherever compositing needs
+        # no canvas-size heights (list order): no upsample
+        self.merged_paint = listed
         # the real-time paint's surface in one texel per pixel (surface_packed)
         self.packed = self._surface(packed=True) if self.over and self.quality.scale < 1.0 else None
         self.small = self.full
@@ -231,7 +235,7 @@ class Relighter:
         geometry = self._geometry(self.small, scale_lights(lamps, self.k), clock)
         small = None
         if self.small is not self.full:
-            if full_passes or not self.over:
+            if full_passes or not self.merged_paint:
                 geometry = self._upsample(geometry, len(ray_lights))
                 clock.lap("upsample")
             else:
@@ -451,7 +455,17 @@ class Relighter:
         self._shaded.extend([*paint[0], paint[1]])
         self._atlases["paint"] = paint
         paint_pass(
-            frame, self.document, full.layers, lamps, shading, self.env, paint[1], width, height
+            frame,
+            self.document,
+            full.layers,
+            lamps,
+            shading,
+            self.env,
+            paint[1],
+            width,
+            height,
+            extra=reduced,
+            merged=merged,
         )
         composed = {
             "u_prepared": atlases["prepared"],

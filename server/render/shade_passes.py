@@ -10,7 +10,7 @@ import moderngl
 import numpy as np
 
 from server.render.passes import light_arrays
-from server.render.uniforms import LayerInputs
+from server.render.uniforms import LayerInputs, covered_rect
 from server.scene.model import Document, Light
 from server.scene.shading import fresnel_knots
 
@@ -82,6 +82,7 @@ def surface_pass(
         uniforms = {
             **inputs.uniforms,
             **_material_uniforms(document, inputs),
+            "u_s2": inputs.layer.material.s2,
             "u_canvas": (width, height),
             "u_origin": rect[:2],
             "u_layer": index,
@@ -143,11 +144,13 @@ def paint_pass(
     if plain_background is not None:
         common["u_background_color"] = plain_background
     for index, inputs in enumerate(layers):
-        rect = (0, 0, width, height) if over is not None else (index * width, 0, width, height)
+        origin = (0, 0) if over is not None else (index * width, 0)
+        whole = over is not None and index == 0
+        rect = _paint_rect(inputs, origin, whole, over is not None, width, height)
         uniforms = {
             **common,
             **_material_uniforms(document, inputs),
-            "u_origin": rect[:2],
+            "u_origin": origin,
             "u_layer": index,
             "u_under": int(over is not None and index == 0),
         }
@@ -167,12 +170,31 @@ def paint_pass(
             frame.draw(program, fbo, rect, uniforms, samplers)
 
 
+def _paint_rect(
+    inputs: LayerInputs,
+    origin: tuple[int, int],
+    whole: bool,
+    flipped: bool,
+    width: int,
+    height: int,
+) -> tuple[int, int, int, int]:
+    """Where a layer's paint draws: only the pixels it can cover (covered_rect; compose
+    reads the paint atlas only there, and "over" adds nothing elsewhere), in the rows of its
+    target (``flipped``: the over path's, present's rows); all of its column for the over
+    path's bottom layer (``whole``), which writes the background too."""
+    if whole:
+        return (*origin, width, height)
+    x, y, w, h = covered_rect(inputs, width, height)
+    return origin[0] + x, origin[1] + (height - y - h if flipped else y), w, h
+
+
 def _paint_program(
     lights: int, over: bool, merged: bool, packed: bool, plain: bool, *, specular: bool
 ) -> str:
     """The paint variant (programs.json) that compiles only what a layer's paint uses."""
     if not over:
-        return "paint_one_light" if lights <= 1 else "paint"
+        name = "paint_merged" if merged else "paint"
+        return name + ("_one_light" if lights <= 1 else "")
     if lights > 1:
         if not merged:
             return "paint"

@@ -135,7 +135,11 @@ export class Relighter {
     this.surface = this._surface(4, false);
     // nothing transmits and the order is the list's: each layer is painted straight onto the
     // composite with "over" blending (no paint atlas, no compositing steps)
-    this.over = !transmits(full.layers) && layerOrder(document, full.layers) === 'list';
+    const listed = layerOrder(document, full.layers) === 'list';
+    this.over = !transmits(full.layers) && listed;
+    // at a reduced level, paint reads the merged small atlas wherever compositing needs no
+    // canvas-size heights (list order): no upsample
+    this.mergedPaint = listed;
     this.packed = this.over && this.quality.scale < 1.0 ? this._surface(1, true) : null;
     this.small = this.full;
     if (this.quality.scale < 1.0) {
@@ -242,7 +246,7 @@ export class Relighter {
     /** @type {Object<string, Texture> | null} */
     let smallTextures = null;
     if (this.small !== this.full) {
-      if (fullPasses || !this.over) {
+      if (fullPasses || !this.mergedPaint) {
         geometry = this._upsample(geometry, rayLights.length);
         clock.lap('upsample');
         yield 'upsample';
@@ -443,7 +447,8 @@ export class Relighter {
     const paint = frame.target(full.columns * width, height, 3);
     this._shaded.push(...paint[0], paint[1]);
     this._atlases.paint = paint;
-    paintPass(frame, this.document, full.layers, lamps, shading, env, paint[1], width, height);
+    paintPass(frame, this.document, full.layers, lamps, shading, env, paint[1], width, height,
+      { extra: reduced, merged });
     const composed = {
       u_prepared: atlases.prepared,
       u_heights: atlases.heights,

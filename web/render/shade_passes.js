@@ -5,6 +5,7 @@
 import { lightArrays } from './passes.js';
 import { OVERHEAD, lightVectors } from './scene/lights.js';
 import { fresnelKnots } from './scene/shading.js';
+import { coveredRect } from './uniforms.js';
 
 /**
  * @typedef {import('./passes.js').Frame} Frame
@@ -83,6 +84,7 @@ export function surfacePass(frame, document, layers, uploads, prepared, fbo, wid
     const uniforms = {
       ...inputs.uniforms,
       ...materialUniforms(document, inputs),
+      u_s2: inputs.layer.material.s2,
       u_canvas: [width, height],
       u_origin: [rect[0], rect[1]],
       u_layer: index,
@@ -133,11 +135,13 @@ export function paintPass(frame, document, layers, lights, atlases, env, fbo, wi
   if (plainBackground !== null) common.u_background_color = plainBackground;
   layers.forEach((inputs, index) => {
     /** @type {import('./frame.js').Rect} */
-    const rect = over !== null ? [0, 0, width, height] : [index * width, 0, width, height];
+    const origin = over !== null ? [0, 0, width, height] : [index * width, 0, width, height];
+    const rect = paintRect(inputs, origin, over !== null && index === 0, over !== null, width,
+      height);
     const uniforms = {
       ...common,
       ...materialUniforms(document, inputs),
-      u_origin: [rect[0], rect[1]],
+      u_origin: [origin[0], origin[1]],
       u_layer: index,
       u_under: over !== null && index === 0 ? 1 : 0,
     };
@@ -153,12 +157,27 @@ export function paintPass(frame, document, layers, lights, atlases, env, fbo, wi
 }
 
 /**
+ * Where a layer's paint draws: only the pixels it can cover (coveredRect; compose reads the
+ * paint atlas only there, and "over" adds nothing elsewhere), in the rows of its target
+ * (`flipped`: the over path's, present's rows), but all of `column` for the over path's
+ * bottom layer, which writes the background too (shade_passes.py _paint_rect).
+ * @param {LayerInputs} inputs @param {import('./frame.js').Rect} column
+ * @param {boolean} whole @param {boolean} flipped @param {number} width @param {number} height
+ * @returns {import('./frame.js').Rect}
+ */
+function paintRect(inputs, column, whole, flipped, width, height) {
+  if (whole) return column;
+  const [x, y, w, h] = coveredRect(inputs, width, height);
+  return [column[0] + x, column[1] + (flipped ? height - y - h : y), w, h];
+}
+
+/**
  * The paint variant (programs.json) that compiles only what a layer's paint uses.
  * @param {number} lights @param {boolean} over @param {boolean} merged @param {boolean} packed
  * @param {boolean} plain @param {boolean} specular
  */
 function paintProgram(lights, over, merged, packed, plain, specular) {
-  if (!over) return lights <= 1 ? 'paint_one_light' : 'paint';
+  if (!over) return (merged ? 'paint_merged' : 'paint') + (lights <= 1 ? '_one_light' : '');
   if (lights > 1) {
     if (!merged) return 'paint';
     return packed ? 'paint_over_packed_lights' : 'paint_over_merged_lights';

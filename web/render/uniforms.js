@@ -98,3 +98,32 @@ export function padded(values, length, fill) {
   while (out.length < length) out.push(fill);
   return out;
 }
+
+/**
+ * [x, y, w, h]: the canvas pixels a layer's shape map can cover (its image rectangle, one
+ * local pixel wider each way for the bilinear rim, mapped onto the canvas and clipped to
+ * it; uniforms.py covered_rect).
+ * @param {LayerInputs} inputs @param {number} width @param {number} height
+ * @returns {[number, number, number, number]}
+ */
+export function coveredRect(inputs, width, height) {
+  const { rows, cols } = inputs.images.shape;
+  const fx = inputs.uniforms.u_to_local_x;
+  const fy = inputs.uniforms.u_to_local_y;
+  const det = fx[0] * fy[1] - fx[1] * fy[0];
+  const xs = [];
+  const ys = [];
+  for (const u of [-1.0, cols + 1.0]) {
+    for (const v of [-1.0, rows + 1.0]) {
+      const du = u - fx[2];
+      const dv = v - fy[2];
+      xs.push((fy[1] * du - fx[1] * dv) / det);
+      ys.push((fx[0] * dv - fy[0] * du) / det);
+    }
+  }
+  const x0 = Math.max(0, Math.floor(Math.min(...xs)));
+  const y0 = Math.max(0, Math.floor(Math.min(...ys)));
+  const x1 = Math.min(width, Math.ceil(Math.max(...xs)));
+  const y1 = Math.min(height, Math.ceil(Math.max(...ys)));
+  return [x0, y0, Math.max(0, x1 - x0), Math.max(0, y1 - y0)];
+}

@@ -63,7 +63,7 @@ uniform vec3 u_toward;          // unit vector from the canvas centre toward the
 uniform sampler2D u_surface_dark;      // (dark.rgb, opacity)
 uniform sampler2D u_surface_light;     // (light.rgb, coverage)
 uniform sampler2D u_surface_normal;    // (n.xyz, base)
-uniform sampler2D u_surface_specular;  // (ks.rgb, 0)
+uniform sampler2D u_surface_specular;  // (ks.rgb, F0 - F1)
 uniform int u_over;
 uniform int u_under;            // over: 1 for the bottom layer, drawn unblended over u_background
 uniform sampler2D u_background; // premultiplied, texel row i = scene row i
@@ -167,7 +167,8 @@ void main() {
     vec3 dark = darkOpacity.rgb;
     vec4 normalBase = texelFetch(u_surface_normal, column + texel, 0);
     vec3 n = normalBase.xyz;
-    vec3 ks = texelFetch(u_surface_specular, column + texel, 0).rgb;
+    vec4 specular = texelFetch(u_surface_specular, column + texel, 0);
+    vec3 ks = specular.rgb;
 #endif
 #if GEOMETRY == 2
     float base = 0.0;  // the merged height is base + F0
@@ -234,8 +235,12 @@ void main() {
     }
     vec4 prepared = texelFetch(u_prepared, column + texel, 0);
     vec2 field = prepared.xy;
+#if GEOMETRY == 2
+    float thick = specular.w;  // F0 - F1 does not depend on the light (surface.frag)
+#else
     vec4 primary = texelFetch(u_heights, column + texel, 0);
     float thick = primary.x - primary.y;
+#endif
     vec2 offset = u_refraction_mode < 0 ? vec2(0.0)
         : refractionOffset(u_refraction_mode, u_refraction_a, u_ior, u_gap, field, n, thick);
     vec2 envUv;

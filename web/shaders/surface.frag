@@ -1,7 +1,9 @@
 // What shading needs of a layer that no light changes (server/scene/paint.py), once per
 // document: the dark and light paintings on the canvas grid, opacity, the shading normal,
 // the specular strength. paint.frag reads it every frame.
-// o_colors  = (dark.rgb, opacity), (light.rgb, coverage), (n.xyz, base), (ks.rgb, 0).
+// o_colors  = (dark.rgb, opacity), (light.rgb, coverage), (n.xyz, base), (ks.rgb, F0 - F1):
+// the layer's thickness s2 T size (heights.frag's F1 = F0 - s2 T size, whatever the light),
+// which the reduced paint of transmitting layers reads (paint.frag, GEOMETRY 2).
 // SURFACE_PACKED 1 (registry: surface_packed, for paint_over_packed): one output,
 // (light, dark, n) packed (lib/pack.glsl) and coverage, for layers without a specular image.
 #ifndef SURFACE_PACKED
@@ -30,6 +32,8 @@ uniform float u_s;
 uniform float u_specular;       // 0 when specular is off
 uniform float u_opacity;
 uniform vec3 u_material_opacity;
+uniform float u_s2;
+uniform float u_size_px;  // D_layer: the layer's larger side in canvas pixels
 
 #if SURFACE_PACKED == 1
 layout(location = 0) out vec4 o_packed;
@@ -88,6 +92,6 @@ void main() {
     o_dark = vec4(dark, opacity);
     o_light = vec4(light, coverage);
     o_normal = vec4(n, prepared.w);
-    o_specular = vec4(ks, 0.0);
+    o_specular = vec4(ks, u_s2 * sampleShape(p).thickness * u_size_px);
 #endif
 }

@@ -429,31 +429,20 @@ class Relighter:
         self._shaded.extend([*out[0], out[1]])
         self._atlases["presented"] = out
         rect = (0, 0, width, height)
-        if self.over and full.layers:
-            # each layer painted over the background in the rows the present pass would
-            # give (no composite target, no present of it)
-            paint_pass(
-                frame,
-                self.document,
-                full.layers,
-                lamps,
-                shading,
-                self.env,
-                out[1],
-                width,
-                height,
-                over=self.background,
-                extra=reduced,
-                merged=merged,
-                plain_background=self.plain_background,
-            )
-            return
-        if self.over:
+        if self.over and not full.layers:
             frame.draw("present", out[1], rect, {}, {"u_source": self.background})
             return
-        paint = frame.target(full.columns * width, height, 3)
-        self._shaded.extend([*paint[0], paint[1]])
-        self._atlases["paint"] = paint
+        options: dict[str, Any] = {}
+        if self.over:
+            # each layer painted over the background in the rows the present pass would
+            # give (no composite target, no present of it)
+            target = out[1]
+            options = {"over": self.background, "plain_background": self.plain_background}
+        else:
+            paint = frame.target(full.columns * width, height, 3)
+            self._shaded.extend([*paint[0], paint[1]])
+            self._atlases["paint"] = paint
+            target = paint[1]
         paint_pass(
             frame,
             self.document,
@@ -461,12 +450,15 @@ class Relighter:
             lamps,
             shading,
             self.env,
-            paint[1],
+            target,
             width,
             height,
             extra=reduced,
             merged=merged,
+            **options,
         )
+        if self.over:
+            return
         composed = {
             "u_prepared": atlases["prepared"],
             "u_heights": atlases["heights"],

@@ -446,8 +446,13 @@ def test_modeling_a_patch_corner_vector_relights_where_the_patch_is(
         page.mouse.move(x, y)
         page.mouse.down()
         page.mouse.move(x + 25, y + 5, steps=4)
-        page.wait_for_function("() => window.mock3dEditor.liveRasterMs > 0")
-        page.evaluate("() => document.getElementById('viewer').renderFull()")
+        # every move's preview drawn (they are throttled to one per animation frame)
+        page.wait_for_function(
+            "() => window.mock3dEditor.liveRasterMs > 0 && !window.mock3dEditor.liveComplexFrame"
+        )
+        # the images at rest, both (a full frame and one that has taken in more AO directions
+        # and soft rays differ by a few steps)
+        page.evaluate("() => document.getElementById('viewer').renderConverged()")
         live = canvas(page)
         assert stored(url, ident)["version"] == version  # nothing stored while dragging
         assert np.abs(live.astype(int) - before.astype(int))[..., :3].max() > 2
@@ -458,6 +463,7 @@ def test_modeling_a_patch_corner_vector_relights_where_the_patch_is(
         settle(page)
         corners = stored(url, ident)["layers"][0]["complex"]["faces"][0]["corners"]
         assert corners is not None
+        page.evaluate("() => document.getElementById('viewer').renderConverged()")
         after = canvas(page)
         # the drag showed what was stored (a small layer: the page rasterised it with the
         # server's 5² samples per pixel)

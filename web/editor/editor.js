@@ -253,11 +253,13 @@ export class Editor {
     const level = el('p', { id: 'level', class: 'level', 'aria-live': 'off' });
     stage.firstElementChild?.after(level); // under the canvas
     this.viewer.addEventListener('render', (event) => {
-      // what the canvas shows: a real-time frame while something moves, then refined
-      const shown = /** @type {CustomEvent} */ (event).detail.level;
+      // what the canvas shows: a real-time frame while something moves, then refined; the
+      // frames at rest (detail.rest) change no handle, and redrawing them would replace
+      // the one under the pointer
+      const { level: shown, rest } = /** @type {CustomEvent} */ (event).detail;
       level.textContent = shown === 'full' ? 'Full quality' : `Refining… (${shown} shown)`;
       level.classList.toggle('busy', shown !== 'full');
-      this._drawHandles();
+      if (!rest) this._drawHandles();
     });
     new ResizeObserver(() => this._drawHandles()).observe(this.viewer);
   }

@@ -40,6 +40,7 @@ import argparse
 import json
 import subprocess
 import time
+from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
@@ -143,44 +144,43 @@ def _commit() -> str:
     return f"{head}{'+' if dirty else ''}" if head else "?"
 
 
-def reference_walk(frame: Frame, case: tuple[Any, ...], folder: Path | None) -> dict[str, Any]:
-    """The exact walk's frame of ``case`` (its image, B and T): from ``folder`` where an
-    earlier run left it (``<scene>-<size>.npz``, with the commit it was made at), else
-    rendered (minutes at 1024²) and left there. Delete a file to have it made again (after a
-    change to the walk itself)."""
-    _, _, size, name = case
-    path = folder / f"{name}-{size}.npz" if folder is not None else None
+def kept(path: Path | None, make: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+    """The arrays ``make`` returns, from ``path`` where an earlier run left them (an npz
+    with the commit they were made at), else made and left there (with ``path`` None: made).
+    Delete the file to have them made again (after a change to what makes them)."""
     if path is not None and path.exists():
         with np.load(path) as saved:
-            made = str(saved["commit"])
-            print(f"reference {name} {size}²: {path} (made at {made})")
-            return {
-                "image": saved["image"],
-                "B_ms": float(saved["B_ms"]),
-                "T_ms": float(saved["T_ms"]),
-            }
-    walk = gl_rows(frame, case, ["gl"], 1, None)[0]
+            print(f"reference {path.name} (made at {saved['commit']})")
+            return {key: saved[key][()] for key in saved.files if key != "commit"}
+    made = make()
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(
-            path, image=walk["image"], B_ms=walk["B_ms"], T_ms=walk["T_ms"], commit=_commit()
-        )
-    return walk
+        np.savez_compressed(path, **made, commit=_commit())
+    return made
+
+
+def reference_walk(frame: Frame, case: tuple[Any, ...], folder: Path | None) -> dict[str, Any]:
+    """The exact walk's frame of ``case`` (its image, B and T), kept in ``folder`` as
+    ``<scene>-<size>.npz`` (minutes at 1024²)."""
+    _, _, size, name = case
+
+    def walk() -> dict[str, Any]:
+        row = gl_rows(frame, case, ["gl"], 1, None)[0]
+        return {key: row[key] for key in ("image", "B_ms", "T_ms")}
+
+    return kept(folder / f"{name}-{size}.npz" if folder is not None else None, walk)
 
 
 def dense_reference(size: int, folder: Path | None) -> np.ndarray:
-    """The demo at ``size``² by the numpy oracle at the dense settings (kept in
-    ``folder`` as ``demo-dense-<size>.npz``: minutes at 256²)."""
+    """The demo at ``size``² by the numpy oracle at the dense settings, kept in ``folder``
+    as ``demo-dense-<size>.npz`` (minutes at 256²)."""
+
+    def dense() -> dict[str, Any]:
+        document, images = build_demo(size)
+        return {"image": render_document(dense_document(document), images).rgba}
+
     path = folder / f"demo-dense-{size}.npz" if folder is not None else None
-    if path is not None and path.exists():
-        with np.load(path) as saved:
-            return np.asarray(saved["image"])
-    document, images = build_demo(size)
-    image = render_document(dense_document(document), images).rgba
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, image=image, commit=_commit())
-    return image
+    return np.asarray(kept(path, dense)["image"])
 
 
 def rest_rows(frame: Frame, size: int, references: Path | None) -> list[dict[str, Any]]:

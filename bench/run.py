@@ -200,6 +200,11 @@ def moved(lights: list[Light], step: int) -> list[Light]:
     return out
 
 
+def chosen_configs(kinds: list[str], frames: int, only: set[str] | None) -> list[Config]:
+    """The configs of ``kinds`` (those labelled in ``only``, if given)."""
+    return [c for kind in kinds for c in configs(kind, frames) if only is None or c.label in only]
+
+
 def gl_rows(
     frame: Frame,
     case: Case,
@@ -214,8 +219,7 @@ def gl_rows(
     document, images, size, light = case
     word = renderer_string(frame.ctx).split(" ")[0]
     measured = []
-    chosen = [c for kind in kinds for c in configs(kind, frames)]
-    for config in (c for c in chosen if only is None or c.label in only):
+    for config in chosen_configs(kinds, frames, only):
         quality, method = config.quality, config.method
         with Relighter(frame, document, images, heights=method, quality=quality) as relighter:
             relighter.relight()
@@ -255,7 +259,7 @@ def browser_rows(
     document, images, size, light = case
     recording = RecordingFrame(live=frame)
     record_baseline(recording, size, chain=CHAIN)
-    chosen = [c for kind in kinds for c in configs(kind, frames) if only is None or c.label in only]
+    chosen = chosen_configs(kinds, frames, only)
     laps: dict[str, list[str]] = {}
     for config in chosen:
         recording.mark(f"setup-{config.label}")

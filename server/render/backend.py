@@ -68,9 +68,10 @@ def render_with(
         raise ValueError(f"backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
     if size is not None:
         document, lights = resized(document, images, lights, size)
+    # numpy's image at rest: one frame at the dense settings
+    oracle = dense_document(document) if converged else document
     if backend == "numpy":
-        dense = dense_document(document) if converged else document
-        return Rendered(render_document(dense, images, lights=lights).rgba, "numpy")
+        return Rendered(render_document(oracle, images, lights=lights).rgba, "numpy")
     try:
         if renderer is not None:
             rgba = renderer.render(document, images, lights=lights, converged=converged).rgba
@@ -81,6 +82,5 @@ def render_with(
     except (GLUnavailableError, GPULimitError) as error:
         if backend == "gl":
             raise
-        dense = dense_document(document) if converged else document
-        reference = render_document(dense, images, lights=lights).rgba
+        reference = render_document(oracle, images, lights=lights).rgba
         return Rendered(reference, "numpy", f"GL renderer not used ({error}); rendered with numpy")

@@ -10,7 +10,7 @@ import moderngl
 import numpy as np
 
 from server.render.passes import light_arrays
-from server.render.uniforms import LayerInputs, covered_rect
+from server.render.uniforms import LayerInputs
 from server.scene.model import Document, Light
 from server.scene.shading import fresnel_knots
 
@@ -178,13 +178,13 @@ def _paint_rect(
     width: int,
     height: int,
 ) -> tuple[int, int, int, int]:
-    """Where a layer's paint draws: only the pixels it can cover (covered_rect; compose
+    """Where a layer's paint draws: only the pixels it can cover (``inputs.covered``; compose
     reads the paint atlas only there, and "over" adds nothing elsewhere), in the rows of its
     target (``flipped``: the over path's, present's rows); all of its column for the over
     path's bottom layer (``whole``), which writes the background too."""
     if whole:
         return (*origin, width, height)
-    x, y, w, h = covered_rect(inputs, width, height)
+    x, y, w, h = inputs.covered
     return origin[0] + x, origin[1] + (height - y - h if flipped else y), w, h
 
 

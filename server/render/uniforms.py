@@ -30,6 +30,8 @@ class LayerInputs:
     images: dict[str, np.ndarray]
     uniforms: dict[str, Any]
     paint_mode: int
+    #: (x, y, w, h): the canvas pixels the shape map can cover (covered_rect)
+    covered: tuple[int, int, int, int]
 
 
 def _rgba(rgb: np.ndarray) -> np.ndarray:
@@ -79,7 +81,23 @@ def layer_inputs(
         "u_tilt": (float(layer.tilt[0]), float(layer.tilt[1])),
         "u_centre": (float(cx), float(cy)),
     }
-    return LayerInputs(layer, geometry, uploads, uniforms, mode)
+    covered = covered_rect(geometry, width, height)
+    return LayerInputs(layer, geometry, uploads, uniforms, mode, covered)
+
+
+def covered_rect(geometry: LayerGeometry, width: int, height: int) -> tuple[int, int, int, int]:
+    """``(x, y, w, h)``: the canvas pixels a layer's shape map can cover: its image
+    rectangle, one local pixel wider each way for the bilinear rim, mapped onto the canvas
+    (``to_canvas``) and clipped to it. Passes whose output is read only where the layer
+    covers draw there alone."""
+    rows, cols = geometry.shape.shape
+    u, v = np.meshgrid([-1.0, cols + 1.0], [-1.0, rows + 1.0])
+    m = geometry.to_canvas
+    xs = m[0, 0] * u + m[0, 1] * v + m[0, 2]
+    ys = m[1, 0] * u + m[1, 1] * v + m[1, 2]
+    x0, y0 = max(0, math.floor(xs.min())), max(0, math.floor(ys.min()))
+    x1, y1 = min(width, math.ceil(xs.max())), min(height, math.ceil(ys.max()))
+    return x0, y0, max(0, x1 - x0), max(0, y1 - y0)
 
 
 def set_uniforms(program: moderngl.Program, values: Mapping[str, Any]) -> None:
@@ -99,25 +117,3 @@ def set_uniforms(program: moderngl.Program, values: Mapping[str, Any]) -> None:
 def padded(values: list[Any], length: int, fill: Any) -> list[Any]:
     """``values`` padded with ``fill`` to a uniform array's ``length``."""
     return list(values) + [fill] * (length - len(values))
-
-
-def covered_rect(inputs: LayerInputs, width: int, height: int) -> tuple[int, int, int, int]:
-    """``(x, y, w, h)``: the canvas pixels a layer's shape map can cover (its image
-    rectangle, one local pixel wider each way for the bilinear rim, mapped onto the canvas
-    and clipped to it). Passes whose output is read only where the layer covers draw there
-    alone."""
-    rows, cols = inputs.images["shape"].shape[:2]
-    fx, fy = inputs.uniforms["u_to_local_x"], inputs.uniforms["u_to_local_y"]
-    # canvas = inverse of the local map, at the rectangle's corners
-    det = fx[0] * fy[1] - fx[1] * fy[0]
-    xs, ys = [], []
-    for u in (-1.0, cols + 1.0):
-        for v in (-1.0, rows + 1.0):
-            du, dv = u - fx[2], v - fy[2]
-            xs.append((fy[1] * du - fx[1] * dv) / det)
-            ys.append((fx[0] * dv - fy[0] * du) / det)
-    x0 = max(0, math.floor(min(xs)))
-    y0 = max(0, math.floor(min(ys)))
-    x1 = min(width, math.ceil(max(xs)))
-    y1 = min(height, math.ceil(max(ys)))
-    return x0, y0, max(0, x1 - x0), max(0, y1 - y0)

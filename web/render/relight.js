@@ -270,14 +270,13 @@ export class Relighter {
   /**
    * One more frame at rest under the last frame's lights (converge.js): AO and soft shadows
    * at their next phase, into their running means, and the frame shaded again with them
-   * (onto `screen` as relightSteps does) where the frames so far make whole grids of phases
+   * into a kept texture (presented()) where the frames so far make whole grids of phases
    * (restComplete); false, drawing nothing, once the image is the dense one, or at a reduced
    * level (the viewer shows the full one at rest). Not timed: the page learns when it is
    * done from a fence.
-   * @param {{screen?: Framebuffer | null}} [options] @returns {boolean}
+   * @returns {boolean}
    */
-  converge(options = {}) {
-    const { screen = null } = options;
+  converge() {
     if (this._rest === null) {
       throw new Error('converge: no frame has been drawn yet (call relight first)');
     }
@@ -286,8 +285,7 @@ export class Relighter {
     }
     if (this._rest.complete) {
       Object.assign(this._atlases, this._rest.means);
-      delete this._atlases.presented;
-      this.onScreen = this._shade(this._lights, null, screen);
+      this.onScreen = this._shade(this._lights, null, null);
     }
     return true;
   }

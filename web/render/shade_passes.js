@@ -5,7 +5,6 @@
 import { lightArrays } from './passes.js';
 import { OVERHEAD, lightVectors } from './scene/lights.js';
 import { fresnelKnots } from './scene/shading.js';
-import { coveredRect } from './uniforms.js';
 
 /**
  * @typedef {import('./passes.js').Frame} Frame
@@ -157,7 +156,7 @@ export function paintPass(frame, document, layers, lights, atlases, env, fbo, wi
 }
 
 /**
- * Where a layer's paint draws: only the pixels it can cover (coveredRect; compose reads the
+ * Where a layer's paint draws: only the pixels it can cover (inputs.covered; compose reads the
  * paint atlas only there, and "over" adds nothing elsewhere), in the rows of its target
  * (`flipped`: the over path's, present's rows), but all of `column` for the over path's
  * bottom layer, which writes the background too (shade_passes.py _paint_rect).
@@ -167,7 +166,7 @@ export function paintPass(frame, document, layers, lights, atlases, env, fbo, wi
  */
 function paintRect(inputs, column, whole, flipped, width, height) {
   if (whole) return column;
-  const [x, y, w, h] = coveredRect(inputs, width, height);
+  const [x, y, w, h] = inputs.covered;
   return [column[0] + x, column[1] + (flipped ? height - y - h : y), w, h];
 }
 

@@ -12,7 +12,8 @@ export const PAINT_MODES = { dark_light: 0, albedo: 1, color: 2 };
  * @typedef {import('./frame.js').Texels} Texels
  * @typedef {import('./scene/model.js').Layer} Layer
  * @typedef {{layer: Layer, geometry: import('./scene/geometry.js').LayerGeometry,
- *   images: Object<string, Texels>, uniforms: Object<string, any>, paintMode: number}} LayerInputs
+ *   images: Object<string, Texels>, uniforms: Object<string, any>, paintMode: number,
+ *   covered: [number, number, number, number]}} LayerInputs covered: coveredRect's
  */
 
 /** An RGB plane (float64) as RGBA float32 with alpha 1.
@@ -86,7 +87,33 @@ export function layerInputs(layer, images, width, height) {
     u_tilt: [layer.tilt[0], layer.tilt[1]],
     u_centre: [cx, cy],
   };
-  return { layer, geometry, images: uploads, uniforms, paintMode: mode };
+  return { layer, geometry, images: uploads, uniforms, paintMode: mode,
+    covered: coveredRect(geometry, width, height) };
+}
+
+/**
+ * [x, y, w, h]: the canvas pixels a layer's shape map can cover: its image rectangle, one
+ * local pixel wider each way for the bilinear rim, mapped onto the canvas (toCanvas) and
+ * clipped to it (uniforms.py covered_rect).
+ * @param {import('./scene/geometry.js').LayerGeometry} geometry
+ * @param {number} width @param {number} height @returns {[number, number, number, number]}
+ */
+export function coveredRect(geometry, width, height) {
+  const { rows, cols } = geometry.shape;
+  const m = geometry.toCanvas;
+  const xs = [];
+  const ys = [];
+  for (const v of [-1.0, rows + 1.0]) {
+    for (const u of [-1.0, cols + 1.0]) {
+      xs.push(m[0][0] * u + m[0][1] * v + m[0][2]);
+      ys.push(m[1][0] * u + m[1][1] * v + m[1][2]);
+    }
+  }
+  const x0 = Math.max(0, Math.floor(Math.min(...xs)));
+  const y0 = Math.max(0, Math.floor(Math.min(...ys)));
+  const x1 = Math.min(width, Math.ceil(Math.max(...xs)));
+  const y1 = Math.min(height, Math.ceil(Math.max(...ys)));
+  return [x0, y0, Math.max(0, x1 - x0), Math.max(0, y1 - y0)];
 }
 
 /**
@@ -97,33 +124,4 @@ export function padded(values, length, fill) {
   const out = values.slice();
   while (out.length < length) out.push(fill);
   return out;
-}
-
-/**
- * [x, y, w, h]: the canvas pixels a layer's shape map can cover (its image rectangle, one
- * local pixel wider each way for the bilinear rim, mapped onto the canvas and clipped to
- * it; uniforms.py covered_rect).
- * @param {LayerInputs} inputs @param {number} width @param {number} height
- * @returns {[number, number, number, number]}
- */
-export function coveredRect(inputs, width, height) {
-  const { rows, cols } = inputs.images.shape;
-  const fx = inputs.uniforms.u_to_local_x;
-  const fy = inputs.uniforms.u_to_local_y;
-  const det = fx[0] * fy[1] - fx[1] * fy[0];
-  const xs = [];
-  const ys = [];
-  for (const u of [-1.0, cols + 1.0]) {
-    for (const v of [-1.0, rows + 1.0]) {
-      const du = u - fx[2];
-      const dv = v - fy[2];
-      xs.push((fy[1] * du - fx[1] * dv) / det);
-      ys.push((fx[0] * dv - fy[0] * du) / det);
-    }
-  }
-  const x0 = Math.max(0, Math.floor(Math.min(...xs)));
-  const y0 = Math.max(0, Math.floor(Math.min(...ys)));
-  const x1 = Math.min(width, Math.ceil(Math.max(...xs)));
-  const y1 = Math.min(height, Math.ceil(Math.max(...ys)));
-  return [x0, y0, Math.max(0, x1 - x0), Math.max(0, y1 - y0)];
 }

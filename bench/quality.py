@@ -2,28 +2,34 @@
 the refined level, on llvmpipe and SwiftShader, against the exact reference.
 
     python bench/quality.py [--size 1024] [--backends gl browser] [--frames 8]
-                            [--levels interactive refined]
+                            [--levels interactive interactive-ao refined]
                             [--scenes relight-inside relight-outside relight-directional
                                       relight-4 demo] [--json OUT.json] [--crops DIR]
                             [--before bench/quality-before-512.json]
                             [--references DIR] [--rest-size 256]
 
 Rows: ``interactive`` is the real-time level the viewer shows while a light moves (the best
-of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``), and
-``refined`` what it shows at rest (``full``: the scans at full quality). Per row: B, T and
-ρ = T/B as bench/run.py takes them (T the median of ``--frames`` frames with the light
-moving), and the error of the frame at the document's lights against the exact reference
-(the GL per-pixel walk, which the tests hold to the numpy oracle): the mean and the 99th
-percentile of |Δ| over every channel of every pixel, in 8-bit steps, and where the error
-sits: the 64 px window with the largest mean error (its place, and its share of the whole
-frame's error). ``--crops`` writes, per row, that window of ours | the reference | |Δ|×8
+of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``),
+``interactive-ao`` the next level up (``quarter-horizon-ao``: the horizon AO, capped, in
+place of the multi-scale one), and ``refined`` what it shows at rest (``full``: the scans at
+full quality). Per row: B, T and ρ = T/B as bench/run.py takes them (T the median of
+``--frames`` frames with the light moving), and the error of the frame at the document's
+lights against the exact reference (the GL per-pixel walk, which the tests hold to the numpy
+oracle): the mean and the 99th percentile of |Δ| over every channel of every pixel, in 8-bit
+steps, and where the error sits: the 64 px window with the largest mean error (its place,
+and its share of the whole frame's error). ``floor`` is the error of the reference's own
+low-pass at the level's scale (box-averaged to the level's size, bilinear back up): what the
+reference holds finer than the level's pixels, about the least error a level can reach
+where that detail comes from what it computes at its scale (a level beats it where the
+detail is in the paint, shaded at full resolution; docs/conventions.md, "What a reduced
+level can reach"). ``--crops`` writes, per row, that window of ours | the reference | |Δ|×8
 as a PNG. ``relight-4`` is the relight scene under four lights; its interactive row also
 reports its T over the one-light frame's (the directional light's). ``--before`` prints a
 saved run's figures (``--json`` of an earlier run) beside this one's:
 ``bench/quality-before-512.json`` is the table at 512² before the issue's changes and
 ``bench/quality-512.json`` the latest whole run, with the convergence at rest (the exact
-walk's reference costs about an hour for the five scenes at 1024² on 2 cores:
-``--references DIR`` keeps it between runs).
+walk's reference costs about an hour for the five scenes at 1024² on 2 cores: ``--references
+DIR`` keeps it between runs).
 
 Then the convergence at rest (``--rest-size``, 0 to leave it out): the demo's full frame
 and each image the frames at rest shade (server/render/converge.py), against the dense
@@ -46,11 +52,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image
 from run import browser_rows, gl_rows, relight_scene  # bench/run.py, beside this file
 
 from server.render.context import create_context, renderer_string
 from server.render.converge import Schedule, dense_document
 from server.render.frame import Frame
+from server.render.quality import LEVELS as QUALITIES
 from server.render.relight import Relighter
 from server.scene.demo import build_demo
 from server.scene.model import DirectionalLight, PointLight
@@ -59,7 +67,7 @@ from server.storage.codecs import encode_png
 
 SCENES = ["relight-inside", "relight-outside", "relight-directional", "relight-4", "demo"]
 #: the table's levels: its row names and the bench/run.py kinds that give them
-LEVELS = {"interactive": "quarter", "refined": "scan"}
+LEVELS = {"interactive": "quarter", "interactive-ao": "quarter-horizon-ao", "refined": "scan"}
 WINDOW = 64
 
 
@@ -112,6 +120,28 @@ def error_figures(ours: np.ndarray, reference: np.ndarray) -> dict[str, Any]:
             "share": float(sums[i, j]) / total if total > 0 else 0.0,
         },
     }
+
+
+def low_pass(image: np.ndarray, scale: float) -> np.ndarray:
+    """``image`` box-averaged to ``scale`` of its size and bilinear back up (per channel)."""
+    rows, cols = image.shape[:2]
+    small = (max(1, round(cols * scale)), max(1, round(rows * scale)))
+    channels = []
+    for c in range(image.shape[2]):
+        plane = Image.fromarray(np.ascontiguousarray(image[..., c], dtype=np.float32))
+        up = plane.resize(small, Image.Resampling.BOX).resize(
+            (cols, rows), Image.Resampling.BILINEAR
+        )
+        channels.append(np.asarray(up))
+    return np.stack(channels, axis=2)
+
+
+def floor_figures(reference: np.ndarray, scale: float) -> dict[str, float]:
+    """Mean and p99 of the reference's own low-pass at ``scale`` against it (0 at scale 1)."""
+    if scale >= 1.0:
+        return {"floor_err": 0.0, "floor_p99": 0.0}
+    delta = np.abs(_codes(low_pass(reference, scale)) - _codes(reference))
+    return {"floor_err": float(delta.mean()), "floor_p99": float(np.percentile(delta, 99))}
 
 
 def crop_png(ours: np.ndarray, reference: np.ndarray, worst: dict[str, int]) -> bytes:
@@ -262,10 +292,14 @@ def table_rows(
         kinds = ["browser-rt", "browser-scan"]
         made += browser_rows(chromium, frame, case, kinds, frames, None, labels)
     rows = []
+    floors: dict[float, dict[str, float]] = {}  # the same reference for every back end
     for row in made:
-        label = row["backend"].split("-")[1]
+        label = row["backend"].split("-", 1)[1].rsplit("-", 1)[0]  # "gl-<label>-<renderer>"
         level = next(key for key, kind in LEVELS.items() if label == kind)
         figures = error_figures(row["image"], reference)
+        scale = next((q.scale for q in QUALITIES if q.name == label), 1.0)
+        if scale not in floors:
+            floors[scale] = floor_figures(reference, scale)
         out = {
             "scene": name,
             "level": level,
@@ -276,6 +310,7 @@ def table_rows(
             "rho": row["rho"],
             "walk_rho": walk["T_ms"] / walk["B_ms"],
             **figures,
+            **floors[scale],
         }
         if crops is not None:
             crops.mkdir(parents=True, exist_ok=True)
@@ -296,25 +331,26 @@ def print_table(rows: list[dict[str, Any]], before: list[dict[str, Any]]) -> Non
     one_light = {
         (r["backend"], r["size"]): r["T_ms"]
         for r in rows
-        if r["scene"] == "relight-directional" and r["level"] == "interactive"
+        if r["scene"] == "relight-directional" and r["level"].startswith("interactive")
     }
     print(
-        f"{'scene':22}{'level':12}{'backend':34}{'size':>5}{'B ms':>8}{'T ms':>9}{'rho':>8}"
-        f"{'err':>7}{'p99':>6}  worst window (share)        before: rho / err / p99"
+        f"{'scene':22}{'level':15}{'backend':42}{'size':>5}{'B ms':>8}{'T ms':>9}{'rho':>8}"
+        f"{'err':>7}{'p99':>6}{'floor':>12}  worst window (share)        before: rho / err / p99"
     )
     for row in rows:
         w = row["worst"]
         extra = ""
-        if row["scene"] == "relight-4" and row["level"] == "interactive":
+        if row["scene"] == "relight-4" and row["level"].startswith("interactive"):
             base = one_light.get((row["backend"], row["size"]))
             if base:
                 extra = f"  ×{row['T_ms'] / base:.2f} the one-light frame"
         old = saved.get(_key(row))
+        floor = f"{row['floor_err']:.2f} / {row['floor_p99']:.0f}" if "floor_err" in row else "-"
         then = f"{old['rho']:8.0f} / {old['err']:.2f} / {old['p99']:.0f}" if old else "        -"
         print(
-            f"{row['scene']:22}{row['level']:12}{row['backend']:34}{row['size']:5d}"
+            f"{row['scene']:22}{row['level']:15}{row['backend']:42}{row['size']:5d}"
             f"{row['B_ms']:8.2f}{row['T_ms']:9.0f}{row['rho']:8.0f}{row['err']:7.2f}"
-            f"{row['p99']:6.0f}  ({w['x']:4d},{w['y']:4d}) {w['mean']:5.1f}/255 "
+            f"{row['p99']:6.0f}{floor:>12}  ({w['x']:4d},{w['y']:4d}) {w['mean']:5.1f}/255 "
             f"{100 * w['share']:4.1f} %{then}{extra}"
         )
 

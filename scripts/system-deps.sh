@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # System packages for headless GL tests: Mesa EGL + llvmpipe, and glslangValidator;
-# Debian's chromium, which bench/browser.py and tests/browser drive (playwright); and
-# Node.js with npm for the viewer's npm modules, tsc and node --test.
+# Debian's chromium, which bench/browser.py and tests/browser drive (playwright);
+# PostgreSQL's server (initdb, pg_ctl), which the tests start in a temporary folder
+# (tests/postgres.py); and Node.js with npm for the viewer's npm modules, tsc and
+# node --test.
 # As root with apt-get, install what is missing; otherwise say what is missing.
 # Idempotent: when everything is installed it only runs dpkg -s and command -v.
 set -euo pipefail
 
-packages=(libegl1 libgl1 libgl1-mesa-dri glslang-tools chromium)
+packages=(libegl1 libgl1 libgl1-mesa-dri glslang-tools chromium postgresql)
 
 missing=()
 # Node and npm are checked as commands, not Debian packages: a Node.js from elsewhere
@@ -30,6 +32,6 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 else
-    echo "system-deps: missing ${missing[*]}; GL, glslang and browser tests will skip (test.sh needs node)." >&2
+    echo "system-deps: missing ${missing[*]}; GL, glslang, browser and PostgreSQL tests will skip (test.sh needs node)." >&2
     echo "system-deps: install with: sudo apt-get install ${missing[*]}" >&2
 fi

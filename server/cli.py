@@ -9,6 +9,7 @@ Commands (``mock3d COMMAND --help`` for each)::
     mock3d import FILE.psd|FILE.ora --out DOC.mock3d
     mock3d complex VERB [IN.json] … --out OUT.json   (2-complex operations)
     mock3d serve [--host 127.0.0.1] [--port 8000] [--data-dir PATH] [--demo-size 256]
+                 [--workers 1]
     mock3d start …    (the same as serve)
 
 A light ``SPEC`` is ``point:X,Y,Z`` or ``dir:WX,WY,WZ`` (``directional:`` too), in scene
@@ -69,6 +70,14 @@ HEIGHT_OPTIONS = {
     "step_px": "--step",
     "default_ray_angle_deg": "--default-ray-angle",
 }
+#: ``serve`` settings by what set them; secret ones are never echoed in errors
+SERVE_OPTIONS = {
+    "data_dir": "--data-dir",
+    "demo_size": "--demo-size",
+    "database_url": "MOCK3D_DATABASE_URL",
+    "database_pool_size": "MOCK3D_DATABASE_POOL_SIZE",
+}
+SECRET_FIELDS = ("database_url", "api_key")
 
 
 class CliError(Exception):
@@ -82,7 +91,7 @@ def validation_message(error: ValidationError, options: Mapping[str, str] | None
         field = ".".join(str(part) for part in item["loc"])
         label = (options or {}).get(field, field) or error.title
         message = item["msg"].removeprefix("Value error, ")
-        got = f" (got {item['input']!r})" if field else ""
+        got = f" (got {item['input']!r})" if field and field not in SECRET_FIELDS else ""
         parts.append(f"{label}: {message}{got}")
     return "; ".join(parts)
 
@@ -200,12 +209,12 @@ def run_render(args: argparse.Namespace) -> None:
     print(_render_line(args.out, document, used, seconds, args.width))
 
 
-def _validated(build: Callable[[], T]) -> T:
+def _validated(build: Callable[[], T], options: Mapping[str, str] = HEIGHT_OPTIONS) -> T:
     """``build()``, with a validation error turned into one line naming the options."""
     try:
         return build()
     except ValidationError as exc:
-        raise CliError(validation_message(exc, HEIGHT_OPTIONS)) from exc
+        raise CliError(validation_message(exc, options)) from exc
 
 
 def shape_layer(args: argparse.Namespace) -> tuple[Layer, RenderSettings]:
@@ -320,16 +329,33 @@ def run_demo(args: argparse.Namespace) -> None:
     print(f"wrote {args.out}")
 
 
+def _say(line: str) -> None:
+    print(f"{PROG}: {line}", flush=True)
+
+
 def run_serve(args: argparse.Namespace) -> None:
     """``mock3d serve``: the web service, with the demo document made on first start."""
     # imported here: the other commands need no web stack
-    from server.api.serve import serve
+    from server.api.serve import check_workers, serve
     from server.api.settings import Settings
+    from server.storage.base import StorageError
+    from server.storage.migrations import SchemaTooNewError
 
-    overrides = {"data_dir": args.data_dir, "demo_size": args.demo_size}
-    settings = _validated(lambda: Settings(**{k: v for k, v in overrides.items() if v is not None}))
     try:
-        serve(settings, args.host, args.port, lambda line: print(f"{PROG}: {line}", flush=True))
+        check_workers(args.workers)
+    except ValueError as exc:
+        raise CliError(f"--workers: {exc}") from exc
+    overrides = {"data_dir": args.data_dir, "demo_size": args.demo_size}
+    # a setting no option sets came from its environment variable: name that
+    labels = {name: f"MOCK3D_{name.upper()}" for name in Settings.model_fields}
+    settings = _validated(
+        lambda: Settings(**{k: v for k, v in overrides.items() if v is not None}),
+        {**labels, **SERVE_OPTIONS},
+    )
+    try:
+        serve(settings, args.host, args.port, _say, workers=args.workers)
+    except (StorageError, SchemaTooNewError) as exc:
+        raise CliError(str(exc)) from exc
     except OSError as exc:
         raise CliError(f"cannot serve on {args.host}:{args.port}: {_reason(exc)}") from exc
 
@@ -437,6 +463,13 @@ def _add_serve(
         "--data-dir", type=Path, help="database and images (default: $MOCK3D_DATA_DIR or ./data)"
     )
     serve.add_argument("--demo-size", type=int, help="canvas side of the demo made on first start")
+    serve.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="server processes on the one port (SQLite: on this machine; PostgreSQL: "
+        "MOCK3D_DATABASE_URL)",
+    )
     serve.set_defaults(handler=run_serve)
 
 

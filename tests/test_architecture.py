@@ -119,11 +119,11 @@ def _server_modules(package: str) -> list[Path]:
 
 
 def test_only_storage_decodes_images_or_opens_databases() -> None:
-    """Pillow, pypng and sqlite3 are imported only under server/storage (DESIGN.md §11)."""
+    """Pillow, pypng, sqlite3 and psycopg are imported only under server/storage (DESIGN.md §11)."""
     for path in sorted((ROOT / "server").rglob("*.py")):
         if "storage" in path.relative_to(ROOT / "server").parts:
             continue
-        assert not _imports(path) & {"PIL", "png", "sqlite3"}, path
+        assert not _imports(path) & {"PIL", "png", "sqlite3", "psycopg", "psycopg_pool"}, path
 
 
 @pytest.mark.parametrize("package", ["render", "storage"])

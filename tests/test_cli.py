@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -175,8 +176,76 @@ def test_serve_bad_demo_size_is_one_error_line(
     """serve refuses a demo size out of range before binding or writing anything."""
     folder = tmp_path / "data"
     assert main(["serve", "--data-dir", str(folder), "--demo-size", "8", "--port", "0"]) == 2
-    assert "demo_size" in _error_line(capsys)
+    assert "--demo-size" in _error_line(capsys)
     assert not folder.exists()
+
+
+@pytest.mark.parametrize("workers", ["0", "-3", "65"])
+def test_serve_bad_workers_is_one_error_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], workers: str
+) -> None:
+    """serve --workers outside 1..64 is refused, naming the option, before anything is made."""
+    folder = tmp_path / "data"
+    assert main(["serve", "--data-dir", str(folder), "--workers", workers, "--port", "0"]) == 2
+    assert f"--workers: must be from 1 to 64 (got {workers})" in _error_line(capsys)
+    assert not folder.exists()
+
+
+@pytest.mark.parametrize(
+    ("variable", "value"),
+    [
+        ("MOCK3D_RENDER_WORKERS", "0"),
+        ("MOCK3D_RENDER_QUEUE", "-1"),
+        ("MOCK3D_MEMORY_BUDGET_BYTES", "1000"),
+        ("MOCK3D_MAX_DOCUMENTS_PER_TOKEN", "0"),
+        ("MOCK3D_MAX_LAYERS", "65"),
+        ("MOCK3D_REQUEST_TIMEOUT_S", "0"),
+    ],
+)
+def test_serve_bad_limit_is_one_error_line_naming_it(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    variable: str,
+    value: str,
+) -> None:
+    """A limit out of range in the environment is refused, naming the variable, before
+    anything is made."""
+    monkeypatch.setenv(variable, value)
+    folder = tmp_path / "data"
+    assert main(["serve", "--data-dir", str(folder), "--port", "0"]) == 2
+    assert f"{variable}:" in _error_line(capsys)
+    assert not folder.exists()
+
+
+def test_serve_malformed_database_url_is_one_error_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A MOCK3D_DATABASE_URL that is no PostgreSQL URL is refused, naming the variable and
+    the problem, never echoing the URL (it may hold a password)."""
+    monkeypatch.setenv("MOCK3D_DATABASE_URL", "mysql://admin:hunter2@db.example/mock3d")
+    folder = tmp_path / "data"
+    assert main(["serve", "--data-dir", str(folder), "--port", "0"]) == 2
+    line = _error_line(capsys)
+    assert "MOCK3D_DATABASE_URL: must start with postgresql://" in line
+    assert "hunter2" not in line and not folder.exists()
+
+
+def test_serve_unreachable_database_is_one_error_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A PostgreSQL URL nothing answers on stops serve before it listens, naming the
+    database and why, not the password."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))  # bound, not listening: connections are refused
+        port = sock.getsockname()[1]
+        url = f"postgresql://mock3d:hunter2@127.0.0.1:{port}/mock3d"
+        monkeypatch.setenv("MOCK3D_DATABASE_URL", url)
+        folder = tmp_path / "data"
+        assert main(["serve", "--data-dir", str(folder), "--port", "0"]) == 2
+    line = _error_line(capsys)
+    assert f"cannot use PostgreSQL at 127.0.0.1:{port}, database 'mock3d'" in line
+    assert "refused" in line and "hunter2" not in line and not folder.exists()
 
 
 def test_module_help_runs_as_a_subprocess() -> None:

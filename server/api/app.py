@@ -1,7 +1,8 @@
 """The FastAPI application factory: ``create_app(settings)``.
 
-The store and the render service are made in the lifespan and kept on ``app.state``;
-nothing stateful exists at import time. Run it with ``mock3d serve`` or
+The store and the render service are made in the lifespan and kept on ``app.state``
+(the store behind its start-up work, :mod:`server.api.startup`); nothing stateful
+exists at import time. Run it with ``mock3d serve`` or
 ``uvicorn server.api.app:create_app --factory`` (settings from ``MOCK3D_*``).
 """
 
@@ -14,8 +15,9 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from starlette.types import Scope
 
+from server.api.admission import HoldsMemory, MemoryBudget, RenderQueue
 from server.api.errors import install_handlers
-from server.api.middleware import BodyLimit
+from server.api.middleware import BodyLimit, RequestDeadline
 from server.api.rendering import RenderService
 from server.api.routes import (
     backdrops,
@@ -36,7 +38,7 @@ from server.api.routes import (
     transfers,
 )
 from server.api.settings import Settings, get_settings
-from server.storage.store import open_embedded
+from server.api.startup import StoreGate, open_configured_store
 
 API_PREFIX = "/api/v1"
 JSON_BODY_BYTES = 1 << 20
@@ -56,21 +58,25 @@ with it: 428 without, 412 when another write came first.
 
 
 def _lifespan(settings: Settings) -> Callable[[FastAPI], AbstractAsyncContextManager[None]]:
-    """Open the store (collecting orphans) and the render service; close both at the end."""
+    """Connect the store (migrating and collecting orphans in the background) and open the
+    render service; close both at the end."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        store = open_embedded(settings.data_dir, orphan_grace_s=settings.orphan_grace_s)
-        store.collect_orphans()
+        gate = StoreGate(open_configured_store(settings))
+        gate.start()
         renderer = RenderService(
-            settings.render_backend, settings.render_queue, settings.render_cache_bytes
+            settings.render_backend,
+            RenderQueue(settings.render_workers, settings.render_queue),
+            settings.render_cache_bytes,
+            app.state.memory,
         )
-        app.state.store, app.state.renderer = store, renderer
+        app.state.gate, app.state.renderer = gate, renderer
         try:
             yield
         finally:
             renderer.close()
-            store.close()
+            gate.close()
 
     return lifespan
 
@@ -89,6 +95,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.retry_after_s = settings.retry_after_s
+    app.state.memory = MemoryBudget(settings.memory_budget_bytes)
     install_handlers(app)
     modules = (
         documents,
@@ -108,6 +115,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(pages.router)
     app.include_router(editor.router)
     app.include_router(static.router)
+    app.add_middleware(HoldsMemory, budget=app.state.memory)
+    app.add_middleware(  # outside HoldsMemory: late work keeps what it holds to its end
+        RequestDeadline,
+        timeout_s=settings.request_timeout_s,
+        retry_after_s=settings.retry_after_s,
+    )
     app.add_middleware(BodyLimit, limit_for=_limits(settings))
     if settings.cors_origins:
         app.add_middleware(

@@ -17,6 +17,7 @@ from server.api.errors import ApiProblem
 from server.api.rendering import RenderService
 from server.api.security import key_matches, token_digest, token_matches
 from server.api.settings import Settings
+from server.api.startup import READY_WAIT_S, StoreGate
 from server.storage.base import DocumentNotFoundError, StoredDocument
 from server.storage.store import DocumentStore
 
@@ -33,10 +34,34 @@ def get_settings(request: Request) -> Settings:
     return settings
 
 
-def get_store(request: Request) -> DocumentStore:
-    """The document store made in the app's lifespan."""
-    store: DocumentStore = request.app.state.store
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+
+
+def get_gate(request: Request) -> StoreGate:
+    """The store made in the app's lifespan, behind its start-up work."""
+    gate: StoreGate = request.app.state.gate
+    return gate
+
+
+GateDep = Annotated[StoreGate, Depends(get_gate)]
+
+
+def get_store(gate: GateDep, settings: SettingsDep) -> DocumentStore:
+    """The document store, once its start-up work is done (503 if it is not, in time)."""
+    store = gate.wait(READY_WAIT_S)
+    if store is None:
+        raise not_ready(gate, settings.retry_after_s)
     return store
+
+
+def not_ready(gate: StoreGate, retry_after_s: int) -> ApiProblem:
+    """The 503 of a store whose start-up work is running or failed."""
+    detail = (
+        "the database is being migrated; retry shortly"
+        if gate.failure is None
+        else f"the store's start-up failed: {gate.failure}"
+    )
+    return ApiProblem(503, "not-ready", detail, headers={"Retry-After": str(retry_after_s)})
 
 
 def get_renderer(request: Request) -> RenderService:
@@ -45,7 +70,6 @@ def get_renderer(request: Request) -> RenderService:
     return renderer
 
 
-SettingsDep = Annotated[Settings, Depends(get_settings)]
 StoreDep = Annotated[DocumentStore, Depends(get_store)]
 RendererDep = Annotated[RenderService, Depends(get_renderer)]
 DocumentId = Annotated[str, Path(pattern=ID_PATTERN, description="the document's id")]

@@ -18,11 +18,18 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, ValidationError
 from starlette.exceptions import HTTPException
 
+from server.api.admission import MemoryBudgetError, OverBudgetError
 from server.api.rendering import UnrenderableError
 from server.render.context import GLUnavailableError
 from server.render.limits import GPULimitError
 from server.render.renderer import RendererBusyError
-from server.storage.base import BlobNotFoundError, DocumentNotFoundError, StaleVersionError
+from server.storage.base import (
+    BlobNotFoundError,
+    DatabaseUnavailableError,
+    DocumentNotFoundError,
+    QuotaExceededError,
+    StaleVersionError,
+)
 
 PROBLEM_JSON = "application/problem+json"
 TYPE_PREFIX = "urn:mock3d:problem:"
@@ -170,6 +177,10 @@ def install_handlers(app: FastAPI) -> None:
     app.add_exception_handler(BlobNotFoundError, _on_not_found)
     app.add_exception_handler(StaleVersionError, _on_stale)  # type: ignore[arg-type]
     app.add_exception_handler(RendererBusyError, _on_busy)
+    app.add_exception_handler(QuotaExceededError, _on_quota)  # type: ignore[arg-type]
+    app.add_exception_handler(MemoryBudgetError, _on_memory)
+    app.add_exception_handler(OverBudgetError, _on_over_budget)
+    app.add_exception_handler(DatabaseUnavailableError, _on_no_database)
     app.add_exception_handler(GLUnavailableError, _on_no_gl)
     app.add_exception_handler(GPULimitError, _on_gpu_limit)
     app.add_exception_handler(UnrenderableError, _on_unrenderable)
@@ -224,15 +235,51 @@ async def _on_stale(request: Request, exc: StaleVersionError) -> JSONResponse:
     )
 
 
-async def _on_busy(request: Request, exc: Exception) -> JSONResponse:
+def _retry_later(request: Request, kind: str, detail: str) -> JSONResponse:
+    """503 ``kind`` with the instance's ``Retry-After`` (settings.retry_after_s)."""
     retry = str(getattr(request.app.state, "retry_after_s", 5))
     return problem_response(
         503,
-        "renderer-busy",
-        f"the render queue is full; retry in {retry} s",
+        kind,
+        f"{detail}; retry in {retry} s",
         instance=request.url.path,
         headers={"Retry-After": retry},
     )
+
+
+async def _on_busy(request: Request, exc: Exception) -> JSONResponse:
+    return _retry_later(request, "renderer-busy", "the render queue is full")
+
+
+async def _on_quota(request: Request, exc: QuotaExceededError) -> JSONResponse:
+    # bytes: the content is too large (413); a count: the caller may not have more (403)
+    status = 413 if exc.quota == "max_document_bytes" else 403
+    setting = f"MOCK3D_{exc.quota.upper()}"
+    return problem_response(
+        status,
+        "quota-exceeded",
+        f"{exc} ({setting}={exc.limit})",
+        instance=request.url.path,
+        errors=[FieldError(field=f"quota.{exc.quota}", detail=f"at most {exc.limit}")],
+    )
+
+
+async def _on_memory(request: Request, exc: Exception) -> JSONResponse:
+    return _retry_later(request, "memory-busy", f"{exc} (MOCK3D_MEMORY_BUDGET_BYTES)")
+
+
+async def _on_over_budget(request: Request, exc: Exception) -> JSONResponse:
+    return problem_response(
+        413,
+        "over-memory-budget",
+        f"{exc} (MOCK3D_MEMORY_BUDGET_BYTES): a smaller image or render fits",
+        instance=request.url.path,
+    )
+
+
+async def _on_no_database(request: Request, exc: Exception) -> JSONResponse:
+    log.warning("database unavailable: %s", exc)
+    return _retry_later(request, "database-unavailable", str(exc))
 
 
 async def _on_no_gl(request: Request, exc: Exception) -> JSONResponse:

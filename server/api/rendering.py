@@ -1,29 +1,34 @@
 """Renders for the web service: the bounded GL worker, the numpy fallback, a PNG cache.
 
-Every render goes through :class:`RenderService`. Under ``auto`` the GL renderer
-(one context on one worker thread, ``render_queue`` jobs at most) is tried first; if no
-EGL context can be made the service says so once in the log and renders with numpy from
-then on, and a document beyond the GPU limits is rendered with numpy alone. The numpy
-path is bounded by the same queue size. A full queue raises ``RendererBusyError``,
-which the API answers with 503 and ``Retry-After``. Finished PNGs are cached by
-document id, version and parameters (a version never changes, so no entry goes stale).
+Every render goes through :class:`RenderService`. A render not in the cache is admitted
+by the process's :class:`~server.api.admission.RenderQueue` (``render_workers`` running,
+``render_queue`` waiting; one more raises ``RendererBusyError``, which the API answers
+with 503 and ``Retry-After``) and, where a memory budget is given, reserves its estimated
+bytes (:func:`render_bytes`) first. Under ``auto`` the GL renderer (one context on one
+worker thread) is tried first; if no EGL context can be made the service says so once in
+the log and renders with numpy from then on, and a document beyond the GPU limits is
+rendered with numpy alone. Finished PNGs are cached by document id, version and
+parameters (a version never changes, so no entry goes stale); a cached PNG is served
+without queueing.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 from collections import OrderedDict
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Hashable, Iterator, Mapping, Sequence
 from typing import Literal
 
 import numpy as np
 
+from server.api.admission import MemoryBudget, RenderQueue
 from server.render.backend import render_with
 from server.render.context import GLUnavailableError
 from server.render.limits import GPULimitError
 from server.render.mesh import build_mesh_shape
-from server.render.renderer import GLRenderer, RendererBusyError
+from server.render.renderer import GLRenderer
 from server.scene.builders.base import Built, Progress
 from server.scene.builders.mesh import MeshParams, TriangleMesh
 from server.scene.model import Document, Light
@@ -31,6 +36,25 @@ from server.storage.codecs import encode_png
 
 log = logging.getLogger("mock3d.render")
 Backend = Literal["auto", "gl", "numpy"]
+GLState = Literal["off", "not started", "ready", "unavailable"]
+#: bytes a render holds per pixel of its size, and per pixel and visible layer more
+#: (measured: the GL path on llvmpipe about 400 and 130 at 512², numpy about 300 a layer)
+RENDER_PX_BYTES = 400
+LAYER_PX_BYTES = 200
+#: bytes per sample of each source image while rendering (measured: 18; the scene's
+#: float64 copies of every image at its own size, server/scene/_validate.py)
+SOURCE_SAMPLE_BYTES = 24
+
+
+def render_bytes(
+    document: Document, images: Mapping[str, np.ndarray], size: tuple[int, int]
+) -> int:
+    """The bytes a render of ``document`` at ``size = (width, height)`` is estimated to
+    hold at its peak, from its size, its visible layers and its images' sizes."""
+    layers = sum(1 for layer in document.layers if layer.visible)
+    pixels = size[0] * size[1]
+    samples = sum(int(image.size) for image in images.values())
+    return pixels * (RENDER_PX_BYTES + LAYER_PX_BYTES * layers) + samples * SOURCE_SAMPLE_BYTES
 
 
 class UnrenderableError(ValueError):
@@ -40,11 +64,20 @@ class UnrenderableError(ValueError):
 class RenderService:
     """Renders documents to 8-bit RGBA PNG bytes, bounded and cached."""
 
-    def __init__(self, backend: Backend, queue_size: int, cache_bytes: int) -> None:
+    def __init__(
+        self,
+        backend: Backend,
+        queue: RenderQueue,
+        cache_bytes: int,
+        budget: MemoryBudget | None = None,
+    ) -> None:
         self.backend = backend
-        self._gl = GLRenderer(queue_size) if backend != "numpy" else None
+        self.queue = queue
+        self.budget = budget
+        # the queue admits first, so the GL worker's own bound is never what refuses
+        self._gl = GLRenderer(queue.workers + queue.waiting) if backend != "numpy" else None
         self._gl_failure: str | None = None
-        self._slots = threading.BoundedSemaphore(queue_size)
+        self._gl_ready = False
         self._cache = _PngCache(cache_bytes)
         self.last_backend: Literal["gl", "numpy", "not yet used"] = "not yet used"
 
@@ -67,13 +100,27 @@ class RenderService:
         if cached is not None:
             return cached
         try:
-            rgba = self._render(document, images, lights, size, converged)
+            with self._admitted(document, images, size):
+                rgba = self._render(document, images, lights, size, converged)
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
             # valid models can still be degenerate (a placement scale of 1e-320 is > 0)
             raise UnrenderableError(f"{type(error).__name__}: {error}") from error
         png = encode_png(np.rint(np.clip(rgba, 0.0, 1.0) * 255.0).astype(np.uint8))
         self._cache.put(key, png)
         return png
+
+    @contextlib.contextmanager
+    def _admitted(
+        self, document: Document, images: Mapping[str, np.ndarray], size: tuple[int, int]
+    ) -> Iterator[None]:
+        """Reserve the render's memory (refused at once past the budget), then a place in
+        the queue (refused at once when full), for the block."""
+        reserved: contextlib.AbstractContextManager[None] = contextlib.nullcontext()
+        if self.budget is not None:
+            estimate = render_bytes(document, images, size)
+            reserved = self.budget.reserve(estimate, f"a {size[0]}×{size[1]} render")
+        with reserved, self.queue.admit():
+            yield
 
     def _render(
         self,
@@ -88,7 +135,7 @@ class RenderService:
                 rgba = self._gl.render(
                     document, images, lights=lights, size=size, converged=converged
                 ).rgba
-                self.last_backend = "gl"
+                self.last_backend, self._gl_ready = "gl", True
                 return rgba
             except GLUnavailableError as error:
                 if self.backend == "gl":
@@ -109,14 +156,9 @@ class RenderService:
         size: tuple[int, int],
         converged: bool,
     ) -> np.ndarray:
-        if not self._slots.acquire(blocking=False):
-            raise RendererBusyError("the numpy render queue is full")
-        try:
-            rendered = render_with(
-                document, images, lights=lights, backend="numpy", size=size, converged=converged
-            )
-        finally:
-            self._slots.release()
+        rendered = render_with(
+            document, images, lights=lights, backend="numpy", size=size, converged=converged
+        )
         self.last_backend = "numpy"
         return rendered.rgba
 
@@ -129,6 +171,16 @@ class RenderService:
             reason = self._gl_failure or "the service renders with numpy only (render_backend)"
             raise GLUnavailableError(f"the mesh builder renders with OpenGL: {reason}")
         return self._gl.run(lambda frame: build_mesh_shape(mesh, params, frame.ctx, progress))
+
+    def gl_worker(self) -> tuple[GLState, str | None]:
+        """The GL worker's state and, if unavailable, why. ``ready``: a GL render ran, so
+        its context exists; ``not started``: the context is made by the first GL render
+        (a health check never makes one); ``off``: the service renders with numpy only."""
+        if self._gl is None:
+            return "off", None
+        if self._gl_failure is not None:
+            return "unavailable", self._gl_failure
+        return ("ready" if self._gl_ready else "not started"), None
 
     def close(self) -> None:
         """Finish running renders and release the GL context."""

@@ -209,17 +209,70 @@ class ImportResult(DocumentCreated):
     """An imported document: a new id and a new edit token."""
 
 
+class DatabaseHealth(_Schema):
+    """Which database holds the metadata, and whether it answered a query just now."""
+
+    kind: Literal["sqlite", "postgresql"]
+    reachable: bool
+
+
+class GLWorkerHealth(_Schema):
+    """The GL render worker: ``ready`` (its context exists), ``not started`` (made by the
+    first GL render), ``unavailable`` (``detail`` says why: numpy renders) or ``off``."""
+
+    state: Literal["off", "not started", "ready", "unavailable"]
+    detail: str | None = None
+
+
+class RenderQueueHealth(_Schema):
+    """This process's render queue: renders running or waiting now, and its bounds."""
+
+    admitted: int
+    workers: int
+    waiting: int
+
+
+class MemoryHealth(_Schema):
+    """This process's memory budget and the bytes reserved against it now."""
+
+    budget_bytes: int
+    reserved_bytes: int
+
+
 class Health(_Schema):
-    """The service is up; what it renders with."""
+    """The service is up; what it renders with; its database; its limits now."""
 
     model_config = ConfigDict(
         extra="forbid",
-        json_schema_extra={"examples": [{"status": "ok", "schema_version": 1, "renderer": "gl"}]},
+        json_schema_extra={
+            "examples": [
+                {
+                    "status": "ok",
+                    "schema_version": 1,
+                    "renderer": "gl",
+                    "database": {"kind": "postgresql", "reachable": True},
+                    "gl_worker": {"state": "ready", "detail": None},
+                    "render_queue": {"admitted": 1, "workers": 1, "waiting": 8},
+                    "memory": {"budget_bytes": 4294967296, "reserved_bytes": 0},
+                }
+            ]
+        },
     )
 
     status: Literal["ok"] = "ok"
     schema_version: int
     renderer: Literal["gl", "numpy", "not yet used"]
+    database: DatabaseHealth
+    gl_worker: GLWorkerHealth
+    render_queue: RenderQueueHealth
+    memory: MemoryHealth
+
+
+class Readiness(_Schema):
+    """The service takes requests: migrations done, the database reachable."""
+
+    ready: Literal[True] = True
+    database: DatabaseHealth
 
 
 class BackgroundColorPut(_Schema):

@@ -8,6 +8,7 @@ from typing import Annotated
 
 from fastapi import Depends, File, Request, UploadFile
 
+from server.api.admission import hold
 from server.api.errors import ApiProblem
 from server.api.settings import Settings
 from server.scene.artwork import ARTWORK_CHANNEL, inflated_shape
@@ -17,6 +18,7 @@ from server.storage.codecs import (
     ImageDecodeError,
     ImageTooLargeError,
     UnsupportedFormatError,
+    decode_bytes,
     encode_png,
 )
 from server.storage.images import (
@@ -29,6 +31,9 @@ from server.storage.images import (
 )
 
 _FORMATS = "PNG, JPEG or WebP (8- or 16-bit PNG)"
+#: bytes a shape-map build holds per input pixel (measured: inflation about 180; the
+#: builders work on float64 RGBA copies and fields)
+BUILD_PX_BYTES = 256
 ARTWORK_FIELD = "artwork"
 
 
@@ -45,6 +50,7 @@ def read_file(file: UploadFile, field: str, limit: int) -> bytes:
 def read_image(file: UploadFile, field: str, settings: Settings) -> Upload:
     """Decode one uploaded image, mapping each storage error to its status."""
     data = read_file(file, field, settings.max_upload_bytes)
+    hold(decode_bytes(data, max_pixels=settings.max_pixels), f"decoding {field}")
     try:
         return ingest_image(
             data, max_bytes=settings.max_upload_bytes, max_pixels=settings.max_pixels
@@ -201,6 +207,11 @@ def read_layer_files(files: LayerFiles, settings: Settings) -> dict[str, Upload]
     return {**uploads, ARTWORK_CHANNEL: artwork}
 
 
+def hold_build(pixels: int, what: str) -> None:
+    """Hold the memory a build from ``pixels`` input pixels takes, for the request."""
+    hold(pixels * BUILD_PX_BYTES, what)
+
+
 def _inflated(artwork: Upload, settings: Settings) -> Upload:
     rows, cols = artwork.size
     if rows * cols > settings.max_build_pixels:
@@ -211,6 +222,7 @@ def _inflated(artwork: Upload, settings: Settings) -> Upload:
             f"{settings.max_build_pixels} (send a shape map with it, or a smaller artwork)",
             field="form.artwork",
         )
+    hold_build(rows * cols, "inflating form.artwork")
     try:
         shape = inflated_shape(artwork.array)
     except BuildError as error:

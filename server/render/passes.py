@@ -152,6 +152,11 @@ def heights_pass(
             frame.draw("heights", fbo, rect, uniforms, samplers)
 
 
+#: the side (px) of the march's tiles: per tile and light, the highest any casting solid
+#: reaches near it (ceilings)
+TILE_PX = 8
+
+
 def ceilings(
     frame: Frame,
     layers: Sequence[LayerInputs],
@@ -159,27 +164,51 @@ def ceilings(
     heights: moderngl.Texture,
     width: int,
     height: int,
-) -> list[float]:
-    """Per light, the highest point of any casting layer's solid (as shadows.Blocker.highest):
-    the visibility march stops once a segment is above it. One small readback."""
+    step_px: float,
+) -> np.ndarray:
+    """Per light and ``TILE_PX`` tile of the canvas, a height that no casting layer's solid
+    exceeds within a march step of the tile (the bilinear samples there included), or -1e30
+    where no solid comes near: ``(lights · tiles_y, tiles_x)``, light i's rows at
+    ``i · tiles_y``. The visibility march skips the pieces whose lowest ray passes above
+    their tile's ceiling (nothing there can block any ray) and stops once it is above every
+    tile's (as shadows.Blocker.highest). One small readback."""
     data = frame.read_texture(heights)
+    tiles_x, tiles_y = -(-width // TILE_PX), -(-height // TILE_PX)
+    # a piece reaches step_px from its far end, and a bilinear sample 1 px further
+    reach = math.ceil(step_px) + 1
     x, y = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
-    out = []
+    out = np.full((len(lights) * tiles_y, tiles_x), -1e30)
     for row in range(len(lights)):
-        top = -1e30
+        tops = np.full((height, width), -np.inf)
         for index, inputs in enumerate(layers):
             if not inputs.layer.material.casts_shadows:
                 continue
             texels = data[row * height : (row + 1) * height, index * width : (index + 1) * width]
-            domain = texels[..., 3] > 0.5
-            if not np.any(domain):
-                continue
             tx, ty = inputs.uniforms["u_tilt"]
             cx, cy = inputs.uniforms["u_centre"]
             base = inputs.uniforms["u_z"] + tx * (x - cx) + ty * (y - cy)
             # bilinear samples never exceed their corners; the tilt adds at most |t| per px
-            top = max(top, float(np.max((base + texels[..., 0])[domain])) + abs(tx) + abs(ty))
-        out.append(top + 1e-3)
+            top = base + texels[..., 0] + (abs(tx) + abs(ty))
+            tops = np.maximum(tops, np.where(texels[..., 3] > 0.5, top, -np.inf))
+        near = _dilated(tops, reach)
+        padded_tops = np.full((tiles_y * TILE_PX, tiles_x * TILE_PX), -np.inf)
+        padded_tops[:height, :width] = near
+        best = padded_tops.reshape(tiles_y, TILE_PX, tiles_x, TILE_PX).max(axis=(1, 3))
+        out[row * tiles_y : (row + 1) * tiles_y] = np.where(best > -np.inf, best + 1e-3, -1e30)
+    return out
+
+
+def _dilated(values: np.ndarray, reach: int) -> np.ndarray:
+    """The max of ``values`` over each (2·reach + 1)² window (clipped at the edges)."""
+    out = values.copy()
+    for axis in (0, 1):
+        source = out.copy()
+        for d in range(1, reach + 1):
+            ahead = [slice(None), slice(None)]
+            behind = [slice(None), slice(None)]
+            ahead[axis], behind[axis] = slice(d, None), slice(None, -d)
+            np.maximum(out[tuple(ahead)], source[tuple(behind)], out=out[tuple(ahead)])
+            np.maximum(out[tuple(behind)], source[tuple(ahead)], out=out[tuple(behind)])
     return out
 
 
@@ -209,28 +238,35 @@ def visibility_pass(
         for light in lights
     ]
     marched = not all(use_scan)
+    # the march skips pieces above every solid near them and stops above all; the ceilings
+    # cost a readback: only if marching
+    step = document.render.shadow_step_px
+    tiles = ceilings(frame, layers, lights, heights, width, height, step) if marched else None
+    per_light = [] if tiles is None else np.split(tiles, len(lights))
     common = {
         **layer_arrays(layers, width, height),
         **light_arrays(document, lights),
-        # the march stops above every solid; the ceilings cost a readback: only if marching
-        "u_ceilings": padded(
-            ceilings(frame, layers, lights, heights, width, height) if marched else [],
-            MAX_LIGHTS,
-            1e30,
-        ),
+        "u_ceilings": padded([float(rows.max()) for rows in per_light], MAX_LIGHTS, 1e30),
         "u_shadow_step": document.render.shadow_step_px,
         "u_ray_phase": ray_phase,
         "u_light_skip": padded([int(flag) for flag in use_scan], MAX_LIGHTS, 0),
     }
+    tiled = None
+    if tiles is not None:
+        texels = np.zeros((*tiles.shape, 4), dtype=np.float32)
+        texels[..., 0] = tiles
+        tiled = frame.upload(texels)
     for index, inputs in enumerate(layers):
         rect = (index * width, 0, width, height)
         receives = lights and document.render.shadows and inputs.layer.material.receives_shadows
-        if not receives or not marched:
+        if not receives or tiled is None:
             # lit; scanned lights' channels are written by the band scans below
             frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
-        frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights})
+        frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights, "u_tiles": tiled})
+    if tiled is not None:
+        frame.release(tiled)
     for row, light in enumerate(lights):
         if use_scan[row]:
             scan_light_into(

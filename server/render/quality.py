@@ -102,7 +102,16 @@ FULL = Quality()
 LEVELS: tuple[Quality, ...] = (
     FULL,
     Quality(scale=0.5, oversample=1.0, ao_directions=8, ao_samples=8, edges="blend", name="half"),
-    Quality(scale=0.5, oversample=1.0, ao="multiscale", edges="blend", name="half-multiscale-ao"),
+    Quality(
+        scale=0.25,
+        oversample=1.0,
+        ao_directions=8,
+        ao_samples=4,
+        shadow_step=1.0,
+        angular=0.5,
+        edges="blend",
+        name="quarter-horizon-ao",
+    ),
     Quality(
         scale=0.25,
         oversample=1.0,

@@ -33,18 +33,16 @@ def scannable(
     oversample: float = SCAN_OVERSAMPLE,
     angular: float = 1.0,
 ) -> bool:
-    """Whether this light's shadows should come from the band scan: hard directional lights
-    (not overhead) and hard point lights off the canvas (a sector of rays). Point lights over
-    the canvas stay marched at 2 samples per pixel: with the march's early stop above every
-    solid, the march beats a full circle of rays on llvmpipe (measured at 512²: 1.6 s against
-    2.2 s), while parallel lines win 4× (3.3 s against 0.8 s). At the real-time levels' one
-    sample per pixel the full circle wins too (1024² at quarter size: 0.41 s against 0.70 s)."""
+    """Whether this light's shadows should come from the band scan: every hard light but
+    one straight overhead, as in the numpy renderer's ``scan`` (scene/render.py), while its
+    rays fit a texture. Point lights over the canvas (a full circle of rays) were marched at
+    2 samples per pixel until issue 15: the band scan has become faster than the march since
+    that was measured (512², full level, llvmpipe, visibility: the bench's relight scene
+    3.1 s marched against 0.76 s, a dome on a ground 3.6 against 1.1 s, the demo with hard
+    lights 6.2 against 3.6 s)."""
     width, height = document.canvas.width, document.canvas.height
     if isinstance(light, PointLight):
-        x, y, _ = light.position
-        on_canvas = 0.0 <= x <= width and 0.0 <= y <= height
-        hard = not (document.render.soft_shadows and light.radius_px > 0.0)
-        wanted = hard and (not on_canvas or oversample <= 1.0)
+        wanted = not (document.render.soft_shadows and light.radius_px > 0.0)
     else:
         hard = not (document.render.soft_shadows and light.angular_radius_deg > 0.0)
         wanted = hard and math.hypot(*light.direction[:2]) >= 1e-6

@@ -1,9 +1,10 @@
 """The storage interfaces: metadata and blobs, each replaceable on its own.
 
 The embedded default keeps metadata in SQLite (:mod:`server.storage.sqlite`) and images
-in a content-addressed folder (:mod:`server.storage.blobs`). A deployment can put blobs
-in S3-compatible object storage and metadata in PostgreSQL by implementing these two
-protocols; :class:`~server.storage.store.DocumentStore` only ever talks to them.
+in a content-addressed folder (:mod:`server.storage.blobs`); metadata can live in
+PostgreSQL instead (:mod:`server.storage.postgres`). A deployment can put blobs in
+S3-compatible object storage by implementing :class:`BlobStore`;
+:class:`~server.storage.store.DocumentStore` only ever talks to these two protocols.
 """
 
 from __future__ import annotations
@@ -35,8 +36,33 @@ class StaleVersionError(StorageError):
         self.current = current
 
 
+class QuotaExceededError(StorageError):
+    """A write that would pass one of the instance's :class:`Quotas` (``quota`` names the
+    field, ``limit`` its value); nothing was written."""
+
+    def __init__(self, quota: str, limit: int, detail: str) -> None:
+        super().__init__(detail)
+        self.quota = quota
+        self.limit = limit
+
+
+@dataclass(frozen=True)
+class Quotas:
+    """What one instance allows (None: no limit): documents per edit token, the bytes of
+    a document's stored images (each distinct blob once), and layers per document."""
+
+    max_documents_per_token: int | None = None
+    max_document_bytes: int | None = None
+    max_layers: int | None = None
+
+
 class BlobNotFoundError(StorageError, KeyError):
     """No blob is stored under this key."""
+
+
+class DatabaseUnavailableError(StorageError):
+    """The database cannot be reached or refused the connection (the message says which
+    database and why, never a password)."""
 
 
 @dataclass(frozen=True)
@@ -69,21 +95,46 @@ class BlobStore(Protocol):
         """Whether ``key`` is stored."""
         ...
 
+    def size(self, key: str) -> int:
+        """The byte length of the blob under ``key``; raises :class:`BlobNotFoundError`."""
+        ...
+
     def keys_older_than(self, age_s: float) -> Iterator[str]:
         """Keys last put at least ``age_s`` seconds ago (candidates for collection)."""
         ...
 
     def delete_if_older(self, key: str, age_s: float) -> bool:
         """Delete ``key`` if it was last put at least ``age_s`` seconds ago, atomically
-        with respect to :meth:`put`; return whether it was deleted."""
+        with respect to :meth:`put` in any process; return whether it was deleted."""
+        ...
+
+    def clear_temporary(self, age_s: float) -> int:
+        """Remove what interrupted writes left, once ``age_s`` old; return how many."""
         ...
 
 
 class MetadataStore(Protocol):
-    """Documents, layers, channels and lights, with optimistic concurrency on versions."""
+    """Documents, layers, channels and lights, with optimistic concurrency on versions.
 
-    def create(self, record: StoredDocument) -> None:
-        """Insert a new document (its owner is created if new)."""
+    ``replace`` and ``delete`` compare and swap the version atomically, across every
+    process that shares the database: no process trusts a version it read earlier.
+    """
+
+    kind: str  # "sqlite" or "postgresql": what /health reports
+
+    def migrate(self) -> int:
+        """Bring the schema to the latest version (waiting for another process that is
+        migrating); return it. Raises ``SchemaTooNewError`` for a newer database."""
+        ...
+
+    def ping(self) -> None:
+        """Raise if the database cannot answer a query now."""
+        ...
+
+    def create(self, record: StoredDocument, max_documents: int | None = None) -> None:
+        """Insert a new document (its owner is created if new); raises
+        :class:`QuotaExceededError` if the owner already has ``max_documents``, counted
+        in the insert's own transaction under a lock on the owner's row."""
         ...
 
     def get(self, document_id: str) -> StoredDocument:

@@ -4,12 +4,15 @@ Each blob is the file ``<root>/<first two hex digits>/<sha256 hex>``. A blob is 
 to a temporary file beside its final name, fsynced and renamed into place
 (:func:`~server.storage.codecs.atomic_output`), so a blob that can be seen is complete:
 a crash leaves at most a dot-named temporary file, which no lookup ever returns and
-:meth:`FileBlobStore.clear_temporary` removes. Identical bytes are stored once; putting
-them again only refreshes the file's time, which keeps a blob that is about to be
-referenced away from orphan collection.
+:meth:`FileBlobStore.clear_temporary` removes once it is old. Identical bytes are stored
+once; putting them again only refreshes the file's time, which keeps a blob that is
+about to be referenced away from orphan collection.
 
-One server process owns a data folder: the lock that makes :meth:`put` and
-:meth:`delete_if_older` atomic with respect to each other is a thread lock.
+Several processes (on one machine, or on several that mount the folder) may share a
+root, so nothing here relies on a lock one process holds: :meth:`put` and
+:meth:`delete_if_older` agree through renames, which are atomic (see
+:meth:`delete_if_older`), and a temporary file is only removed once nobody can still be
+writing it.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import contextlib
 import hashlib
 import os
 import re
-import threading
+import secrets
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -46,7 +49,6 @@ class FileBlobStore:
     def __init__(self, root: str | os.PathLike[str]) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
-        self._lock = threading.Lock()
 
     def _path(self, key: str) -> Path:
         if not is_blob_key(key):
@@ -57,10 +59,9 @@ class FileBlobStore:
         """Store ``data`` durably; return its key (equal bytes are stored once)."""
         key = blob_key(data)
         path = self._path(key)
-        with self._lock:
-            if path.exists():
-                os.utime(path)
-                return key
+        with contextlib.suppress(FileNotFoundError):
+            os.utime(path)  # fails if absent, or if a deletion has just moved it away
+            return key
         path.parent.mkdir(exist_ok=True)
         with atomic_output(path) as handle:
             handle.write(data)
@@ -76,6 +77,13 @@ class FileBlobStore:
     def exists(self, key: str) -> bool:
         """Whether ``key`` is stored."""
         return is_blob_key(key) and self._path(key).is_file()
+
+    def size(self, key: str) -> int:
+        """The byte length of the blob under ``key``."""
+        try:
+            return self._path(key).stat().st_size
+        except FileNotFoundError as error:
+            raise BlobNotFoundError(key) from error
 
     def keys(self) -> Iterator[str]:
         """Every stored key (temporary files excluded)."""
@@ -94,26 +102,43 @@ class FileBlobStore:
                     yield key
 
     def delete_if_older(self, key: str, age_s: float) -> bool:
-        """Delete ``key`` if it was last put at least ``age_s`` seconds ago."""
+        """Delete ``key`` if it was last put at least ``age_s`` seconds ago.
+
+        The blob is first renamed to a temporary name, then its age is read there: a
+        :meth:`put` that refreshed it before the rename shows in that age (it is put
+        back), and one after the rename finds no file to refresh and writes the blob
+        anew. Either way a put that returned leaves the blob in place (absent, in the
+        first case, for the moment between the two renames).
+        """
         path = self._path(key)
-        with self._lock:
-            try:
-                if path.stat().st_mtime > time.time() - age_s:
-                    return False
-                path.unlink()
-            except FileNotFoundError:
+        moved = path.with_name(f".{key}.{secrets.token_hex(4)}.tmp")
+        try:
+            os.rename(path, moved)
+        except FileNotFoundError:
+            return False
+        try:
+            if moved.stat().st_mtime > time.time() - age_s:
+                os.rename(moved, path)  # equal bytes if a put wrote it again meanwhile
                 return False
+            moved.unlink()
+        except FileNotFoundError:  # another process's clear_temporary took it: old
+            pass
         return True
 
     def temporary_files(self) -> list[Path]:
-        """Temporary files that interrupted writes left behind."""
+        """Temporary files: writes and deletions in progress, or interrupted."""
         return sorted(self.root.glob("*/.*.tmp"))
 
-    def clear_temporary(self) -> int:
-        """Remove the temporary files of interrupted writes; return how many."""
-        removed = 0
+    def clear_temporary(self, age_s: float) -> int:
+        """Remove temporary files last written at least ``age_s`` seconds ago (left by
+        interrupted writes); return how many.
+
+        A younger one may belong to a write in progress in another process.
+        """
+        removed, limit = 0, time.time() - age_s
         for path in self.temporary_files():
             with contextlib.suppress(FileNotFoundError):
-                path.unlink()
-                removed += 1
+                if path.stat().st_mtime <= limit:
+                    path.unlink()
+                    removed += 1
         return removed

@@ -18,7 +18,7 @@ import re
 import struct
 import zipfile
 import zlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import IO, Any
 
 import numpy as np
@@ -114,6 +114,7 @@ def read_bundle(
     *,
     max_pixels: int = MAX_PIXELS,
     max_total_bytes: int = MAX_BUNDLE_BYTES,
+    before_decode: Callable[[bytes], None] | None = None,
 ) -> tuple[Document, dict[str, np.ndarray]]:
     """Read and validate a ``.mock3d`` bundle.
 
@@ -125,6 +126,9 @@ def read_bundle(
         Largest ``rows * cols`` of any one image, checked before it is decoded.
     max_total_bytes : int, optional
         Largest sum of the members' uncompressed sizes, checked before any is read.
+    before_decode : callable, optional
+        Called with each image's PNG bytes before it is decoded (the web service admits
+        the decode against its memory budget there; what it raises propagates).
 
     Returns
     -------
@@ -148,16 +152,20 @@ def read_bundle(
     for name, limit in (("max_pixels", max_pixels), ("max_total_bytes", max_total_bytes)):
         if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
             raise ValueError(f"{name}: must be a positive integer, got {limit!r}")
+    limits = (max_pixels, max_total_bytes, before_decode)
     if isinstance(source, bytes | bytearray | memoryview):
-        return _read_zip(io.BytesIO(bytes(source)), max_pixels, max_total_bytes)
+        return _read_zip(io.BytesIO(bytes(source)), *limits)
     if isinstance(source, str | os.PathLike):
         with open(source, "rb") as handle:
-            return _read_zip(handle, max_pixels, max_total_bytes)
-    return _read_zip(source, max_pixels, max_total_bytes)
+            return _read_zip(handle, *limits)
+    return _read_zip(source, *limits)
 
 
 def _read_zip(
-    handle: IO[bytes], max_pixels: int, max_total_bytes: int
+    handle: IO[bytes],
+    max_pixels: int,
+    max_total_bytes: int,
+    before_decode: Callable[[bytes], None] | None,
 ) -> tuple[Document, dict[str, np.ndarray]]:
     try:
         archive = zipfile.ZipFile(handle)
@@ -169,7 +177,7 @@ def _read_zip(
         missing = sorted(k for k in document.image_keys() if f"images/{k}.png" not in members)
         if missing:
             raise BundleError(f"bundle lacks images for keys: {', '.join(missing)}")
-        images = _read_images(archive, members, document.image_keys(), max_pixels)
+        images = _read_images(archive, members, document.image_keys(), max_pixels, before_decode)
     return document, images
 
 
@@ -281,6 +289,7 @@ def _read_images(
     members: Mapping[str, zipfile.ZipInfo],
     keys: set[str],
     max_pixels: int,
+    before_decode: Callable[[bytes], None] | None,
 ) -> dict[str, np.ndarray]:
     """Verify every image member against its name; decode the referenced ones."""
     names = {f"images/{key}.png" for key in keys}
@@ -294,6 +303,8 @@ def _read_images(
             raise BundleError(f"image {name!r} is corrupt or misnamed: its bytes hash to {digest}")
         if key not in keys:
             continue
+        if before_decode is not None:
+            before_decode(data)
         try:
             images[key] = decode_png(data, max_pixels=max_pixels)
         except ImageDecodeError as exc:

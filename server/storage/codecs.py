@@ -46,6 +46,7 @@ __all__ = [
     "ImageTooLargeError",
     "UnsupportedFormatError",
     "atomic_output",
+    "decode_bytes",
     "decode_image",
     "decode_png",
     "encode_png",
@@ -83,6 +84,7 @@ _PILLOW_MODES = {
     "RGBA": "RGBA",
     "RGBa": "RGBA",
 }
+_STRIP_BYTES = 4 << 20
 _PILLOW_FAILURES = (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error)
 
 
@@ -117,6 +119,36 @@ def decode_image(data: bytes, *, max_pixels: int = MAX_PIXELS) -> np.ndarray:
     if kind == "PNG":
         return decode_png(data, max_pixels=max_pixels)
     return _decode_with_pillow(data, kind, max_pixels)
+
+
+def decode_bytes(data: bytes, *, max_pixels: int = MAX_PIXELS) -> int:
+    """Bytes that decoding ``data`` (and re-encoding it, as an upload is) holds at its
+    peak, from the header alone: nothing is decoded.
+
+    Pillow's own pixels (4 bytes a pixel but for grey), the array and a copy while it is
+    encoded again; 16-bit PNGs through pypng: rows, their stack and the big-endian copy.
+    Bytes that are no image, or an image of more than ``max_pixels``, give ``len(data)``:
+    decoding them fails at once.
+    """
+    try:
+        kind = sniff_format(data)
+        if kind == "PNG":
+            header = read_png_header(data)
+            pixels, wide = header.width * header.height, header.bit_depth == 16
+            grey = header.color_type == 0
+        else:
+            with Image.open(io.BytesIO(data), formats=[kind]) as image:
+                pixels, wide, grey = image.width * image.height, False, image.mode == "L"
+    except (ImageDecodeError, UnsupportedFormatError, Image.DecompressionBombError, Warning):
+        return len(data)
+    except _PILLOW_FAILURES:
+        return len(data)
+    if pixels > max_pixels:
+        return len(data)
+    samples = 1 if grey else 4  # a tRNS chunk or a palette can add alpha: count it
+    if wide:
+        return len(data) + pixels * samples * 2 * 4
+    return len(data) + pixels * ((1 if grey else 4) + samples * 2)
 
 
 def sniff_format(data: bytes) -> str:
@@ -311,7 +343,20 @@ def _pillow_array(image: Image.Image) -> np.ndarray:
     if "transparency" in image.info and mode in ("L", "RGB"):
         mode = "RGBA"
     converted = image if image.mode == mode else image.convert(mode)
-    return np.array(converted, dtype=np.uint8)
+    return _copied_in_strips(converted, 1 if mode == "L" else len(mode))
+
+
+def _copied_in_strips(image: Image.Image, channels: int) -> np.ndarray:
+    # np.array(image) goes through image.tobytes(): a whole bytes copy beside Pillow's
+    # pixels and the array (3x the image at peak; a 6300x6300 RGBA upload took 481 MB of
+    # RSS). Copying strips of about 4 MiB into the array keeps the peak near 2x.
+    rows, cols = image.height, image.width
+    out = np.empty((rows, cols, channels) if channels > 1 else (rows, cols), np.uint8)
+    step = max(1, _STRIP_BYTES // (cols * channels))
+    for top in range(0, rows, step):
+        bottom = min(rows, top + step)
+        out[top:bottom] = np.asarray(image.crop((0, top, cols, bottom)), dtype=np.uint8)
+    return out
 
 
 def _check_encodable(array: np.ndarray) -> np.ndarray:

@@ -2,8 +2,12 @@
 
 Writes put blobs first and commit the metadata that references them second, so a crash
 between the two leaves an unreferenced blob (collected later), never a reference to a
-missing one. :func:`open_embedded` builds the default: SQLite and a blob folder inside
-one data folder, created on first start.
+missing one. :func:`open_store` builds one: a blob folder inside the data folder and
+SQLite beside it (the default, created on first start) or PostgreSQL.
+
+Nothing here keeps a document in memory: every read asks the metadata store, so a
+write by another process is seen at once. The one cache holds decoded images by blob
+key, and a key names its bytes for ever.
 """
 
 from __future__ import annotations
@@ -18,16 +22,25 @@ from pathlib import Path
 import numpy as np
 
 from server.scene.model import Document
-from server.storage.base import BlobStore, MetadataStore, StoredDocument, Visibility
+from server.storage.base import (
+    BlobStore,
+    MetadataStore,
+    QuotaExceededError,
+    Quotas,
+    StoredDocument,
+    Visibility,
+)
 from server.storage.blobs import FileBlobStore
 from server.storage.codecs import decode_png, encode_png
 from server.storage.images import Upload
+from server.storage.postgres import PostgresMetadataStore
 from server.storage.sqlite import SQLiteMetadataStore
 
 DATABASE_NAME = "mock3d.sqlite3"
 BLOBS_NAME = "blobs"
 ORPHAN_GRACE_S = 3600.0
 IMAGE_CACHE_BYTES = 256 << 20
+NO_QUOTAS = Quotas()
 
 
 class DocumentStore:
@@ -50,17 +63,21 @@ class DocumentStore:
         *,
         orphan_grace_s: float = ORPHAN_GRACE_S,
         image_cache_bytes: int = IMAGE_CACHE_BYTES,
+        quotas: Quotas = NO_QUOTAS,
     ) -> None:
         self.metadata = metadata
         self.blobs = blobs
         self.orphan_grace_s = orphan_grace_s
+        self.quotas = quotas
         self._cache = _ArrayCache(image_cache_bytes)
 
     def create(self, document: Document, visibility: Visibility, owner: str) -> StoredDocument:
-        """Store a new document at version 1."""
+        """Store a new document at version 1 (within the quotas: QuotaExceededError)."""
+        self._check_size(document, None)
         now = time.time()
         first = document.model_copy(update={"version": 1})
-        self.metadata.create(StoredDocument(first, visibility, owner, now, now))
+        record = StoredDocument(first, visibility, owner, now, now)
+        self.metadata.create(record, self.quotas.max_documents_per_token)
         return self.metadata.get(document.id)
 
     def get(self, document_id: str) -> StoredDocument:
@@ -70,8 +87,34 @@ class DocumentStore:
     def replace(
         self, document: Document, expected_version: int, visibility: Visibility
     ) -> StoredDocument:
-        """Commit a new version; raises ``StaleVersionError`` if another write won."""
+        """Commit a new version; raises ``StaleVersionError`` if another write won, and
+        QuotaExceededError if it would grow past a quota."""
+        self._check_size(document, document.id)
         return self.metadata.replace(document, expected_version, visibility)
+
+    def document_bytes(self, document: Document) -> int:
+        """The bytes of the document's stored images, each distinct blob once."""
+        return sum(self.blobs.size(key) for key in set(document.image_keys()))
+
+    def _check_size(self, document: Document, current_id: str | None) -> None:
+        """Refuse a document past the layer or byte quota, unless it replaces one that is
+        no smaller (a quota lowered later does not freeze the documents beyond it)."""
+        quotas = self.quotas
+        for quota, limit, measure in (
+            ("max_layers", quotas.max_layers, lambda d: len(d.layers)),
+            ("max_document_bytes", quotas.max_document_bytes, self.document_bytes),
+        ):
+            if limit is None:
+                continue
+            value = measure(document)
+            if value <= limit:
+                continue
+            if current_id is not None and value <= measure(self.get(current_id).document):
+                continue
+            unit = "layers" if quota == "max_layers" else "bytes of images"
+            raise QuotaExceededError(
+                quota, limit, f"the document would have {value} {unit}; the quota is {limit}"
+            )
 
     def delete(self, document_id: str, expected_version: int) -> None:
         """Delete a document; its images become orphans unless shared."""
@@ -112,6 +155,13 @@ class DocumentStore:
         """Every image the document references, decoded."""
         return {key: self.image(key) for key in sorted(document.image_keys())}
 
+    def prepare(self) -> None:
+        """The start-up work: migrate the metadata, remove old temporary blob files,
+        collect orphans (each waits for, or copes with, other processes doing the same)."""
+        self.metadata.migrate()
+        self.blobs.clear_temporary(self.orphan_grace_s)
+        self.collect_orphans()
+
     def collect_orphans(self) -> int:
         """Delete blobs that no document references (past the grace); return how many."""
         candidates = list(self.blobs.keys_older_than(self.orphan_grace_s))
@@ -127,19 +177,29 @@ class DocumentStore:
         self.metadata.close()
 
 
-def open_embedded(
-    data_dir: str | os.PathLike[str], *, orphan_grace_s: float = ORPHAN_GRACE_S
+def open_store(
+    data_dir: str | os.PathLike[str],
+    *,
+    database_url: str | None = None,
+    pool_size: int = 10,
+    orphan_grace_s: float = ORPHAN_GRACE_S,
+    quotas: Quotas = NO_QUOTAS,
 ) -> DocumentStore:
-    """The embedded store in ``data_dir`` (created if missing, migrated if old).
+    """The store on ``data_dir`` (created if missing): blobs in ``data_dir/blobs``, and
+    metadata in PostgreSQL at ``database_url`` or, without one, in SQLite beside them.
 
-    Temporary files of blob writes that a crash interrupted are removed first.
+    It connects but does not migrate: call :meth:`DocumentStore.prepare`. Raises
+    ``DatabaseUrlError`` or ``DatabaseUnavailableError`` naming what is wrong.
     """
     folder = Path(data_dir)
+    metadata: MetadataStore
+    if database_url is None:
+        metadata = SQLiteMetadataStore(folder / DATABASE_NAME)
+    else:  # connects first: a wrong database leaves no folder behind
+        metadata = PostgresMetadataStore(database_url, pool_size=pool_size)
     folder.mkdir(parents=True, exist_ok=True)
     blobs = FileBlobStore(folder / BLOBS_NAME)
-    blobs.clear_temporary()
-    metadata = SQLiteMetadataStore(folder / DATABASE_NAME)
-    return DocumentStore(metadata, blobs, orphan_grace_s=orphan_grace_s)
+    return DocumentStore(metadata, blobs, orphan_grace_s=orphan_grace_s, quotas=quotas)
 
 
 class _ArrayCache:

@@ -1,4 +1,5 @@
-"""API fixtures: the real app on a temporary data folder, through TestClient."""
+"""API fixtures: the real app on a temporary data folder, through TestClient, on each
+metadata back end (``database_url``: SQLite in the folder, or a PostgreSQL schema)."""
 
 from __future__ import annotations
 
@@ -13,9 +14,11 @@ from server.api.settings import Settings
 
 
 @pytest.fixture
-def settings(tmp_path: Path) -> Settings:
-    """Settings on a fresh data folder; numpy renders (tiny canvases), no demo."""
-    return Settings(data_dir=tmp_path / "data", render_backend="numpy", demo=False)
+def settings(tmp_path: Path, database_url: str | None) -> Settings:
+    """Settings on a fresh data folder and database; numpy renders (tiny canvases), no demo."""
+    return Settings(
+        data_dir=tmp_path / "data", database_url=database_url, render_backend="numpy", demo=False
+    )
 
 
 @pytest.fixture

@@ -61,15 +61,23 @@ def create_document(client: Any, **fields: Any) -> tuple[str, str]:
     return response.json()["id"], response.json()["edit_token"]
 
 
-def add_dome(client: Any, document_id: str, token: str, version: int, **files: bytes) -> Any:
-    """Add a layer ``dome`` with a dome shape map (and any other channel files)."""
+def add_dome(
+    client: Any,
+    document_id: str,
+    token: str,
+    version: int,
+    *,
+    layer_id: str = "dome",
+    **files: bytes,
+) -> Any:
+    """Add a layer ``layer_id`` with a dome shape map (and any other channel files)."""
     uploads = {"shape": ("shape.png", shape_png())}
     uploads.update({kind: (f"{kind}.png", data) for kind, data in files.items()})
     return client.post(
         f"{API}/documents/{document_id}/layers",
         headers=auth(token, version),
         files=uploads,
-        data={"id": "dome", "name": "Dome"},
+        data={"id": layer_id, "name": layer_id.title()},
     )
 
 

@@ -1,4 +1,8 @@
-"""A real ``mock3d serve`` in a subprocess on 127.0.0.1 and an ephemeral port."""
+"""A real ``mock3d serve`` in a subprocess on 127.0.0.1 and an ephemeral port.
+
+Several may share one data folder and database (``database_url``), as several server
+processes of one deployment do.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import httpx2
@@ -17,8 +22,10 @@ STARTUP_S = 60.0
 
 
 class LiveServer:
-    """``python [launcher] -m server.cli serve --port 0`` on ``data_dir``; the port is read
-    from its first line of output. Use as a context manager; :meth:`kill` sends SIGKILL."""
+    """``python [launcher] -m server.cli serve --port 0 [args]`` on ``data_dir`` (and
+    PostgreSQL at ``database_url``); the port is read from its first line of output, and
+    :meth:`start` returns once ``/ready`` says 200. Use as a context manager; :meth:`kill`
+    sends SIGKILL."""
 
     def __init__(
         self,
@@ -27,11 +34,15 @@ class LiveServer:
         launcher: Path | None = None,
         demo: bool = False,
         env: dict[str, str] | None = None,
+        database_url: str | None = None,
+        args: Sequence[str] = (),
     ) -> None:
         self.data_dir = data_dir
         self.launcher = launcher
         self.demo = demo
-        self.env = env or {}  # overrides of the settings below
+        self.args = list(args)
+        database = {"MOCK3D_DATABASE_URL": database_url} if database_url else {}
+        self.env = {**database, **(env or {})}  # overrides of the settings below
         self.process: subprocess.Popen[bytes] | None = None
         self.url = ""
         # a file, not a pipe: nobody drains a pipe once the server runs, and a full pipe
@@ -53,14 +64,14 @@ class LiveServer:
         self.log.parent.mkdir(parents=True, exist_ok=True)
         with self.log.open("wb") as output:
             self.process = subprocess.Popen(
-                [*command, "--data-dir", str(self.data_dir)],
+                [*command, "--data-dir", str(self.data_dir), *self.args],
                 cwd=ROOT,
                 env=env,
                 stdout=output,
                 stderr=subprocess.STDOUT,
             )
         self.url = self._wait_for_url()
-        self._wait_healthy()
+        self._wait_ready()
         return self
 
     def _wait_for_url(self) -> str:
@@ -74,15 +85,16 @@ class LiveServer:
             time.sleep(0.02)
         raise AssertionError(f"server did not start: {self.log.read_text(errors='replace')}")
 
-    def _wait_healthy(self) -> None:
+    def _wait_ready(self) -> None:
         deadline = time.time() + STARTUP_S
         while time.time() < deadline:
             try:
-                if httpx2.get(f"{self.url}/api/v1/health", timeout=5).status_code == 200:
+                if httpx2.get(f"{self.url}/api/v1/ready", timeout=5).status_code == 200:
                     return
             except httpx2.TransportError:
-                time.sleep(0.05)
-        raise AssertionError("server never became healthy")
+                pass
+            time.sleep(0.05)
+        raise AssertionError(f"server never became ready: {self.log.read_text(errors='replace')}")
 
     def client(self, **options: object) -> httpx2.Client:
         """An HTTP client on the server's base URL."""

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import psycopg
 import pytest
 from fastapi.testclient import TestClient
 
 from server.api.app import create_app
+from server.api.security import token_digest
 from server.api.settings import Settings
 from tests.api.helpers import (
     API,
@@ -13,7 +15,6 @@ from tests.api.helpers import (
     assert_problem,
     auth,
     create_document,
-    shape_png,
     stored,
 )
 
@@ -101,9 +102,19 @@ def test_edit_token_is_shown_once(client):
 def test_token_is_stored_hashed(client, settings):
     """The database holds the token's SHA-256, never the token."""
     _, token = create_document(client)
-    database = (settings.data_dir / "mock3d.sqlite3").read_bytes()
-    wal = settings.data_dir / "mock3d.sqlite3-wal"
-    assert token.encode() not in database + (wal.read_bytes() if wal.exists() else b"")
+    if settings.database_url is None:
+        database = (settings.data_dir / "mock3d.sqlite3").read_bytes()
+        wal = settings.data_dir / "mock3d.sqlite3-wal"
+        stored_bytes = database + (wal.read_bytes() if wal.exists() else b"")
+    else:
+        with psycopg.connect(settings.database_url.get_secret_value()) as connection:
+            rows = [
+                connection.execute(f"SELECT t::text FROM {table} t").fetchall()  # every column
+                for table in ("owners", "documents")
+            ]
+        stored_bytes = repr(rows).encode()
+        assert token_digest(token).encode() in stored_bytes
+    assert token.encode() not in stored_bytes
 
 
 def test_list_own_documents(client):
@@ -157,12 +168,7 @@ def test_layers_reorder_and_delete(client):
     """Layers can be reordered and deleted, each write a new version."""
     document_id, token = create_document(client)
     assert add_dome(client, document_id, token, 1).status_code == 201
-    second = client.post(
-        f"{API}/documents/{document_id}/layers",
-        headers=auth(token, 2),
-        files={"shape": ("s.png", shape_png())},
-        data={"id": "top"},
-    )
+    second = add_dome(client, document_id, token, 2, layer_id="top")
     assert second.status_code == 201
     order = client.put(
         f"{API}/documents/{document_id}/layers/order",

@@ -57,17 +57,11 @@ class Doc:
 
 
 @pytest.fixture
-def doc(tmp_path: Path) -> Iterator[Doc]:
+def doc(settings: Settings) -> Iterator[Doc]:
     """A document on an app whose builds take at most 40² pixels."""
-    settings = Settings(
-        data_dir=tmp_path / "data",
-        render_backend="numpy",
-        demo=False,
-        max_build_pixels=40 * 40,
-        max_pixels=1_000_000,
-    )
-    with TestClient(create_app(settings)) as client:
-        yield Doc(client, tmp_path / "data")
+    limited = settings.model_copy(update={"max_build_pixels": 40 * 40, "max_pixels": 1_000_000})
+    with TestClient(create_app(limited)) as client:
+        yield Doc(client, settings.data_dir)
 
 
 def test_artwork_alone_makes_an_inflated_layer_with_the_artwork_as_albedo(doc):

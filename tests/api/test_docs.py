@@ -4,9 +4,18 @@ from __future__ import annotations
 
 import re
 
+import pytest
 from swagger_ui_bundle import swagger_ui_path
 
 from tests.api.helpers import API, assert_problem
+
+
+@pytest.fixture
+def database_url() -> None:
+    """SQLite only: these routes never read the store (docs/conventions.md, "Tests on
+    both back ends")."""
+    return None
+
 
 MEDIA = {".js": "text/javascript", ".css": "text/css", ".png": "image/png"}
 

@@ -51,17 +51,13 @@ class Doc:
 
 
 @pytest.fixture
-def doc(tmp_path: Path) -> Iterator[Doc]:
+def doc(settings: Settings) -> Iterator[Doc]:
     """A small document on an app with a 64 KiB upload limit and a 1 MP pixel limit."""
-    folder = tmp_path / "data"
-    settings = Settings(
-        data_dir=folder,
-        render_backend="numpy",
-        demo=False,
-        max_upload_bytes=UPLOAD_LIMIT,
-        max_pixels=1_000_000,
+    folder = settings.data_dir
+    limited = settings.model_copy(
+        update={"max_upload_bytes": UPLOAD_LIMIT, "max_pixels": 1_000_000}
     )
-    with TestClient(create_app(settings)) as client:
+    with TestClient(create_app(limited)) as client:
         document_id, token = create_document(client)
         paintings = {"dark": painting_png(8, 8, (0, 0, 0)), "light": painting_png(8, 8, (9, 9, 9))}
         assert add_dome(client, document_id, token, 1, **paintings).status_code == 201

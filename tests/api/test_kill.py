@@ -17,6 +17,9 @@ from tests.api.helpers import API, auth, painting_png, shape_png
 from tests.api.live import LiveServer
 
 KILLABLE = Path(__file__).with_name("killable_server.py")
+#: a restart removes temporary files only once older than the orphan grace (they may be
+#: another process's writes in progress); these restarts follow the kill at once
+RESTART = {"MOCK3D_ORPHAN_GRACE_S": "0"}
 
 
 def _populate(server: LiveServer) -> list[tuple[str, str]]:
@@ -85,7 +88,7 @@ def test_kill_in_the_middle_of_a_blob_write(populated):
         _upload(server, document_id, token, painting_png(300, 300, (1, 2, 3)))
     assert server.wait() == -9
     assert list((data_dir / "blobs").glob("*/.*.tmp")), "the kill did not hit a blob write"
-    with LiveServer(data_dir) as again:
+    with LiveServer(data_dir, env=RESTART) as again:
         assert _snapshot(again, made) == before
         assert_store_sound(data_dir, before)
         _upload(again, document_id, token, painting_png(16, 16, (4, 5, 6)))
@@ -126,6 +129,6 @@ def test_kill_while_the_upload_streams_in(populated):
     server.kill()
     worker.join(30)
     assert failures, "the upload finished before the kill"
-    with LiveServer(data_dir) as again:
+    with LiveServer(data_dir, env=RESTART) as again:
         assert _snapshot(again, made) == before
     assert_store_sound(data_dir, before)

@@ -18,12 +18,10 @@ from tests.layered_files import CANVAS, Painted, blob, ora_bytes, paintings, psd
 
 
 @pytest.fixture
-def client(tmp_path: Path) -> Iterator[TestClient]:
+def client(settings: Settings) -> Iterator[TestClient]:
     """An app whose builds (so each imported layer) take at most 32² pixels."""
-    settings = Settings(
-        data_dir=tmp_path / "data", render_backend="numpy", demo=False, max_build_pixels=32 * 32
-    )
-    with TestClient(create_app(settings)) as test_client:
+    limited = settings.model_copy(update={"max_build_pixels": 32 * 32})
+    with TestClient(create_app(limited)) as test_client:
         yield test_client
 
 

@@ -6,6 +6,7 @@ import json
 import stat
 
 from server.api.serve import ensure_demo
+from server.api.startup import open_configured_store
 from tests.api.helpers import API
 from tests.api.live import LiveServer
 
@@ -26,7 +27,7 @@ def test_openapi_operations_are_documented(client):
     for path, method, op in operations:
         assert op.get("summary") and op.get("description"), (method, path)
         errors = [code for code in op["responses"] if code.startswith("4")]
-        if path.startswith(API) and path != f"{API}/health":
+        if path.startswith(API) and path not in (f"{API}/health", f"{API}/ready"):
             assert errors, (method, path)
         for code in errors:
             assert "application/problem+json" in op["responses"][code]["content"], (code, path)
@@ -53,12 +54,17 @@ def test_openapi_security_schemes(client):
 def test_demo_is_made_once(settings):
     """The first start makes the demo and records it (0600); later starts keep it."""
     settings = settings.model_copy(update={"demo_size": 32})
-    made = ensure_demo(settings)
-    assert made is not None and made[1] is True
-    record = settings.data_dir / "demo.json"
-    assert stat.S_IMODE(record.stat().st_mode) == 0o600
-    assert json.loads(record.read_text())["id"] == made[0]
-    assert ensure_demo(settings) == (made[0], False)
+    store = open_configured_store(settings)
+    try:
+        store.prepare()
+        made = ensure_demo(settings, store)
+        assert made is not None and made[1] is True
+        record = settings.data_dir / "demo.json"
+        assert stat.S_IMODE(record.stat().st_mode) == 0o600
+        assert json.loads(record.read_text())["id"] == made[0]
+        assert ensure_demo(settings, store) == (made[0], False)
+    finally:
+        store.close()
 
 
 def test_serve_prints_the_demo_share_url(tmp_path):

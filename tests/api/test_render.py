@@ -39,7 +39,8 @@ def one_slot(tmp_path):
         data_dir=tmp_path / "d",
         render_backend="numpy",
         demo=False,
-        render_queue=1,
+        render_workers=1,
+        render_queue=0,
         retry_after_s=7,
     )
     with TestClient(create_app(settings)) as client:
@@ -91,10 +92,3 @@ def test_render_width_keeps_aspect(client):
     response = client.get(f"{API}/documents/{document_id}/render.png?width=20")
     assert response.status_code == 200
     assert decode_png(response.content).shape == (10, 20, 4)
-
-
-def test_health_says_what_renders(client):
-    """/health is ok and names the back end once something has rendered."""
-    health = client.get(f"{API}/health")
-    assert health.status_code == 200
-    assert health.json() == {"status": "ok", "schema_version": 1, "renderer": "not yet used"}

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import logging
+import types
 
+import numpy as np
 import pytest
 
+from server.api.admission import RenderQueue
 from server.api.rendering import RenderService
 from server.render.context import GLUnavailableError
 from server.render.renderer import RendererBusyError
@@ -25,7 +28,7 @@ class _FakeGL:
 
 
 def _service(error: Exception, backend: str = "auto") -> tuple[RenderService, _FakeGL]:
-    service = RenderService(backend, queue_size=1, cache_bytes=0)  # type: ignore[arg-type]
+    service = RenderService(backend, RenderQueue(1, 0), cache_bytes=0)  # type: ignore[arg-type]
     service.close()
     fake = _FakeGL(error)
     service._gl = fake  # type: ignore[assignment]
@@ -61,3 +64,30 @@ def test_gl_backend_does_not_fall_back():
     document, images = build_demo(32)
     with pytest.raises(GLUnavailableError):
         service.render_png(("d", 1), document, images, None, (8, 8))
+
+
+def test_gl_worker_state_follows_the_renders():
+    """The GL worker is 'not started' until a render tries it, then 'unavailable' with the
+    reason once EGL is found missing; a numpy-only service says 'off'."""
+    service, _ = _service(GLUnavailableError("no EGL here"))
+    assert service.gl_worker() == ("not started", None)
+    document, images = build_demo(32)
+    service.render_png(("d", 1), document, images, None, (8, 8))
+    assert service.gl_worker() == ("unavailable", "no EGL here")
+    numpy_only = RenderService("numpy", RenderQueue(1, 0), cache_bytes=0)
+    assert numpy_only.gl_worker() == ("off", None)
+
+
+class _WorkingGL(_FakeGL):
+    def render(self, *args: object, **kwargs: object) -> object:
+        self.calls += 1
+        return types.SimpleNamespace(rgba=np.zeros((8, 8, 4)))
+
+
+def test_gl_worker_is_ready_after_a_gl_render():
+    """Once a GL render succeeded, its context exists: 'ready'."""
+    service, _ = _service(GLUnavailableError("unused"))
+    service._gl = _WorkingGL(GLUnavailableError("unused"))  # type: ignore[assignment]
+    document, images = build_demo(32)
+    service.render_png(("d", 1), document, images, None, (8, 8))
+    assert service.gl_worker() == ("ready", None) and service.last_backend == "gl"

@@ -15,6 +15,14 @@ from server.render.frame import PROGRAMS
 from server.webroot import assets_root, esm_entry, runtime_packages
 from tests.api.helpers import API
 
+
+@pytest.fixture
+def database_url() -> None:
+    """SQLite only: these routes never read the store (docs/conventions.md, "Tests on
+    both back ends")."""
+    return None
+
+
 JS = "text/javascript; charset=utf-8"
 SECRET = "not-for-the-browser"
 FAKE_FILES = {

@@ -12,7 +12,6 @@ import pytest
 from fastapi.testclient import TestClient
 
 from server.api.app import create_app
-from server.api.settings import Settings
 from server.storage.bundle import read_bundle
 from server.storage.codecs import decode_png
 from tests.api.helpers import API, auth, painting_png, shape_png
@@ -83,10 +82,9 @@ def _story(client: TestClient) -> tuple[str, str, bytes]:
 
 
 @pytest.mark.parametrize("backend", ["auto", "numpy"])
-def test_story_export_import_renders_the_same_pixels(tmp_path, backend):
+def test_story_export_import_renders_the_same_pixels(settings, backend):
     """Create, upload, light, render, export .mock3d, import: both render the same pixels."""
-    settings = Settings(data_dir=tmp_path / "data", render_backend=backend, demo=False)
-    with TestClient(create_app(settings)) as client:
+    with TestClient(create_app(settings.model_copy(update={"render_backend": backend}))) as client:
         document_id, _, original = _story(client)
         pixels = decode_png(original)
         assert pixels.shape == (40, 48, 4) and pixels.dtype == np.uint8

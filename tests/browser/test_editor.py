@@ -446,9 +446,12 @@ def test_modeling_a_patch_corner_vector_relights_where_the_patch_is(
         page.mouse.move(x, y)
         page.mouse.down()
         page.mouse.move(x + 25, y + 5, steps=4)
-        # every move's preview drawn (they are throttled to one per animation frame)
+        # every move's preview drawn (they are throttled to one per animation frame), the
+        # last with the server's samples (a busy machine's lighter preview is drawn again
+        # with all of them once the drag rests)
         page.wait_for_function(
-            "() => window.mock3dEditor.liveRasterMs > 0 && !window.mock3dEditor.liveComplexFrame"
+            "() => { const e = window.mock3dEditor;"
+            " return e.liveRasterMs > 0 && !e.liveComplexFrame && e.liveSettled; }"
         )
         # the images at rest, both (a full frame and one that has taken in more AO directions
         # and soft rays differ by a few steps)

@@ -183,9 +183,9 @@ def test_calibrate_measures_every_level_in_baseline_units(gl_frame: Frame) -> No
 
 
 def test_choose_takes_the_best_level_that_fits() -> None:
-    costs = {"full": 400.0, "half": 60.0, "half-multiscale-ao": 30.0, "quarter": 15.0}
+    costs = {"full": 400.0, "half": 60.0, "quarter-horizon-ao": 30.0, "quarter": 15.0}
     assert choose(1.0, 0.001, costs) is FULL
-    assert choose(0.050, 0.001, costs).name == "half-multiscale-ao"
+    assert choose(0.050, 0.001, costs).name == "quarter-horizon-ao"
     assert choose(0.016, 0.001, costs).name == "quarter"
     # nothing fits: the cheapest
     assert choose(0.001, 0.001, costs).name == "quarter"

@@ -10,6 +10,7 @@ import time
 
 import pytest
 
+from server.storage import blobs
 from server.storage.base import BlobNotFoundError
 from server.storage.blobs import FileBlobStore, blob_key, is_blob_key
 
@@ -54,7 +55,8 @@ FileBlobStore({str(root)!r}).put(b"half" * 1000)
     store = FileBlobStore(root)
     assert list(store.keys()) == [] and not store.exists(blob_key(b"half" * 1000))
     assert len(store.temporary_files()) == 1
-    assert store.clear_temporary() == 1 and store.temporary_files() == []
+    assert store.clear_temporary(3600) == 0, "a young temporary file may be a write in progress"
+    assert store.clear_temporary(0) == 1 and store.temporary_files() == []
 
 
 def test_blob_store_delete_if_older_respects_age(tmp_path):
@@ -78,3 +80,45 @@ def test_blob_store_put_again_refreshes_age(tmp_path):
     os.utime(store.root / key[:2] / key, (old, old))
     store.put(b"again")
     assert list(store.keys_older_than(3600)) == []
+
+
+def _aged(store: FileBlobStore, data: bytes) -> str:
+    """Put ``data`` and make it two hours old (an orphan past its grace)."""
+    key = store.put(data)
+    old = time.time() - 7200
+    os.utime(store.root / key[:2] / key, (old, old))
+    return key
+
+
+def test_blob_store_put_just_before_a_deletion_keeps_the_blob(tmp_path, monkeypatch):
+    """Another process's put refreshes an old orphan just before delete_if_older moves it:
+    the moved file is young, so it goes back, and the blob stays."""
+    store, other = FileBlobStore(tmp_path), FileBlobStore(tmp_path)
+    key = _aged(store, b"wanted again")
+    real_rename = os.rename
+
+    def put_first(source, target):
+        if str(target).endswith(".tmp"):
+            assert other.put(b"wanted again") == key
+        real_rename(source, target)
+
+    monkeypatch.setattr(blobs.os, "rename", put_first)
+    assert not store.delete_if_older(key, 3600)
+    assert store.get(key) == b"wanted again" and store.temporary_files() == []
+
+
+def test_blob_store_put_just_after_a_deletion_moved_it_keeps_the_blob(tmp_path, monkeypatch):
+    """Another process's put right after delete_if_older moved an old orphan away finds
+    nothing to refresh and writes the blob anew: the deletion removes only the old copy."""
+    store, other = FileBlobStore(tmp_path), FileBlobStore(tmp_path)
+    key = _aged(store, b"wanted again")
+    real_rename = os.rename
+
+    def put_after(source, target):
+        real_rename(source, target)
+        if str(target).endswith(".tmp"):
+            assert other.put(b"wanted again") == key
+
+    monkeypatch.setattr(blobs.os, "rename", put_after)
+    assert store.delete_if_older(key, 3600)
+    assert store.get(key) == b"wanted again" and store.temporary_files() == []

@@ -21,6 +21,7 @@ from server.storage.codecs import (
     ImageTooLargeError,
     UnsupportedFormatError,
     atomic_output,
+    decode_bytes,
     decode_image,
     decode_png,
     encode_png,
@@ -357,3 +358,27 @@ def test_atomic_output_gives_an_ordinary_file_mode(tmp_path: Path) -> None:
     finally:
         os.umask(mask)
     assert (tmp_path / "a.bin").stat().st_mode & 0o777 == 0o644
+
+
+def test_decode_bytes_comes_from_the_header():
+    """The estimate is the header's pixels times Pillow's, the array's and the encode's
+    bytes; beyond max_pixels, or for bytes that are no image, it is the data's length."""
+    data = encode_png(np.zeros((3, 5, 4), np.uint8))
+    assert decode_bytes(data) == len(data) + 15 * (4 + 4 * 2)
+    grey16 = encode_png(np.zeros((3, 5), np.uint16))
+    assert decode_bytes(grey16) == len(grey16) + 15 * 1 * 2 * 4
+    assert decode_bytes(data, max_pixels=14) == len(data)
+    assert decode_bytes(b"GIF89a....") == 10
+
+
+def test_pillow_decode_peak_is_near_the_array():
+    """An 8-bit 3072² RGBA decode holds the array and a few strips in Python-visible
+    memory, no whole tobytes copy beside it (np.array(image) held 2× the array)."""
+    buffer = io.BytesIO()
+    Image.new("RGBA", (3072, 3072), (1, 2, 3, 4)).save(buffer, format="PNG")
+    tracemalloc.start()
+    array = decode_image(buffer.getvalue())
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert array[0, 0].tolist() == [1, 2, 3, 4] and array.flags.writeable
+    assert peak < array.nbytes + (12 << 20)

@@ -23,6 +23,10 @@ import { rememberToken, tokenFor } from './tokens.js';
  */
 
 const PRESETS_KEY = 'mock3d.presets.v1';
+/** the server's samples per pixel, along and across, when it rasterises a 2-complex */
+const LIVE_SAMPLES = 5;
+/** how long a drag rests before a lighter preview is drawn again with all the samples */
+const LIVE_REST_MS = 150;
 const CHANNELS = ['shape', 'albedo', 'dark', 'light', 'specular', 'transparency', 'depth'];
 const IMAGE_TYPES = 'image/png,image/jpeg,image/webp,image/gif';
 
@@ -139,8 +143,12 @@ export class Editor {
     /** @type {{layerId: string, complex: any} | null} a 2-complex being dragged (_previewComplex) */
     this.liveComplex = null;
     this.liveComplexFrame = 0;
-    this.liveSupersample = 5;
+    this.liveSupersample = LIVE_SAMPLES;
     this.liveRasterMs = 0;
+    /** whether the preview shown took the server's samples (one with fewer is drawn again
+     *  with all of them once the drag rests: what the drag shows at rest is what is stored) */
+    this.liveSettled = true;
+    this.liveRefine = 0; // the timer of that redraw
     // the page's parts (made by _skeleton)
     const none = /** @type {any} */ (null);
     /** @type {Viewer} */ this.viewer = none;
@@ -294,6 +302,8 @@ export class Editor {
    * @param {{transfer?: import('./api.js').Transfer}} [options]
    */
   _edit(label, op, source, options = {}) {
+    clearTimeout(this.liveRefine); // an edit supersedes the live preview's redraw
+    this.liveRefine = 0;
     const run = this.queue.then(async () => {
       this._clearError(source);
       const before = this.document;
@@ -397,6 +407,9 @@ export class Editor {
    */
   _previewComplex(layerId, complex) {
     this.liveComplex = { layerId, complex };
+    clearTimeout(this.liveRefine);
+    this.liveRefine = 0;
+    this.liveSettled = false;
     if (this.liveComplexFrame) return;
     this.liveComplexFrame = requestAnimationFrame(() => {
       this.liveComplexFrame = 0;
@@ -408,11 +421,20 @@ export class Editor {
         const image = this.viewer.images?.get(layer.channels.shape);
         if (!image) return;
         const start = performance.now();
-        const { shape, depth } = rasterisedChannels(live.complex, image.cols, image.rows, this.liveSupersample);
+        const samples = this.liveSupersample;
+        const { shape, depth } = rasterisedChannels(live.complex, image.cols, image.rows, samples);
         this.liveRasterMs = performance.now() - start;
         // the server's 5² samples while they fit a frame's share, fewer past it
-        const ms = this.liveRasterMs * 25 / (this.liveSupersample ** 2);
-        this.liveSupersample = ms <= 25 ? 5 : ms * 9 / 25 <= 40 ? 3 : 1;
+        const ms = this.liveRasterMs * 25 / (samples ** 2);
+        this.liveSupersample = ms <= 25 ? LIVE_SAMPLES : ms * 9 / 25 <= 40 ? 3 : 1;
+        this.liveSettled = samples === LIVE_SAMPLES;
+        if (!this.liveSettled) {
+          this.liveRefine = window.setTimeout(() => {
+            this.liveRefine = 0;
+            this.liveSupersample = LIVE_SAMPLES;
+            this._previewComplex(live.layerId, live.complex);
+          }, LIVE_REST_MS);
+        }
         layer.complex = live.complex;
         layer.channels = { ...layer.channels, shape: 'live:shape', depth: 'live:depth' };
         this.viewer.update(document, new Map([['live:shape', shape], ['live:depth', depth]]));

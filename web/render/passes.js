@@ -148,37 +148,59 @@ export function heightsPass(frame, document, layers, uploads, lights, fbo, width
   });
 }
 
+/** The side (px) of the march's tiles (passes.py TILE_PX). */
+export const TILE_PX = 8;
+
 /**
- * Per light, the highest point of any casting layer's solid (as shadows.Blocker.highest):
- * the visibility march stops once a segment is above it. One small readback.
+ * Per light and TILE_PX tile of the canvas, a height that no casting layer's solid exceeds
+ * within a march step of the tile, or -1e30 where no solid comes near (passes.py ceilings
+ * says how the march uses them): light i's rows at i · tilesY. One small readback.
  * @param {Frame} frame @param {LayerInputs[]} layers @param {Light[]} lights
  * @param {Texture} heights @param {number} width @param {number} height
+ * @param {number} stepPx the march's step
+ * @returns {{rows: number, cols: number, data: Float64Array}}
  */
-export function ceilings(frame, layers, lights, heights, width, height) {
+export function ceilings(frame, layers, lights, heights, width, height, stepPx) {
   const texels = frame.readTexture(heights);
-  const out = [];
+  const tilesX = Math.ceil(width / TILE_PX);
+  const tilesY = Math.ceil(height / TILE_PX);
+  // a piece reaches stepPx from its far end, and a bilinear sample 1 px further
+  const reach = Math.ceil(stepPx) + 1;
+  const out = new Float64Array(lights.length * tilesY * tilesX).fill(-1e30);
+  const tops = new Float64Array(width * height);
   for (let row = 0; row < lights.length; row += 1) {
-    let top = -1e30;
+    tops.fill(-Infinity);
     layers.forEach((inputs, index) => {
       if (!inputs.layer.material.casts_shadows) return;
       const [tx, ty] = inputs.uniforms.u_tilt;
       const [cx, cy] = inputs.uniforms.u_centre;
-      let best = -Infinity;
       for (let i = 0; i < height; i += 1) {
         const base = (row * height + i) * texels.cols + index * width;
         for (let j = 0; j < width; j += 1) {
           const at = (base + j) * 4;
           if (!(texels.data[at + 3] > 0.5)) continue;
           const z = inputs.uniforms.u_z + tx * (j + 0.5 - cx) + ty * (i + 0.5 - cy);
-          best = Math.max(best, z + texels.data[at]);
+          // bilinear samples never exceed their corners; the tilt adds at most |t| per px
+          const top = z + texels.data[at] + (Math.abs(tx) + Math.abs(ty));
+          if (top > tops[i * width + j]) tops[i * width + j] = top;
         }
       }
-      // bilinear samples never exceed their corners; the tilt adds at most |t| per px
-      if (best > -Infinity) top = Math.max(top, best + Math.abs(tx) + Math.abs(ty));
     });
-    out.push(top + 1e-3);
+    for (let ti = 0; ti < tilesY; ti += 1) {
+      const i1 = Math.min((ti + 1) * TILE_PX + reach, height);
+      for (let tj = 0; tj < tilesX; tj += 1) {
+        const j1 = Math.min((tj + 1) * TILE_PX + reach, width);
+        let best = -Infinity;
+        for (let i = Math.max(ti * TILE_PX - reach, 0); i < i1; i += 1) {
+          for (let j = Math.max(tj * TILE_PX - reach, 0); j < j1; j += 1) {
+            if (tops[i * width + j] > best) best = tops[i * width + j];
+          }
+        }
+        if (best > -Infinity) out[(row * tilesY + ti) * tilesX + tj] = best + 1e-3;
+      }
+    }
   }
-  return out;
+  return { rows: lights.length * tilesY, cols: tilesX, data: out };
 }
 
 /**
@@ -198,29 +220,48 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
   const useScan = lights.map((light) => method === 'scan' && document.render.shadows &&
     scannable(frame, document, light, oversample, angular));
   const marched = !useScan.every(Boolean);
+  // the march skips pieces above every solid near them and stops above all; the ceilings
+  // cost a readback: only if marching
+  const tiles = marched ? ceilings(frame, layers, lights, heights, width, height,
+    document.render.shadow_step_px) : null;
+  /** @type {number[]} */
+  const tops = [];
+  if (tiles) {
+    const perLight = tiles.data.length / lights.length;
+    for (let row = 0; row < lights.length; row += 1) {
+      let top = -Infinity;
+      for (let k = row * perLight; k < (row + 1) * perLight; k += 1) top = Math.max(top, tiles.data[k]);
+      tops.push(top);
+    }
+  }
   const common = {
     ...layerArrays(layers, width, height),
     ...lightArrays(document, lights),
-    // the march stops above every solid; the ceilings cost a readback: only if marching
-    u_ceilings: padded(marched ? ceilings(frame, layers, lights, heights, width, height) : [],
-      MAX_LIGHTS, 1e30),
+    u_ceilings: padded(tops, MAX_LIGHTS, 1e30),
     u_shadow_step: document.render.shadow_step_px,
     u_ray_phase: rayPhase,
     u_light_skip: padded(useScan.map((flag) => (flag ? 1 : 0)), MAX_LIGHTS, 0),
   };
+  let tiled = null;
+  if (tiles) {
+    const data = new Float32Array(tiles.data.length * 4);
+    tiles.data.forEach((value, k) => { data[k * 4] = value; });
+    tiled = frame.upload({ rows: tiles.rows, cols: tiles.cols, data });
+  }
   layers.forEach((inputs, index) => {
     /** @type {import('./frame.js').Rect} */
     const rect = [index * width, 0, width, height];
     const receives = lights.length && document.render.shadows &&
       inputs.layer.material.receives_shadows;
-    if (!receives || !marched) {
+    if (!receives || !tiled) {
       // lit; scanned lights' channels are written by the band scans below
       frame.clear(fbo, [1.0, 1.0, 1.0, 1.0], rect);
       return;
     }
     const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-    frame.draw('visibility', fbo, rect, uniforms, { u_heights: heights });
+    frame.draw('visibility', fbo, rect, uniforms, { u_heights: heights, u_tiles: tiled });
   });
+  if (tiled) frame.release(tiled);
   lights.forEach((light, row) => {
     if (useScan[row]) {
       scanLightInto(frame, layers, light, row, common, heights, fbo, width, height, oversample,

@@ -68,8 +68,8 @@ export const LEVELS = Object.freeze([
   FULL,
   quality({ scale: 0.5, oversample: 1.0, ao_directions: 8, ao_samples: 8, edges: 'blend',
     name: 'half' }),
-  quality({ scale: 0.5, oversample: 1.0, ao: 'multiscale', edges: 'blend',
-    name: 'half-multiscale-ao' }),
+  quality({ scale: 0.25, oversample: 1.0, ao_directions: 8, ao_samples: 4, shadow_step: 1.0,
+    angular: 0.5, edges: 'blend', name: 'quarter-horizon-ao' }),
   quality({ scale: 0.25, oversample: 1.0, ao: 'multiscale', shadow_step: 1.0, angular: 0.5,
     edges: 'blend', name: 'quarter' }),
 ]);

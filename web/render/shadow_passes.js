@@ -16,9 +16,8 @@ import { rayFamily } from './scene/shadow_scan.js';
  */
 
 /**
- * Whether this light's shadows come from the band scan: hard directional lights (not
- * overhead) and hard point lights off the canvas; at one sample per pixel point lights
- * over the canvas too (shadow_passes.py: scannable says why).
+ * Whether this light's shadows come from the band scan: every hard light but one straight
+ * overhead, while its rays fit a texture (shadow_passes.py: scannable says why).
  * @param {Frame} frame @param {Document} document @param {Light} light
  * @param {number} [oversample] @param {number} [angular]
  */
@@ -26,10 +25,7 @@ export function scannable(frame, document, light, oversample = SCAN_OVERSAMPLE, 
   const { width, height } = document.canvas;
   let wanted;
   if (light.kind === 'point') {
-    const [x, y] = light.position;
-    const onCanvas = x >= 0.0 && x <= width && y >= 0.0 && y <= height;
-    const hard = !(document.render.soft_shadows && light.radius_px > 0.0);
-    wanted = hard && (!onCanvas || oversample <= 1.0);
+    wanted = !(document.render.soft_shadows && light.radius_px > 0.0);
   } else {
     const hard = !(document.render.soft_shadows && light.angular_radius_deg > 0.0);
     wanted = hard && Math.hypot(light.direction[0], light.direction[1]) >= 1e-6;

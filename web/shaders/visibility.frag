@@ -12,6 +12,7 @@ const int MAX_RAYS = 32;
 const float SELF_EXCLUSION_PX = 1.0;
 const float MAX_ELEVATION = 1.5706218;  // 89.99 degrees
 const float BIG = 1e30;
+const int TILE_PX = 8;                     // passes.TILE_PX
 
 uniform vec2 u_origin;
 uniform int u_receiver;
@@ -23,9 +24,27 @@ uniform int u_light_rays[MAX_LIGHTS];      // 1 = hard shadow
 uniform float u_shadow_step;
 uniform float u_ray_phase;                 // soft ray m at (m + u_ray_phase) / rays across the light (0.5: centred)
 uniform float u_ceilings[MAX_LIGHTS];      // highest point of any casting solid, per light
+uniform sampler2D u_tiles;                 // per light and tile, the highest any solid reaches near it (passes.ceilings)
 uniform int u_light_skip[MAX_LIGHTS];      // 1: this light's shadows come from the band scan
 
 out vec4 o_color;
+
+// The height no casting solid exceeds within a march step of the tile holding q.
+float tileCeiling(int light, vec2 q) {
+    ivec2 tiles = (u_canvas + TILE_PX - 1) / TILE_PX;
+    ivec2 tile = clamp(ivec2(floor(q / float(TILE_PX))), ivec2(0), tiles - 1);
+    return texelFetch(u_tiles, tile + ivec2(0, light * tiles.y), 0).x;
+}
+
+// Distance from q along the unit e to the border of q's tile.
+float tileExit(vec2 q, vec2 e) {
+    vec2 low = floor(q / float(TILE_PX)) * float(TILE_PX);
+    vec2 high = low + float(TILE_PX);
+    float big = 1e30;
+    float tx = e.x > 0.0 ? (high.x - q.x) / e.x : (e.x < 0.0 ? (low.x - q.x) / e.x : big);
+    float ty = e.y > 0.0 ? (high.y - q.y) / e.y : (e.y < 0.0 ? (low.y - q.y) / e.y : big);
+    return min(tx, ty);
+}
 
 float lightVisibility(int light, vec2 p, float z) {
     int kind = u_light_kinds[light];
@@ -93,14 +112,39 @@ float lightVisibility(int light, vec2 p, float z) {
         }
     }
     int steps = int(ceil(reach / u_shadow_step));
-    for (int s = 0; s < steps; ++s) {
+    bool prevValid = true;  // prevIn, prevBottom, prevTop hold the solids at the piece's start
+    int s = 0;              // the piece [s, s + 1] steps from the receiver
+    for (int iteration = 0; iteration < steps; ++iteration) {
         float ta = float(s) * u_shadow_step;
         float tb = min(reach, ta + u_shadow_step);
         // once the lowest ray has risen above every solid nothing can block it any more
-        if (tb <= ta || blocked == full || z + ta * lowest > u_ceilings[light]) {
+        if (s >= steps || tb <= ta || blocked == full || z + ta * lowest > u_ceilings[light]) {
             break;
         }
         vec2 q = p + tb * e;
+        // Where even the lowest ray passes above every solid near q's tile, no piece whose
+        // far end lies in the tile can block a ray: jump to the piece that leaves the tile
+        // (to the next piece where the lowest ray dips below the ceiling before the exit).
+        // The pieces tested are those the plain march tests, each with the same samples.
+        float ceiling = tileCeiling(light, q);
+        if (z + min(ta * lowest, tb * lowest) > ceiling) {
+            float leave = tb + tileExit(q, e);
+            float skipTo = z + leave * lowest > ceiling ? min(leave, reach) : tb;
+            s = max(s + 1, int(floor(skipTo / u_shadow_step)));
+            prevValid = false;
+            continue;
+        }
+        if (!prevValid) {
+            // the solids at ta, as the step before would have left them
+            vec2 a = p + min(reach, float(s - 1) * u_shadow_step + u_shadow_step) * e;
+            for (int k = 0; k < MAX_LAYERS; ++k) {
+                if (k < u_layer_count && u_layer_casts[k] > 0.5) {
+                    solidAt(k, light, a, prevIn[k], prevBottom[k], prevTop[k]);
+                }
+            }
+            prevValid = true;
+        }
+        s += 1;
         for (int k = 0; k < MAX_LAYERS; ++k) {
             if (k >= u_layer_count || u_layer_casts[k] < 0.5) {
                 continue;

@@ -102,7 +102,7 @@ test('the lockstep covers documents × lights × every quality level', () => {
   const levels = new Set(cases.map((c) => c.quality));
   assert.deepEqual([...names].sort(), ['deep', 'demo', 'opaque']);
   assert.deepEqual([...lights].sort(), ['directional', 'off', 'over', 'two']);
-  assert.deepEqual([...levels].sort(), ['full', 'half', 'half-multiscale-ao', 'quarter']);
+  assert.deepEqual([...levels].sort(), ['full', 'half', 'quarter', 'quarter-horizon-ao']);
 });
 
 test('the JS orchestrator records the Python plan for every case', () => {

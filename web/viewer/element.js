@@ -30,7 +30,7 @@ import { Session, effectsOf } from './session.js';
 const MAX_PIXEL_RATIO = 2;
 const MAX_WORKING_PX = 2048; // the server's render limit (MOCK3D_MAX_RENDER_PX)
 const REST_MS = 150;
-const LEVEL_NAMES = ['full', 'half', 'half-multiscale-ao', 'quarter'];
+const LEVEL_NAMES = ['full', 'half', 'quarter-horizon-ao', 'quarter'];
 
 const STYLE = `
 :host { display: block; position: relative; contain: content; }

@@ -27,7 +27,7 @@ from server.api.deps import LayerId, SettingsDep, StoreDep, WritableDep
 from server.api.edits import find_layer, set_channels
 from server.api.errors import WRITE_ERRORS, ApiProblem, body, invalid, problems
 from server.api.settings import Settings
-from server.api.uploads import read_image
+from server.api.uploads import hold_build, read_image
 from server.api.views import commit
 from server.scene.builders.base import BuildError, Built, as_rgba, output_image
 from server.scene.builders.mesh import MeshParams
@@ -123,6 +123,7 @@ def read_inputs(
                 f"images[{index}] has {rows * cols} pixels; {builder.name} takes at most {limit}",
                 field=f"form.images.{index}",
             )
+        hold_build(rows * cols, f"building from form.images.{index}")
         images.append(as_rgba(upload.array))
     return images
 

@@ -4,12 +4,14 @@ layered PSD or OpenRaster file: one layer per visible pixel layer, each inflated
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, Depends, File, Form, Response, UploadFile, status
 
+from server.api.admission import hold
 from server.api.deps import ReadableDep, RendererDep, SettingsDep, StoreDep, check_api_key
 from server.api.errors import READ_ERRORS, ApiProblem, body, problems
 from server.api.pages import export_html
@@ -23,6 +25,7 @@ from server.scene.artwork import ArtworkError, layered_document
 from server.scene.model import Canvas, Document
 from server.storage.base import Visibility
 from server.storage.bundle import BundleError, read_bundle, write_bundle
+from server.storage.codecs import decode_bytes
 from server.storage.layered import (
     LayeredFileError,
     LayeredTooLargeError,
@@ -98,13 +101,25 @@ def import_bundle(
         document, images = _layered(data, settings, Path(file.filename or "").stem)
     else:
         try:
-            document, images = read_bundle(data, max_pixels=settings.max_pixels)
+            document, images = read_bundle(
+                data, max_pixels=settings.max_pixels, before_decode=_admit_decode(settings)
+            )
         except BundleError as error:
             raise ApiProblem(422, "invalid-bundle", str(error), field="form.file") from error
     mapping = store.put_images(images)
     fresh = document.rekeyed(mapping).model_copy(update={"id": new_document_id()})
     created = issue(store, fresh, visibility, token, response)
     return ImportResult(**created.model_dump())
+
+
+def _admit_decode(settings: Settings) -> Callable[[bytes], None]:
+    """Hold each bundle image's decode against the memory budget (admission.hold)."""
+
+    def admit(png: bytes) -> None:
+        estimate = decode_bytes(png, max_pixels=settings.max_pixels)
+        hold(estimate, "decoding an image of form.file")
+
+    return admit
 
 
 def _layered(data: bytes, settings: Settings, title: str) -> tuple[Document, dict[str, np.ndarray]]:

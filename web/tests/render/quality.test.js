@@ -16,9 +16,9 @@ print(json.dumps([dataclasses.asdict(level) for level in LEVELS]))`);
 });
 
 test('choose takes the best level that fits, else the cheapest', () => {
-  const costs = { full: 400, half: 60, 'half-multiscale-ao': 30, quarter: 12 };
+  const costs = { full: 400, half: 60, 'quarter-horizon-ao': 30, quarter: 12 };
   assert.equal(choose(1.0, 0.001, costs).name, 'full');
-  assert.equal(choose(0.05, 0.001, costs).name, 'half-multiscale-ao');
+  assert.equal(choose(0.05, 0.001, costs).name, 'quarter-horizon-ao');
   assert.equal(choose(0.001, 0.001, costs).name, 'quarter');
   assert.equal(choose(0.05, 0.001, { half: 60 }).name, 'half');
   assert.throws(() => choose(0, 0.001, costs), /budget_s, baseline_s/);

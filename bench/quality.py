@@ -6,7 +6,7 @@ the refined level, on llvmpipe and SwiftShader, against the exact reference.
                             [--scenes relight-inside relight-outside relight-directional
                                       relight-4 demo] [--json OUT.json] [--crops DIR]
                             [--before bench/quality-before-512.json]
-                            [--references DIR] [--rest-size 256]
+                            [--references DIR] [--rest-size 256] [--passes]
 
 Rows: ``interactive`` is the real-time level the viewer shows while a light moves (the best
 of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``),
@@ -30,6 +30,11 @@ saved run's figures (``--json`` of an earlier run) beside this one's:
 ``bench/quality-512.json`` the latest whole run, with the convergence at rest (the exact
 walk's reference costs about an hour for the five scenes at 1024² on 2 cores: ``--references
 DIR`` keeps it between runs).
+
+``--passes`` splits each reduced level's error by pass: its frame at the document's lights
+(drawn with canvas-size passes) shaded again with its heights, its visibility, its AO, and
+all three, taken from the refined level (Relighter.reshade): the error left with that pass
+as the refined level computes it. (At 512², issue 15: the AO holds almost all of it.)
 
 Then the convergence at rest (``--rest-size``, 0 to leave it out): the demo's full frame
 and each image the frames at rest shade (server/render/converge.py), against the dense
@@ -69,6 +74,8 @@ SCENES = ["relight-inside", "relight-outside", "relight-directional", "relight-4
 #: the table's levels: its row names and the bench/run.py kinds that give them
 LEVELS = {"interactive": "quarter", "interactive-ao": "quarter-horizon-ao", "refined": "scan"}
 WINDOW = 64
+#: the geometry passes --passes takes from the refined level, one at a time, then all
+PASSES = ("heights", "vis", "ao")
 
 
 def scene(name: str, size: int) -> tuple[Any, dict[str, np.ndarray]]:
@@ -267,6 +274,43 @@ def print_rest(rows: list[dict[str, Any]], size: int) -> None:
         )
 
 
+def pass_errors(
+    frame: Frame, document: Any, images: dict[str, np.ndarray], label: str, reference: np.ndarray
+) -> dict[str, float]:
+    """The mean error of level ``label``'s frame at the document's lights (canvas-size
+    passes), and with each geometry pass, then all of them, from the refined level."""
+    level = next(q for q in QUALITIES if q.name == label)
+    errors = {}
+    with (
+        Relighter(frame, document, images) as refined,
+        Relighter(frame, document, images, quality=level) as reduced,
+    ):
+        refined.relight(full_passes=True)
+        reduced.relight(full_passes=True)
+        errors["none"] = error_figures(reduced.read(), reference)["err"]
+        for names in [*([name] for name in PASSES), list(PASSES)]:
+            reduced.reshade(refined, names)
+            errors["+".join(names)] = error_figures(reduced.read(), reference)["err"]
+    return errors
+
+
+def print_passes(rows: list[dict[str, Any]]) -> None:
+    """Per reduced level's row (one back end): its error, and with each pass exact."""
+    shown = [row for row in rows if "passes" in row and row["backend"].startswith("gl-")]
+    if not shown:
+        return
+    names = [*PASSES, "+".join(PASSES)]
+    print()
+    print("error with each pass from the refined level (canvas-size passes, mean /255)")
+    print(f"{'scene':22}{'level':15}{'as is':>8}" + "".join(f"{name:>16}" for name in names))
+    for row in shown:
+        errors = row["passes"]
+        print(
+            f"{row['scene']:22}{row['level']:15}{errors['none']:8.2f}"
+            + "".join(f"{errors[name]:16.2f}" for name in names)
+        )
+
+
 def table_rows(
     frame: Frame,
     chromium: Any,
@@ -277,9 +321,11 @@ def table_rows(
     crops: Path | None,
     references: Path | None = None,
     levels: tuple[str, ...] = tuple(LEVELS),
+    passes: bool = False,
 ) -> list[dict[str, Any]]:
     """The rows of one scene: per back end, the interactive and the refined level (the
-    reference from ``references`` where it is kept, see reference_walk)."""
+    reference from ``references`` where it is kept, see reference_walk); with ``passes``,
+    each reduced level's error by pass (pass_errors)."""
     document, images = scene(name, size)
     case = (document, images, size, name)
     walk = reference_walk(frame, case, references)
@@ -293,6 +339,7 @@ def table_rows(
         made += browser_rows(chromium, frame, case, kinds, frames, None, labels)
     rows = []
     floors: dict[float, dict[str, float]] = {}  # the same reference for every back end
+    by_pass: dict[str, dict[str, float]] = {}
     for row in made:
         label = row["backend"].split("-", 1)[1].rsplit("-", 1)[0]  # "gl-<label>-<renderer>"
         level = next(key for key, kind in LEVELS.items() if label == kind)
@@ -312,6 +359,10 @@ def table_rows(
             **figures,
             **floors[scale],
         }
+        if passes and scale < 1.0:
+            if label not in by_pass:
+                by_pass[label] = pass_errors(frame, document, images, label, reference)
+            out["passes"] = by_pass[label]
         if crops is not None:
             crops.mkdir(parents=True, exist_ok=True)
             path = crops / f"{name}-{level}-{row['backend']}-{size}.png"
@@ -370,6 +421,7 @@ def main() -> None:
     parser.add_argument(
         "--rest-size", type=int, default=256, help="the convergence at rest's size (0: none)"
     )
+    parser.add_argument("--passes", action="store_true", help="each reduced level's error by pass")
     parser.add_argument(
         "--references",
         type=Path,
@@ -398,11 +450,13 @@ def main() -> None:
                 args.crops,
                 args.references,
                 tuple(args.levels),
+                args.passes,
             )
             shown = len(args.levels) * (2 if "browser" in args.backends else 1)
             print_table(rows[-shown:], before)
     print()
     print_table(rows, before)
+    print_passes(rows)
     rest = rest_rows(frame, args.rest_size, args.references) if args.rest_size else []
     if rest:
         print_rest(rest, args.rest_size)

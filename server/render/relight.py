@@ -472,6 +472,29 @@ class Relighter:
         self._shaded.extend(made)
         frame.draw("present", out[1], rect, {}, {"u_source": final})
 
+    def reshade(self, donor: Relighter, names: Sequence[str]) -> None:
+        """Shade the last frame again with its canvas-size ``names`` atlases (of
+        ``heights``, ``vis``, ``ao``) taken from ``donor``'s last frame: the image this
+        frame would be with those passes computed as ``donor`` computes them (another
+        level, the same document and lights, on the same frame). Both frames must have been
+        drawn with ``full_passes=True``. For finding which pass an error comes from
+        (bench/quality.py ``--passes``)."""
+        unknown = sorted(set(names) - {"heights", "vis", "ao"})
+        if unknown:
+            raise ValueError(f"names: expected heights, vis or ao, got {unknown}")
+        if not (self._full_passes and donor._full_passes) or "presented" not in donor._atlases:
+            raise RuntimeError("reshade: both frames must be drawn with full_passes=True")
+        if donor.frame is not self.frame or donor.document != self.document:
+            raise ValueError("reshade: the donor must hold the same document on the same frame")
+        if donor._lights != self._lights:
+            raise ValueError("reshade: the donor's last frame is under other lights")
+        own = {name: self._atlases[name] for name in names}
+        self._atlases.update({name: donor._atlases[name] for name in names})
+        try:
+            self._shade(self._lights, None)
+        finally:
+            self._atlases.update(own)
+
     def read(self) -> np.ndarray:
         """The last frame: straight RGBA floats, row 0 = top."""
         if "presented" not in self._atlases:

@@ -91,6 +91,31 @@ def test_painting_from_the_small_atlases_equals_upsampling_them_first(gl_frame: 
         np.testing.assert_allclose(direct, relighter.read(), atol=2.0 / 255)
 
 
+def test_reshade_with_every_pass_of_the_full_level_gives_its_frame(gl_frame: Frame) -> None:
+    """A reduced frame shaded again with the full level's heights, visibility and AO is the
+    full level's frame (paint follows the document's own settings at every level); with
+    one pass taken it differs from both; a donor under other lights is refused."""
+    document, images = dome_document(48, A + B, radius=16.0, soft_shadows=False)
+    level = next(q for q in LEVELS if q.scale < 1.0)
+    with (
+        Relighter(gl_frame, document, images) as full,
+        Relighter(gl_frame, document, images, quality=level) as reduced,
+    ):
+        full.relight(full_passes=True)
+        reduced.relight(full_passes=True)
+        alone = reduced.read()
+        reduced.reshade(full, ["ao"])
+        with_ao = reduced.read()
+        assert 0.0 < np.abs(with_ao - alone).max() and np.abs(with_ao - full.read()).max() > 0.0
+        reduced.reshade(full, ["heights", "vis", "ao"])
+        np.testing.assert_allclose(reduced.read(), full.read(), atol=1e-6)
+        with pytest.raises(ValueError, match="expected heights, vis or ao"):
+            reduced.reshade(full, ["paint"])
+        full.relight(A, full_passes=True)
+        with pytest.raises(ValueError, match="other lights"):
+            reduced.reshade(full, ["ao"])
+
+
 @pytest.mark.parametrize(
     ("case", "program"),
     [

@@ -16,4 +16,5 @@ node_modules/.bin/tsc -p jsconfig.json
 mapfile -t js_tests < <(find web/tests -name '*.test.js' | sort)
 [ ${#js_tests[@]} -gt 0 ] || { echo "test: no web/tests/**/*.test.js" >&2; exit 1; }
 node --test "${js_tests[@]}"
-.venv/bin/pytest "$@"
+# the slowest tests, so that a run shows where the suite's time goes (CI aims at 20 minutes)
+.venv/bin/pytest --durations=20 "$@"

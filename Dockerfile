@@ -3,6 +3,15 @@
 #   docker build -t mock3d .
 #   docker run -p 8000:8000 -v mock3d-data:/data mock3d
 #
+# Past one container (README, "PostgreSQL and several processes"): the metadata in
+# PostgreSQL and the blobs on a volume every container mounts, N server processes each:
+#
+#   docker run -p 8000:8000 -v /mnt/shared/mock3d:/data \
+#       -e MOCK3D_DATABASE_URL=postgresql://mock3d:secret@db.internal:5432/mock3d \
+#       mock3d mock3d serve --host 0.0.0.0 --port 8000 --data-dir /data --workers 4
+#
+# (psycopg's binary wheel brings its own libpq: the image needs nothing more for it.)
+#
 # Untested here: the machines this project is built on have no Docker engine (README).
 
 # The viewer's npm modules (package-lock.json, runtime packages only): the wheel carries them.

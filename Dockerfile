@@ -3,7 +3,7 @@
 #   docker build -t mock3d .
 #   docker run -p 8000:8000 -v mock3d-data:/data mock3d
 #
-# Past one container (README, "PostgreSQL and several processes"): the metadata in
+# Past one container (README, "PostgreSQL and several server processes"): the metadata in
 # PostgreSQL and the blobs on a volume every container mounts, N server processes each:
 #
 #   docker run -p 8000:8000 -v /mnt/shared/mock3d:/data \

@@ -70,6 +70,7 @@ def _lifespan(settings: Settings) -> Callable[[FastAPI], AbstractAsyncContextMan
             RenderQueue(settings.render_workers, settings.render_queue),
             settings.render_cache_bytes,
             app.state.memory,
+            nice=settings.render_nice,
         )
         app.state.gate, app.state.renderer = gate, renderer
         try:

@@ -22,6 +22,7 @@ from server.api.admission import MemoryBudgetError, OverBudgetError
 from server.api.rendering import UnrenderableError
 from server.render.context import GLUnavailableError
 from server.render.limits import GPULimitError
+from server.render.process import RenderProcessError
 from server.render.renderer import RendererBusyError
 from server.storage.base import (
     BlobNotFoundError,
@@ -182,6 +183,7 @@ def install_handlers(app: FastAPI) -> None:
     app.add_exception_handler(OverBudgetError, _on_over_budget)
     app.add_exception_handler(DatabaseUnavailableError, _on_no_database)
     app.add_exception_handler(GLUnavailableError, _on_no_gl)
+    app.add_exception_handler(RenderProcessError, _on_render_process)
     app.add_exception_handler(GPULimitError, _on_gpu_limit)
     app.add_exception_handler(UnrenderableError, _on_unrenderable)
     app.add_exception_handler(Exception, _on_crash)
@@ -290,6 +292,11 @@ async def _on_no_gl(request: Request, exc: Exception) -> JSONResponse:
         instance=request.url.path,
         headers={"Retry-After": "60"},
     )
+
+
+async def _on_render_process(request: Request, exc: Exception) -> JSONResponse:
+    log.error("render failed: %s", exc)  # the next render starts a new render process
+    return _retry_later(request, "renderer-failed", str(exc))
 
 
 async def _on_gpu_limit(request: Request, exc: Exception) -> JSONResponse:

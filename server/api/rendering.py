@@ -4,12 +4,14 @@ Every render goes through :class:`RenderService`. A render not in the cache is a
 by the process's :class:`~server.api.admission.RenderQueue` (``render_workers`` running,
 ``render_queue`` waiting; one more raises ``RendererBusyError``, which the API answers
 with 503 and ``Retry-After``) and, where a memory budget is given, reserves its estimated
-bytes (:func:`render_bytes`) first. Under ``auto`` the GL renderer (one context on one
-worker thread) is tried first; if no EGL context can be made the service says so once in
-the log and renders with numpy from then on, and a document beyond the GPU limits is
-rendered with numpy alone. Finished PNGs are cached by document id, version and
-parameters (a version never changes, so no entry goes stale); a cached PNG is served
-without queueing.
+bytes (:func:`render_bytes`) first. Under ``auto`` the GL renderer is tried first, in a
+process of its own at a lower priority (:class:`~server.render.process.RenderProcess`:
+moderngl holds the GIL while llvmpipe draws, which would stall this process's other
+requests); if no EGL context can be made the service says so once in the log and
+renders with numpy (here: numpy releases the GIL in its loops) from then on, and a
+document beyond the GPU limits is rendered with numpy alone. Finished PNGs are cached
+by document id, version and parameters (a version never changes, so no entry goes
+stale); a cached PNG is served without queueing.
 """
 
 from __future__ import annotations
@@ -27,9 +29,8 @@ from server.api.admission import MemoryBudget, RenderQueue
 from server.render.backend import render_with
 from server.render.context import GLUnavailableError
 from server.render.limits import GPULimitError
-from server.render.mesh import build_mesh_shape
-from server.render.renderer import GLRenderer
-from server.scene.builders.base import Built, Progress
+from server.render.process import DEFAULT_NICE, RenderProcess
+from server.scene.builders.base import Built
 from server.scene.builders.mesh import MeshParams, TriangleMesh
 from server.scene.model import Document, Light
 from server.storage.codecs import encode_png
@@ -70,12 +71,14 @@ class RenderService:
         queue: RenderQueue,
         cache_bytes: int,
         budget: MemoryBudget | None = None,
+        *,
+        nice: int = DEFAULT_NICE,
     ) -> None:
         self.backend = backend
         self.queue = queue
         self.budget = budget
-        # the queue admits first, so the GL worker's own bound is never what refuses
-        self._gl = GLRenderer(queue.workers + queue.waiting) if backend != "numpy" else None
+        # started on the first GL render; the queue admits first, so it never refuses
+        self._gl = RenderProcess(nice=nice) if backend != "numpy" else None
         self._gl_failure: str | None = None
         self._gl_ready = False
         self._cache = _PngCache(cache_bytes)
@@ -105,7 +108,7 @@ class RenderService:
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
             # valid models can still be degenerate (a placement scale of 1e-320 is > 0)
             raise UnrenderableError(f"{type(error).__name__}: {error}") from error
-        png = encode_png(np.rint(np.clip(rgba, 0.0, 1.0) * 255.0).astype(np.uint8))
+        png = encode_png(_quantised(rgba))
         self._cache.put(key, png)
         return png
 
@@ -162,15 +165,13 @@ class RenderService:
         self.last_backend = "numpy"
         return rendered.rgba
 
-    def build_mesh(
-        self, mesh: TriangleMesh, params: MeshParams, progress: Progress | None = None
-    ) -> Built:
-        """A shape map from a decoded mesh, rendered on the GL worker (there is no numpy
-        path: GLUnavailableError where the service has no GL)."""
+    def build_mesh(self, mesh: TriangleMesh, params: MeshParams) -> Built:
+        """A shape map from a decoded mesh, rendered in the render process (there is no
+        numpy path: GLUnavailableError where the service has no GL)."""
         if self._gl is None or self._gl_failure is not None:
             reason = self._gl_failure or "the service renders with numpy only (render_backend)"
             raise GLUnavailableError(f"the mesh builder renders with OpenGL: {reason}")
-        return self._gl.run(lambda frame: build_mesh_shape(mesh, params, frame.ctx, progress))
+        return self._gl.build_mesh(mesh, params)
 
     def gl_worker(self) -> tuple[GLState, str | None]:
         """The GL worker's state and, if unavailable, why. ``ready``: a GL render ran, so
@@ -186,6 +187,14 @@ class RenderService:
         """Finish running renders and release the GL context."""
         if self._gl is not None:
             self._gl.close()
+
+
+def _quantised(rgba: np.ndarray) -> np.ndarray:
+    """8-bit RGBA: the render process's frames already are; numpy's are floats in [0, 1]."""
+    if rgba.dtype == np.uint8:
+        return rgba
+    quantised: np.ndarray = np.rint(np.clip(rgba, 0.0, 1.0) * 255.0).astype(np.uint8)
+    return quantised
 
 
 class _PngCache:

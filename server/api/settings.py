@@ -79,6 +79,11 @@ class Settings(BaseSettings):
     render_workers: Annotated[int, Field(ge=1, le=64)] = Field(
         1, description="renders running at once (the GL path has one context: one at a time)"
     )
+    render_nice: Annotated[int, Field(ge=0, le=19)] = Field(
+        10,
+        description="CPU priority (nice) of the GL render process: above 0 the API's own "
+        "threads get the CPU first while renders run",
+    )
     render_queue: Annotated[int, Field(ge=0, le=1024)] = Field(
         8, description="renders waiting for a worker; one more is 503 with Retry-After"
     )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 from pydantic import ValidationError
@@ -187,3 +189,11 @@ def test_mesh_params_refuse_bad_values(bad):
     """Non-finite directions, sizes below 1, negative margins and unknown fields fail."""
     with pytest.raises(ValidationError):
         MeshParams(**bad)
+
+
+def test_build_error_pickles_as_itself():
+    """A BuildError survives pickling with its field and message (the mesh builder runs in
+    the render process, which sends its errors back pickled)."""
+    error = pickle.loads(pickle.dumps(BuildError("mesh", "has no faces")))
+    assert type(error) is BuildError and error.where == "mesh"
+    assert str(error) == "mesh: has no faces"

@@ -41,6 +41,11 @@ class BuildError(ValueError):
     def __init__(self, where: str, message: str) -> None:
         super().__init__(f"{where}: {message}")
         self.where = where
+        self.message = message
+
+    def __reduce__(self) -> tuple[type[BuildError], tuple[str, str]]:
+        # rebuilt from both parts when pickled (the mesh builder runs in the render process)
+        return type(self), (self.where, self.message)
 
 
 @dataclass(frozen=True)

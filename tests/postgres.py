@@ -84,6 +84,12 @@ class PostgresServer:
             "--no-instructions",
         )
         self.port = _free_port()
+        self._launch()
+        with psycopg.connect(self.url("postgres"), autocommit=True) as connection:
+            connection.execute(f"CREATE DATABASE {DATABASE}")
+        return self
+
+    def _launch(self) -> None:
         options = (
             f"-p {self.port} -c listen_addresses=127.0.0.1 -k {self.root} -c fsync=off"
             " -c synchronous_commit=off -c full_page_writes=off -c max_connections=200"
@@ -107,9 +113,15 @@ class PostgresServer:
         except subprocess.CalledProcessError as error:
             text = Path(log).read_text(errors="replace") if Path(log).exists() else ""
             raise RuntimeError(f"PostgreSQL did not start: {error.stderr!r}\n{text}") from error
-        with psycopg.connect(self.url("postgres"), autocommit=True) as connection:
-            connection.execute(f"CREATE DATABASE {DATABASE}")
-        return self
+
+    def halt(self) -> None:
+        """Stop the server (fast shutdown: sessions are ended, transactions in flight
+        roll back), keeping its data for :meth:`resume`."""
+        self._run(str(self.binaries / "pg_ctl"), "-D", str(self.data), "-m", "fast", "-w", "stop")
+
+    def resume(self) -> None:
+        """Start a :meth:`halt` ed server again, on the same port."""
+        self._launch()
 
     def url(self, database: str = DATABASE) -> str:
         """A URL of the server's ``database`` as the superuser."""

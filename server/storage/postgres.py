@@ -16,18 +16,28 @@ are opened:
 Migrations (:mod:`server.storage.migrations`, the same list as SQLite's) run under a
 transaction-level advisory lock, so processes starting together migrate once; the
 version is kept in the one-row table ``schema_migrations``.
+
+A database server that goes away fails requests at once (:class:`DatabaseUnavailableError`,
+the API's 503), not after the pool's wait: a request waits for a pooled connection in
+slices of :data:`CHECKOUT_SLICE_S`, and after a slice in vain, or a connection lost
+mid-transaction, one thread tries a connection of its own (at most every
+:data:`PROBE_INTERVAL_S`). While that fails every request is refused without waiting;
+once it succeeds the pool is made anew, since the old one's reconnection attempts back
+off for seconds.
 """
 
 from __future__ import annotations
 
 import contextlib
+import threading
+import time
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 import psycopg
 from psycopg.conninfo import conninfo_to_dict
 from psycopg.types.string import TextLoader
-from psycopg_pool import ConnectionPool
+from psycopg_pool import ConnectionPool, PoolTimeout
 
 from server.storage import rows
 from server.storage.base import DatabaseUnavailableError
@@ -37,6 +47,13 @@ SCHEMES = ("postgresql://", "postgres://")
 CONNECT_TIMEOUT_S = 10
 POOL_TIMEOUT_S = 30.0
 PING_TIMEOUT_S = 2.0
+#: a request waits for a pooled connection this long before it asks whether the
+#: database server is there at all
+CHECKOUT_SLICE_S = 1.0
+#: the least time between two connection attempts that check whether it is there
+PROBE_INTERVAL_S = 1.0
+#: libpq's least connect_timeout
+PROBE_TIMEOUT_S = 2
 #: pg_advisory_xact_lock key of migrations: "mock3d" in ASCII
 MIGRATION_LOCK = 0x6D6F636B3364
 
@@ -86,40 +103,105 @@ class PostgresMetadataStore(rows.RowStore):
     def __init__(self, url: str, *, pool_size: int = 10) -> None:
         params = parse_database_url(url)
         self.description = describe(params)
-        timeout: dict[str, Any] = {}
+        self._url = url
+        self._timeout: dict[str, Any] = {}
         if "connect_timeout" not in params:
-            timeout["connect_timeout"] = CONNECT_TIMEOUT_S
+            self._timeout["connect_timeout"] = CONNECT_TIMEOUT_S
         try:
-            psycopg.connect(url, **timeout).close()
+            psycopg.connect(url, **self._timeout).close()
         except psycopg.Error as error:
             raise DatabaseUnavailableError(self._cannot(error)) from error
-        self._pool = ConnectionPool(
-            url,
-            kwargs={"autocommit": True, **timeout},
+        self._pool_size = pool_size
+        self._pool = self._new_pool()
+        self._down: str | None = None  # why the server was found unreachable, till it answers
+        self._probed = 0.0
+        self._probing = threading.Lock()
+
+    def _new_pool(self) -> ConnectionPool:
+        pool: ConnectionPool = ConnectionPool(
+            self._url,
+            kwargs={"autocommit": True, **self._timeout},
             min_size=1,
-            max_size=pool_size,
+            max_size=self._pool_size,
             open=False,
             configure=_configure,
             check=ConnectionPool.check_connection,
             timeout=POOL_TIMEOUT_S,
             name="mock3d",
         )
-        self._pool.open()
+        pool.open()
+        return pool
 
-    def _cannot(self, error: psycopg.Error) -> str:
-        return f"cannot use {self.description}: {_first_line(error)}"
+    def _cannot(self, error: psycopg.Error | str) -> str:
+        reason = error if isinstance(error, str) else _first_line(error)
+        return f"cannot use {self.description}: {reason}"
 
     @contextlib.contextmanager
     def _transaction(
         self, *, read_only: bool = False, timeout_s: float = POOL_TIMEOUT_S
     ) -> Iterator[_Connection]:
+        down = self._unreachable()
+        if down is not None:
+            raise DatabaseUnavailableError(self._cannot(down))
         try:
-            with self._pool.connection(timeout_s) as connection, connection.transaction():
-                if read_only:
-                    connection.execute("SET TRANSACTION ISOLATION LEVEL REPEATABLE READ, READ ONLY")
-                yield _Connection(connection)
+            pool = self._pool
+            connection = self._checkout(pool, timeout_s)
+            try:
+                with connection.transaction():
+                    if read_only:
+                        connection.execute(
+                            "SET TRANSACTION ISOLATION LEVEL REPEATABLE READ, READ ONLY"
+                        )
+                    yield _Connection(connection)
+            finally:
+                pool.putconn(connection)  # a broken connection is discarded there
         except psycopg.OperationalError as error:
+            self._probe()  # a lost server: the next requests are refused at once
             raise DatabaseUnavailableError(self._cannot(error)) from error
+
+    def _checkout(self, pool: ConnectionPool, timeout_s: float) -> psycopg.Connection[Any]:
+        """A pooled connection within ``timeout_s``, or PoolTimeout; an OperationalError
+        at once where the server is found unreachable meanwhile."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                return pool.getconn(max(min(CHECKOUT_SLICE_S, left), 0.001))
+            except PoolTimeout:
+                if left <= CHECKOUT_SLICE_S:
+                    raise
+                down = self._probe()
+                if down is not None:
+                    raise psycopg.OperationalError(down) from None
+
+    def _unreachable(self) -> str | None:
+        """Why the server is unreachable, if it was found so and has not answered since
+        (asked again at most every PROBE_INTERVAL_S); None when it is thought there."""
+        if self._down is None or time.monotonic() - self._probed < PROBE_INTERVAL_S:
+            return self._down
+        return self._probe()
+
+    def _probe(self) -> str | None:
+        """Try a connection of our own (one thread at a time; the others take the last
+        answer): None if it works, else libpq's reason. Back from unreachable, the pool
+        is made anew."""
+        if not self._probing.acquire(blocking=False):
+            return self._down
+        try:
+            self._probed = time.monotonic()
+            try:
+                psycopg.connect(self._url, connect_timeout=PROBE_TIMEOUT_S).close()
+            except psycopg.Error as error:
+                self._down = _first_line(error)
+                return self._down
+            if self._down is not None:
+                old, self._pool = self._pool, self._new_pool()
+                # its connections died with the server; closing waits for its workers
+                threading.Thread(target=old.close, name="mock3d-old-pool", daemon=True).start()
+                self._down = None
+            return None
+        finally:
+            self._probing.release()
 
     def _writing(self) -> contextlib.AbstractContextManager[_Connection]:
         return self._transaction()

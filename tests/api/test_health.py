@@ -16,7 +16,7 @@ from server.api.settings import Settings
 from server.storage.migrations import MIGRATIONS
 from server.storage.postgres import MIGRATION_LOCK
 from server.storage.store import DATABASE_NAME
-from tests.api.helpers import API, assert_problem
+from tests.api.helpers import API, assert_problem, create_document
 
 READY_S = 30.0
 
@@ -132,3 +132,37 @@ def test_health_and_ready_when_the_database_stops_answering(tmp_path):
         problem = assert_problem(client.get(f"{API}/ready"), 503)
         assert problem["type"].endswith(":database-unavailable")
         assert DATABASE_NAME in problem["detail"]
+
+
+def test_a_stopped_postgresql_is_503_at_once_then_served_again(postgres, tmp_path):
+    """While the PostgreSQL server is stopped (pg_ctl stop -m fast), a read is 503
+    database-unavailable with Retry-After within seconds, not after the pool's 30 s
+    wait, and /health says unreachable; once it is started again the read is 200."""
+    settings = Settings(
+        data_dir=tmp_path / "data",
+        database_url=postgres.fresh_url(),
+        render_backend="numpy",
+        demo=False,
+    )
+    with TestClient(create_app(settings)) as client:
+        _wait_ready(client)
+        document_id, _ = create_document(client)
+        url = f"{API}/documents/{document_id}"
+        postgres.halt()
+        try:
+            for _ in range(3):  # the first finds the server gone, the next are refused at once
+                started = time.monotonic()
+                response = client.get(url)
+                assert time.monotonic() - started < 10.0
+                problem = assert_problem(response, 503)
+                assert problem["type"].endswith(":database-unavailable")
+                assert response.headers["retry-after"] == str(settings.retry_after_s)
+            health = client.get(f"{API}/health")
+            assert health.json()["database"] == {"kind": "postgresql", "reachable": False}
+        finally:
+            postgres.resume()
+        deadline = time.monotonic() + READY_S
+        while (response := client.get(url)).status_code != 200:
+            assert response.status_code == 503 and time.monotonic() < deadline, response.text
+            time.sleep(0.2)
+        assert response.json()["id"] == document_id

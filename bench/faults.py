@@ -62,6 +62,9 @@ from tests.postgres import PostgresServer
 
 #: the most seconds a part's load may run, whatever happens
 MAX_PART_S = 1800.0
+#: seconds after the database is back within which a process may still say it is not
+#: (it asks again at most every second: PROBE_INTERVAL_S)
+SETTLE_S = 2.0
 
 
 def kill_part(
@@ -136,6 +139,9 @@ def database_part(
     down = phases["down"]
     after = sorted(phases["after"], key=lambda r: r.started)
     first_ok = next((r.started for r in after if 200 <= r.status < 300), None)
+    database_503 = [
+        r.started - marks["up"] for r in after if r.problem in ("database-unavailable", "not-ready")
+    ]
     return {
         "down_s": round(marks["resume"] - marks["down"], 1),
         "phases": {name: table(items, elapsed) for name, items in sorted(phases.items())},
@@ -145,7 +151,10 @@ def database_part(
         "first_success_after_up_s": (
             round(first_ok - marks["up"], 2) if first_ok is not None else None
         ),
-        "after_server_errors": sum(r.status >= 500 for r in after if r.started > marks["up"] + 5),
+        "last_database_503_after_up_s": round(max(database_503, default=0.0), 2),
+        "after_database_503_past_settle": sum(t > SETTLE_S for t in database_503),
+        "after_server_errors": sum(r.status >= 500 and r.status != 503 for r in after),
+        "after_no_answer": sum(not r.status for r in after),
         "log": log,
     }
 
@@ -326,8 +335,10 @@ def main() -> int:
                     failed |= part["kept_failures"] > 0 or part["kills"] < args.kills
                 else:
                     part = database_part(servers, seeds, database, args)
-                    failed |= part["down_not_503"] > 0 or part["after_server_errors"] > 0
+                    failed |= part["down_not_503"] + part["down_not_problem_json"] > 0
                     failed |= part["down_max_latency_s"] > REQUEST_TIMEOUT_S + 5
+                    failed |= part["after_database_503_past_settle"] > 0
+                    failed |= part["after_server_errors"] + part["after_no_answer"] > 0
                 check = verify(
                     part.pop("log"), seeds, Path(folder) / "data", database.url(), servers[0].url
                 )

@@ -13,7 +13,9 @@ renders, uploads, edits with If-Match, split across both processes):
   without an answer.
 - ``database``: once, PostgreSQL stops (``pg_ctl stop -m fast``) for ``--down-s`` and
   starts again. Requests made while it is down must be answered 503 problem+json (none
-  ≥ 500 otherwise, none past the request deadline); requests after it is back succeed.
+  past the request deadline); from :data:`SETTLE_S` after it is back none may be a
+  database 503, and none at all ≥ 500 other than 503 or without an answer (the load's
+  own 503s, a full render queue, stay allowed).
 
 Every write answered 2xx is recorded with the version it made (its ETag) and what it
 set (a title, a layer's shape-map key); writes with no answer or an answer ≥ 500 are

@@ -104,6 +104,7 @@ class Log:
     #: versions each client saw of each document, in order: (client, document, version)
     seen: list[tuple[int, str, int]] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
+    started: float = 0.0  # when the clients started (monotonic)
 
     def add(self, result: Result) -> None:
         with self.lock:
@@ -154,6 +155,17 @@ def seed_documents(url: str, count: int) -> list[Seed]:
             seed.version = int(layer.headers["etag"].strip('"'))
             seeds.append(seed)
     return seeds
+
+
+def warm_up(urls: Sequence[str], seeds: Sequence[Seed]) -> None:
+    """What a process does once: its first read of each document (decoded images, pooled
+    connections) and first render (the render process, the GL programs), per process."""
+    for url in urls:
+        with httpx2.Client(base_url=url, timeout=CLIENT_TIMEOUT_S) as client:
+            for seed in seeds:
+                client.get(f"{API}/documents/{seed.document_id}").raise_for_status()
+                path = f"{API}/documents/{seed.document_id}/render.png"
+                client.get(path, params={"width": min(RENDER_SIZES)}).raise_for_status()
 
 
 def _auth(token: str, version: int) -> dict[str, str]:
@@ -335,7 +347,7 @@ def run_clients(
     deadline = time.monotonic() + seconds
     clients = [Client(i, urls, seeds, log, kinds or WEIGHTS, shapes) for i in range(count)]
     threads = [threading.Thread(target=c.run, args=(deadline, stop), daemon=True) for c in clients]
-    started = time.monotonic()
+    log.started = started = time.monotonic()
     for thread in threads:
         thread.start()
     for thread in threads:

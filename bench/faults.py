@@ -18,14 +18,15 @@ renders, uploads, edits with If-Match, split across both processes):
   own 503s, a full render queue, stay allowed).
 
 Every write answered 2xx is recorded with the version it made (its ETag) and what it
-set (a title, a layer's shape-map key); writes with no answer or an answer ≥ 500 are
-recorded as of unknown outcome. After each part, :func:`verify` checks the store:
-every blob hashes to its name; every document loads and validates, and every image it
-references is there and decodes; no layer lacks its shape map; no version was
-acknowledged twice; each document's version lies between the writes acknowledged and
-those plus the unknown ones; each title and shape map is the last acknowledged or an
-unknown one; the versions each client saw never went back. Prints the counts, writes
-them to ``--json`` (bench/faults.json) and exits 1 if any check failed.
+set (a title, a layer's shape-map key); writes with no answer (a refused connection
+aside: nothing was sent) or an answer ≥ 500 are recorded as of unknown outcome. After
+each part, :func:`verify` checks the store: every blob hashes to its name; every
+document loads and validates, and every image it references is there and decodes; no
+layer lacks its shape map; no version was acknowledged twice; each document's version
+lies between the writes acknowledged and those plus the unknown ones; each title and
+shape map is the last acknowledged or an unknown one; the versions each client saw
+never went back. Prints the counts, writes them to ``--json`` (bench/faults.json) and
+exits 1 if any check failed.
 """
 
 from __future__ import annotations
@@ -146,7 +147,10 @@ def database_part(
     ]
     return {
         "down_s": round(marks["resume"] - marks["down"], 1),
-        "phases": {name: table(items, elapsed) for name, items in sorted(phases.items())},
+        "phases": {
+            name: table(items, _span(name, marks, log.started, elapsed))
+            for name, items in sorted(phases.items())
+        },
         "down_not_503": sum(r.status != 503 for r in down),
         "down_not_problem_json": sum(r.status == 503 and not r.problem for r in down),
         "down_max_latency_s": round(max((r.latency_s for r in down), default=0.0), 2),
@@ -159,6 +163,17 @@ def database_part(
         "after_no_answer": sum(not r.status for r in after),
         "log": log,
     }
+
+
+def _span(name: str, marks: dict[str, float], started: float, elapsed: float) -> float:
+    """The seconds of a phase, for its requests/s."""
+    end = started + elapsed
+    spans = {
+        "before": marks["halt"] - started,
+        "down": marks["resume"] - marks["down"],
+        "after": end - marks["up"],
+    }
+    return max(spans.get(name, elapsed), 1e-3)
 
 
 def _phase(result: Result, marks: dict[str, float]) -> str:

@@ -199,6 +199,7 @@ class Client:
         self.layers: dict[str, set[str]] = {}  # layer ids last seen in each document
         self.seq = 0
         self.deadline = 0.0
+        self.refused = False  # the last request found no server to connect to
         self.clients: dict[str, httpx2.Client] = {}
         self.shapes = shapes
 
@@ -233,6 +234,7 @@ class Client:
         except httpx2.HTTPError as error:
             latency = time.monotonic() - started
             self.log.add(Result(kind, server, started, latency, 0, error=type(error).__name__))
+            self.refused = isinstance(error, httpx2.ConnectError)  # never sent
             return None
         latency = time.monotonic() - started
         problem = ""
@@ -278,6 +280,8 @@ class Client:
             version = self.versions.get(seed.document_id, seed.version)
             request.setdefault("headers", {}).update(_auth(seed.token, version))
             response = self._send(kind, server, url, **request)
+            if response is None and self.refused:
+                return None  # no connection: the request never reached a server
             if response is None or response.status_code >= 500:
                 # no answer, or one that may come after the work committed (a 503 past
                 # the request deadline; a commit whose reply the database lost)

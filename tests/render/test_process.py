@@ -24,7 +24,15 @@ DOME = dome_document(32, [PointLight(position=(0.0, 0.0, 30.0))], 10.0)
 
 @pytest.fixture
 def process(gl_ctx: object):
-    """A render process, closed at the end."""
+    """A render process of the test's own (the test may kill its child), closed at the end."""
+    renderer = RenderProcess(nice=7)
+    yield renderer
+    renderer.close()
+
+
+@pytest.fixture(scope="module")
+def shared(gl_ctx: object):
+    """One render process for the tests that leave its child alone (a start costs a second)."""
     renderer = RenderProcess(nice=7)
     yield renderer
     renderer.close()
@@ -36,9 +44,9 @@ def _nice(pid: int, tid: int) -> int:
     return int(fields[16])
 
 
-def test_render_process_draws_what_the_gl_renderer_draws(process: RenderProcess) -> None:
+def test_render_process_draws_what_the_gl_renderer_draws(shared: RenderProcess) -> None:
     """The child's frame is the in-process GL frame quantised to 8 bits, at the size asked."""
-    result = process.render(*DOME, size=(24, 24))
+    result = shared.render(*DOME, size=(24, 24))
     with GLRenderer() as renderer:
         expected = renderer.render(*DOME, size=(24, 24)).rgba
     assert result.rgba.dtype == np.uint8 and result.rgba.shape == (24, 24, 4)
@@ -47,13 +55,13 @@ def test_render_process_draws_what_the_gl_renderer_draws(process: RenderProcess)
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="reads /proc (Linux)")
-def test_render_process_runs_every_thread_at_its_nice_value(process: RenderProcess) -> None:
+def test_render_process_runs_every_thread_at_its_nice_value(shared: RenderProcess) -> None:
     """After a render, every thread of the child (those made at import, its GL worker,
     llvmpipe's) runs at the nice value asked for or lower still (Mesa's shader-cache
     thread puts itself at 19), and this process keeps its own."""
     own = os.getpriority(os.PRIO_PROCESS, 0)
-    process.render(*DOME, size=(8, 8))
-    pid = process.pid
+    shared.render(*DOME, size=(8, 8))
+    pid = shared.pid
     assert pid is not None
     threads = [int(tid) for tid in os.listdir(f"/proc/{pid}/task")]
     assert len(threads) >= 2  # the main thread and the GL worker at least
@@ -61,15 +69,17 @@ def test_render_process_runs_every_thread_at_its_nice_value(process: RenderProce
     assert os.getpriority(os.PRIO_PROCESS, 0) == own
 
 
-def test_render_process_raises_the_childs_errors(process: RenderProcess) -> None:
+def test_render_process_raises_the_childs_errors(shared: RenderProcess) -> None:
     """An error in the child is raised in the parent as itself (here the GPU limit on
-    lights), and the child serves the next job."""
+    lights), and the same child serves the next job."""
     document, images = DOME
+    shared.render(*DOME, size=(8, 8))
+    child = shared.pid
     many = [PointLight(position=(float(i), 0.0, 30.0)) for i in range(20)]
     with pytest.raises(GPULimitError):
-        process.render(document, images, lights=many)
-    assert process.render(*DOME, size=(8, 8)).rgba.shape == (8, 8, 4)
-    assert process.starts == 1
+        shared.render(document, images, lights=many)
+    assert shared.render(*DOME, size=(8, 8)).rgba.shape == (8, 8, 4)
+    assert shared.pid == child
 
 
 def test_render_process_starts_again_after_its_child_dies(process: RenderProcess) -> None:
@@ -105,7 +115,6 @@ def test_render_process_starts_again_after_its_child_dies(process: RenderProcess
 def test_render_process_stops_a_child_past_the_job_timeout(process: RenderProcess) -> None:
     """A job that takes longer than job_timeout_s fails with RenderProcessError; the
     child is stopped and the next job gets a new one."""
-    process.render(*DOME, size=(8, 8))
     process.job_timeout_s = 0.0
     with pytest.raises(RenderProcessError, match="took more than"):
         process.render(*DOME, size=(8, 8))

@@ -49,8 +49,8 @@ MAX_UPLOAD_LAYERS = 4
 MAX_REQUESTS = 100_000
 #: the longest a client waits after a 503 before its next request (Retry-After is 5 s)
 MAX_RETRY_WAIT_S = 2.0
-#: distinct shape maps the uploads choose from (made before the run: no numpy in it)
-UPLOAD_SHAPES = 48
+#: shape maps the uploads start from (made before the run), each upload stamped apart
+UPLOAD_SHAPES = 16
 #: the servers' request deadline (MOCK3D_REQUEST_TIMEOUT_S); a client waits a little more
 REQUEST_TIMEOUT_S = 60.0
 CLIENT_TIMEOUT_S = REQUEST_TIMEOUT_S + 30.0
@@ -111,19 +111,33 @@ class Log:
             self.results.append(result)
 
 
-def shape_png(size: int, rng: random.Random) -> bytes:
-    """An 8-bit RGBA dome shape map of ``size`` square, its radius random (so each
-    upload is a new blob)."""
+def dome_pixels(size: int, rng: random.Random) -> np.ndarray:
+    """An 8-bit RGBA dome shape map of ``size`` square, its radius random."""
     radius = rng.uniform(0.25, 0.45) * size
-    return encode_png(np.rint(dome_shape(size, size, radius) * 255.0).astype(np.uint8))
+    pixels: np.ndarray = np.rint(dome_shape(size, size, radius) * 255.0).astype(np.uint8)
+    return pixels
 
 
-def upload_shapes(count: int = UPLOAD_SHAPES) -> list[tuple[bytes, str]]:
-    """``count`` shape-map PNGs of 64 to 256 px and the blob key the server gives each
-    (the SHA-256 of its canonical PNG: these are canonical already)."""
+def shape_png(size: int, rng: random.Random) -> bytes:
+    """:func:`dome_pixels` as PNG."""
+    return encode_png(dome_pixels(size, rng))
+
+
+def upload_shapes(count: int = UPLOAD_SHAPES) -> list[np.ndarray]:
+    """``count`` shape maps of 64 to 256 px, made before the run (no numpy during it)."""
     rng = random.Random(1)
-    shapes = [shape_png(rng.choice((64, 128, 256)), rng) for _ in range(count)]
-    return [(png, hashlib.sha256(png).hexdigest()) for png in shapes]
+    return [dome_pixels(rng.choice((64, 128, 256)), rng) for _ in range(count)]
+
+
+def stamped(pixels: np.ndarray, client: int, seq: int) -> tuple[bytes, str]:
+    """``pixels`` with ``(client, seq)`` in two transparent corner pixels, as PNG, and
+    the blob key the server gives it (the SHA-256 of its canonical PNG, which this is):
+    every upload is a blob of its own."""
+    copy = pixels.copy()
+    copy[0, 0] = (client & 255, (seq >> 8) & 255, seq & 255, 0)
+    copy[0, 1] = ((seq >> 16) & 255, (client >> 8) & 255, 0, 0)
+    png = encode_png(copy)
+    return png, hashlib.sha256(png).hexdigest()
 
 
 def seed_documents(url: str, count: int) -> list[Seed]:
@@ -187,7 +201,7 @@ class Client:
         seeds: Sequence[Seed],
         log: Log,
         kinds: dict[str, float],
-        shapes: Sequence[tuple[bytes, str]],
+        shapes: Sequence[np.ndarray],
     ) -> None:
         self.index = index
         self.urls = urls
@@ -318,7 +332,8 @@ class Client:
         )
 
     def _upload(self, server: int, url: str, seed: Seed) -> None:
-        png, key = self.rng.choice(self.shapes)
+        self.seq += 1
+        png, key = stamped(self.rng.choice(self.shapes), self.index, self.seq)
         layer_id = f"up{self.rng.randrange(MAX_UPLOAD_LAYERS)}"
         base = f"{API}/documents/{seed.document_id}/layers"
         files = {"shape": ("shape.png", png, "image/png")}
@@ -368,8 +383,9 @@ def _percentile(values: Sequence[float], q: float) -> float:
 
 
 def table(results: Sequence[Result], elapsed_s: float) -> dict[str, Any]:
-    """requests/s, per kind count / p50 / p99 (ms) / 503 share / statuses, and the
-    count of answers ≥ 500 other than 503 and of requests with no answer."""
+    """requests/s (the requests over ``elapsed_s``, the seconds they were started in),
+    per kind count / p50 / p99 (ms) / 503 share / statuses, and the count of answers
+    ≥ 500 other than 503 and of requests with no answer."""
     kinds: dict[str, Any] = {}
     for kind in sorted({r.kind for r in results}, key=lambda k: (k not in KINDS, k)):
         mine = [r for r in results if r.kind == kind]
@@ -403,7 +419,7 @@ def table(results: Sequence[Result], elapsed_s: float) -> dict[str, Any]:
 def print_table(summary: dict[str, Any]) -> None:
     """The table of :func:`table`, for a terminal."""
     print(
-        f"{summary['requests']} requests in {summary['seconds']} s: "
+        f"{summary['requests']} requests started in {summary['seconds']} s: "
         f"{summary['requests_per_s']} requests/s"
     )
     print(f"{'kind':8} {'count':>6} {'p50 ms':>8} {'p99 ms':>8} {'503':>6}  statuses")

@@ -10,15 +10,17 @@ and a GIL of its own; the same ticker beside a render in a child waited at most 
 :class:`RenderProcess` starts the child on first use (``python -m
 server.render.process``, a fresh interpreter: forking a threaded parent is unsafe, and
 multiprocessing's spawn would import the parent's ``__main__`` again) and sends it one
-job at a time through a socket pair; the child makes the GL context
-(:class:`~server.render.renderer.GLRenderer`, one context on one thread) and answers
-the job's result or its error. Before anything else the child lowers its own priority
-(``nice``): on Linux a thread's nice value is its own, and the GL worker thread and
-llvmpipe's threads, created later, inherit it, so the parent's threads get the CPU
-first when both want it. A child that dies (a crash, the OOM killer) fails the job in
-flight with :class:`RenderProcessError` and is started again for the next one; one
-that outlives :data:`JOB_TIMEOUT_S` on a job is killed. When the parent dies, the
-child sees its pipe close and exits after the job in hand.
+job at a time through a socket pair. The child makes the GL context first
+(:class:`~server.render.renderer.GLRenderer`, one context on one thread) and says so,
+or why it cannot (:class:`GLUnavailableError` in the parent, as is a child that ends
+before: under ``auto`` the service then renders with numpy); then it answers each job
+with its result or its error. Before anything else the child lowers the priority of
+every thread of its own (``nice``): on Linux a nice value is a thread's own, and the GL
+worker thread and llvmpipe's threads, created later, inherit it, so the parent's
+threads get the CPU first when both want it. A child that dies (a crash, the OOM
+killer) fails the job in flight with :class:`RenderProcessError` and is started again
+for the next one; one that outlives :data:`JOB_TIMEOUT_S` on a job is killed. When the
+parent dies, the child sees its pipe close and exits after the job in hand.
 
 Images go through the pipe as pickle protocol 5 out-of-band buffers (the arrays' own
 memory, not a copy of it); the frame comes back quantised to 8 bits.
@@ -45,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from server.render.context import GLUnavailableError
 from server.render.mesh import build_mesh_shape
 from server.render.renderer import GLRenderer
 from server.scene.builders.base import Built
@@ -58,6 +61,8 @@ log = logging.getLogger("mock3d.render")
 JOB_TIMEOUT_S = 900.0
 #: the nice value of the render process unless told (the parent runs at its own)
 DEFAULT_NICE = 10
+#: seconds a new render process may take to import and make its GL context
+START_TIMEOUT_S = 120.0
 
 
 class RenderProcessError(RuntimeError):
@@ -86,6 +91,7 @@ class RenderProcess:
         self.nice = nice
         self.job_timeout_s = job_timeout_s
         self.starts = 0  # children started so far
+        self.gl_info = ""  # GL_RENDERER and GL_VERSION of the last child's context
         self._lock = threading.Lock()
         self._child: subprocess.Popen[bytes] | None = None
         self._pipe: Connection | None = None
@@ -160,11 +166,11 @@ class RenderProcess:
         self._stop(kill=True)
         ours, theirs = socket.socketpair()
         try:
-            # a fresh interpreter on the module, not multiprocessing's spawn: that would
-            # import the parent's __main__ again, which a script need not guard
-            command = [sys.executable, "-m", __name__, str(theirs.fileno()), str(self.nice)]
             child = subprocess.Popen(
-                command, stdin=subprocess.DEVNULL, pass_fds=(theirs.fileno(),), env=_child_env()
+                self._command(theirs.fileno()),
+                stdin=subprocess.DEVNULL,
+                pass_fds=(theirs.fileno(),),
+                env=_child_env(),
             )
         except OSError:
             ours.close()
@@ -173,8 +179,39 @@ class RenderProcess:
             theirs.close()
         self._child, self._pipe = child, Connection(ours.detach())
         self.starts += 1
-        log.info("render process %s started (nice %d)", child.pid, self.nice)
+        self.gl_info = self._hello(self._pipe, child)
+        log.info("render process %s started (nice %d): %s", child.pid, self.nice, self.gl_info)
         return self._pipe
+
+    def _command(self, fd: int) -> list[str]:
+        # a fresh interpreter on this module (see the module's docstring)
+        return [sys.executable, "-m", __name__, str(fd), str(self.nice)]
+
+    def _hello(self, pipe: Connection, child: subprocess.Popen[bytes]) -> str:
+        """The child's first word: its context's renderer string, once it has made it.
+        A child that cannot make one, or ends first, means no GL here."""
+        try:
+            if not pipe.poll(START_TIMEOUT_S):
+                raise RenderProcessError(
+                    f"the render process did not start in {START_TIMEOUT_S:g} s"
+                )
+            status, value = _receive(pipe)
+        except (EOFError, OSError) as error:
+            try:
+                code: int | None = child.wait(5)
+            except subprocess.TimeoutExpired:
+                code = None
+            self._stop(kill=True)
+            raise GLUnavailableError(
+                f"the render process ended while making its GL context (exit code {code})"
+            ) from error
+        except RenderProcessError:
+            self._stop(kill=True)
+            raise
+        if status == "error":
+            self._stop(kill=True)
+            raise value
+        return str(value)
 
     def _stop(self, *, kill: bool) -> None:
         pipe, child = self._pipe, self._child
@@ -233,6 +270,12 @@ def _serve(pipe: Connection, nice: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     renderer = GLRenderer(queue_size=1)
     try:
+        try:  # the context first: the parent learns at once whether there is GL here
+            hello: tuple[str, object] = ("ready", renderer.info())
+        except Exception as error:
+            _send(pipe, ("error", _portable(error)))
+            return
+        _send(pipe, hello)
         while True:
             try:
                 job = _receive(pipe)

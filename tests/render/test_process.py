@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from server.render.context import GLUnavailableError
 from server.render.limits import GPULimitError
 from server.render.process import RenderProcess, RenderProcessError
 from server.render.renderer import GLRenderer
@@ -144,3 +146,14 @@ def test_nice_must_be_from_0_to_19() -> None:
     """A nice value outside 0 to 19 is refused, naming it."""
     with pytest.raises(ValueError, match="nice"):
         RenderProcess(nice=20)
+
+
+def test_render_process_that_ends_at_start_means_no_gl(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A child that ends before it has made its context (a driver crashing, say) is
+    GLUnavailableError naming its exit code: under auto the service renders with numpy."""
+    renderer = RenderProcess()
+    quits = [sys.executable, "-c", "raise SystemExit(3)"]
+    monkeypatch.setattr(renderer, "_command", lambda fd: quits)
+    with pytest.raises(GLUnavailableError, match="exit code 3"):
+        renderer.render(*DOME)
+    renderer.close()

@@ -17,7 +17,7 @@ from starlette.types import Scope
 
 from server.api.admission import HoldsMemory, MemoryBudget, RenderQueue
 from server.api.errors import install_handlers
-from server.api.middleware import BodyLimit, RequestDeadline
+from server.api.middleware import BodyLimit, BodyLimits, RequestDeadline
 from server.api.rendering import RenderService
 from server.api.routes import (
     backdrops,
@@ -39,6 +39,7 @@ from server.api.routes import (
 )
 from server.api.settings import Settings, get_settings
 from server.api.startup import StoreGate, open_configured_store
+from server.storage.meshes import MAX_MESH_BYTES
 
 API_PREFIX = "/api/v1"
 JSON_BODY_BYTES = 1 << 20
@@ -133,14 +134,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     return app
 
 
-def _limits(settings: Settings) -> Callable[[Scope], int]:
+def _limits(settings: Settings) -> Callable[[Scope], BodyLimits]:
     # a layer upload carries up to one file per channel kind, a build up to 8 images (the
-    # body limit bounds a photometric set), an import one bundle, a background one image
-    uploads = 8 * settings.max_upload_bytes + JSON_BODY_BYTES
-    imports = settings.max_import_bytes + JSON_BODY_BYTES
-    image = settings.max_upload_bytes + JSON_BODY_BYTES
+    # body limit bounds a photometric set), an import one bundle, a background one image;
+    # each file part is checked against its own limit as it streams (BodyLimit)
+    part = settings.max_upload_bytes
+    mesh = min(settings.max_import_bytes, MAX_MESH_BYTES)
+    uploads = BodyLimits(8 * part + JSON_BODY_BYTES, part, {"mesh": mesh}, lists=("images",))
+    imports = BodyLimits(settings.max_import_bytes + JSON_BODY_BYTES, settings.max_import_bytes)
+    image = BodyLimits(part + JSON_BODY_BYTES, part)
+    json_only = BodyLimits(JSON_BODY_BYTES)
 
-    def limit_for(scope: Scope) -> int:
+    def limit_for(scope: Scope) -> BodyLimits:
         path: str = scope.get("path", "")
         if path.endswith("/import"):
             return imports
@@ -148,6 +153,6 @@ def _limits(settings: Settings) -> Callable[[Scope], int]:
             return uploads
         if path.endswith(("/background", "/environment")):
             return image
-        return JSON_BODY_BYTES
+        return json_only
 
     return limit_for

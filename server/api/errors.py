@@ -108,6 +108,21 @@ class ApiProblem(Exception):
         self.headers = dict(headers or {})
 
 
+class StreamProblem(HTTPException):
+    """An :class:`ApiProblem` raised while the request body streams in (by a middleware's
+    ``receive``): an ``HTTPException``, because FastAPI passes those on from its body
+    parsing and answers anything else there as a bare 400.
+
+    The answer closes the connection (``Connection: close``): without it uvicorn would
+    read the rest of the body, to keep the connection for the next request.
+    """
+
+    def __init__(self, status: int, slug: str, detail: str, *, field: str) -> None:
+        super().__init__(status, detail, headers={"Connection": "close"})
+        self.slug = slug
+        self.errors = [FieldError(field=field, detail=detail)]
+
+
 _TITLES = {
     400: "Bad Request",
     401: "Unauthorized",
@@ -207,12 +222,18 @@ async def _on_validation(request: Request, exc: RequestValidationError) -> JSONR
 
 
 async def _on_http(request: Request, exc: HTTPException) -> JSONResponse:
-    slug = {404: "not-found", 405: "method-not-allowed", 413: "too-large"}.get(exc.status_code)
+    if isinstance(exc, StreamProblem):
+        slug: str | None = exc.slug
+        errors = exc.errors
+    else:
+        slug = {404: "not-found", 405: "method-not-allowed", 413: "too-large"}.get(exc.status_code)
+        errors = []
     return problem_response(
         exc.status_code,
         slug,
         str(exc.detail),
         instance=request.url.path,
+        errors=errors,
         headers=exc.headers,
     )
 

@@ -28,6 +28,7 @@ from server.scene.model import SCHEMA_VERSION, Document
 from server.storage.codecs import (
     MAX_PIXELS,
     ImageDecodeError,
+    ImageTooLargeError,
     atomic_output,
     decode_png,
     encode_png,
@@ -58,6 +59,11 @@ BundleTarget = str | os.PathLike[str] | IO[bytes]
 
 class BundleError(ValueError):
     """A ``.mock3d`` bundle that cannot be written or read; the message names the culprit."""
+
+
+class BundleImageTooLargeError(BundleError):
+    """An image of the bundle declares more than ``max_pixels`` pixels (refused from its
+    header, before decoding)."""
 
 
 def write_bundle(
@@ -307,6 +313,8 @@ def _read_images(
             before_decode(data)
         try:
             images[key] = decode_png(data, max_pixels=max_pixels)
+        except ImageTooLargeError as exc:
+            raise BundleImageTooLargeError(f"image {name!r} cannot be decoded: {exc}") from exc
         except ImageDecodeError as exc:
             raise BundleError(f"image {name!r} cannot be decoded: {exc}") from exc
     return images

@@ -11,7 +11,7 @@ import pytest
 from numpy.testing import assert_array_equal
 
 from server.scene.model import Background, Canvas, Document, Layer
-from server.storage.bundle import BundleError, read_bundle, write_bundle
+from server.storage.bundle import BundleError, BundleImageTooLargeError, read_bundle, write_bundle
 from server.storage.codecs import encode_png
 
 
@@ -299,7 +299,7 @@ def test_read_bundle_refuses_oversized_bundles():
 
 def test_read_bundle_refuses_oversized_images():
     """Each image's pixel count is bounded (3x4 = 12 pixels > 11)."""
-    with pytest.raises(BundleError, match="cannot be decoded: image is 4x3"):
+    with pytest.raises(BundleImageTooLargeError, match="cannot be decoded: image is 4x3"):
         read_bundle(_bundle_bytes(), max_pixels=11)
 
 

@@ -24,7 +24,12 @@ from server.api.uploads import read_file
 from server.scene.artwork import ArtworkError, layered_document
 from server.scene.model import Canvas, Document
 from server.storage.base import Visibility
-from server.storage.bundle import BundleError, read_bundle, write_bundle
+from server.storage.bundle import (
+    BundleError,
+    BundleImageTooLargeError,
+    read_bundle,
+    write_bundle,
+)
 from server.storage.codecs import decode_bytes
 from server.storage.layered import (
     LayeredFileError,
@@ -104,6 +109,8 @@ def import_bundle(
             document, images = read_bundle(
                 data, max_pixels=settings.max_pixels, before_decode=_admit_decode(settings)
             )
+        except BundleImageTooLargeError as error:
+            raise ApiProblem(413, "too-many-pixels", str(error), field="form.file") from error
         except BundleError as error:
             raise ApiProblem(422, "invalid-bundle", str(error), field="form.file") from error
     mapping = store.put_images(images)

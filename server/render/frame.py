@@ -245,7 +245,8 @@ class Frame:
     def upload(self, array: np.ndarray) -> moderngl.Texture:
         """A float32 RGBA texture of ``array`` (rows, cols, 4): texel row i = array row i."""
         rows, cols = array.shape[:2]
-        data = np.ascontiguousarray(array, dtype=np.float32).tobytes()
+        # the array itself (its buffer), not a bytes copy of it
+        data = np.ascontiguousarray(array, dtype=np.float32)
         texture = self.ctx.texture((cols, rows), 4, data=data, dtype="f4")
         texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         return texture

@@ -17,6 +17,7 @@ import numpy as np
 from server.scene.compose import rgb_plane
 from server.scene.geometry import LayerGeometry, layer_geometry
 from server.scene.model import Layer
+from server.scene.shapemap import ShapeField
 
 PAINT_MODES = {"dark_light": 0, "albedo": 1, "color": 2}
 
@@ -35,7 +36,22 @@ class LayerInputs:
 
 
 def _rgba(rgb: np.ndarray) -> np.ndarray:
-    return np.concatenate([rgb, np.ones(rgb.shape[:2] + (1,))], axis=2).astype(np.float32)
+    """RGB with alpha 1, float32, filled in place (no float64 copy of the image)."""
+    out = np.empty((*rgb.shape[:2], 4), dtype=np.float32)
+    out[..., :3] = rgb
+    out[..., 3] = 1.0
+    return out
+
+
+def _premultiplied(shape: ShapeField) -> np.ndarray:
+    """``(α·N0, α·N1, α, α·T)`` as float32 (lib/shape.glsl: shapeTexel), filled in place
+    (products of float32 samples are exact in float64: computing them in float32 rounds
+    them as casting the float64 products would)."""
+    out = np.empty((*shape.alpha.shape, 4), dtype=np.float32)
+    np.multiply(shape.field, shape.alpha[..., None], out=out[..., :2], casting="same_kind")
+    out[..., 2] = shape.alpha
+    np.multiply(shape.thickness, shape.alpha, out=out[..., 3], casting="same_kind")
+    return out
 
 
 def _channel(layer: Layer, images: Mapping[str, np.ndarray], kind: str) -> np.ndarray | None:
@@ -53,12 +69,7 @@ def layer_inputs(
     """Decode-check a layer (through the scene's own validation) and gather its inputs."""
     geometry = layer_geometry(layer, images)  # validates the shape and depth channels
     # decoded once here, premultiplied (lib/shape.glsl: shapeTexel)
-    shape = geometry.shape
-    alpha = shape.alpha[..., None]
-    decoded = np.concatenate(
-        [alpha * shape.field, alpha, alpha * shape.thickness[..., None]], axis=2
-    )
-    uploads = {"shape": decoded.astype(np.float32)}
+    uploads = {"shape": _premultiplied(geometry.shape)}
     if geometry.depth is not None:
         depth = np.zeros(geometry.depth.shape + (4,), dtype=np.float32)
         depth[..., 0] = geometry.depth

@@ -11,6 +11,7 @@ from collections.abc import Iterable
 import numpy as np
 
 IMAGE_DTYPES = (np.uint8, np.uint16, np.float32, np.float64)
+_STRIP_SAMPLES = 1 << 20
 
 
 def check_image(
@@ -64,13 +65,48 @@ def check_image(
     return image
 
 
-def to_unit(image: np.ndarray) -> np.ndarray:
-    """Return a new float64 array in [0, 1] (uint8 / 255, uint16 / 65535, floats as is)."""
+def to_unit(image: np.ndarray, dtype: type[np.floating] = np.float64) -> np.ndarray:
+    """Return a new float array of ``dtype`` in [0, 1] (uint8 / 255, uint16 / 65535,
+    floats as they are).
+
+    float64 (the default) is what the builders' maths takes; the renderers take float32
+    (``dtype=np.float32``): an image's samples need no more, and a whole upload in
+    float64 is 8 bytes a sample (a 40 MP RGBA shape map: 1.3 GB).
+    """
     if image.dtype == np.uint8:
-        return image.astype(np.float64) / 255.0
+        return image.astype(dtype) / dtype(255.0)
     if image.dtype == np.uint16:
-        return image.astype(np.float64) / 65535.0
-    return image.astype(np.float64)
+        return image.astype(dtype) / dtype(65535.0)
+    return image.astype(dtype)
+
+
+def render_dtype(image: np.ndarray) -> type[np.floating]:
+    """The float type the renderers hold ``image`` in: float32 for integer images (what
+    every upload decodes to), a float image's own type otherwise."""
+    return np.float64 if image.dtype == np.float64 else np.float32
+
+
+def unit_table(dtype: np.dtype[np.unsignedinteger], out: type[np.floating]) -> np.ndarray:
+    """``to_unit`` of every code of the unsigned integer ``dtype``: shape (2**bits,).
+
+    Indexing it with an image's codes gives ``to_unit`` of the image, exactly, with no
+    other whole-image temporary.
+    """
+    return to_unit(np.arange(np.iinfo(dtype).max + 1, dtype=dtype), out)
+
+
+def lookup(table: np.ndarray, codes: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``table[codes]`` of an integer image of shape (rows, cols), into ``out`` if given.
+
+    A strip of rows at a time (about a million samples): numpy turns an index array into
+    a 64-bit copy, so that copy is a strip's, not the image's.
+    """
+    if out is None:
+        out = np.empty(codes.shape, dtype=table.dtype)
+    step = max(1, _STRIP_SAMPLES // max(1, int(np.prod(codes.shape[1:]))))
+    for top in range(0, codes.shape[0], step):
+        out[top : top + step] = table[codes[top : top + step]]
+    return out
 
 
 def check_field(field: object, *, name: str) -> np.ndarray:

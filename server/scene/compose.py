@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.scene._validate import check_image, to_unit
+from server.scene._validate import check_image, render_dtype, to_unit
 from server.scene.model import Document
 from server.scene.sampling import bilinear, mip_pyramid, sample_lod
 
@@ -38,14 +38,15 @@ class LayerPaint:
 
 
 def rgb_plane(image: np.ndarray, name: str) -> np.ndarray:
-    """Any grey/RGB/RGBA image as float64 RGB in [0, 1] (alpha dropped)."""
+    """Any grey/RGB/RGBA image as RGB in [0, 1] (alpha dropped, never converted), float32
+    for an integer image (``render_dtype``: sampled in float64, it needs no more)."""
     check_image(image, name=name, channels=(1, 2, 3, 4), allow_gray=True)
-    unit = to_unit(image)
-    if unit.ndim == 2:
-        return np.repeat(unit[..., None], 3, axis=2)
-    if unit.shape[2] < 3:
-        return np.repeat(unit[..., :1], 3, axis=2)
-    return unit[..., :3]
+    dtype = render_dtype(image)
+    if image.ndim == 2:
+        return np.repeat(to_unit(image, dtype)[..., None], 3, axis=2)
+    if image.shape[2] < 3:
+        return np.repeat(to_unit(image[..., :1], dtype), 3, axis=2)
+    return to_unit(image[..., :3], dtype)
 
 
 def stretched(image: np.ndarray, width: int, height: int) -> np.ndarray:
@@ -68,11 +69,9 @@ def background_plane(document: Document, images: Mapping[str, np.ndarray]) -> np
         if key not in images:
             raise ValueError(f"background: image {key!r} is missing")
         check_image(images[key], name="background image", channels=(1, 2, 3, 4), allow_gray=True)
-        unit = to_unit(images[key])
-        if unit.ndim == 2:
-            unit = unit[..., None]
-        if unit.shape[2] == 4:
-            rgba = stretched(unit, width, height)
+        image = images[key]
+        if image.ndim == 3 and image.shape[2] == 4:
+            rgba = stretched(to_unit(image, render_dtype(image)), width, height)
         else:
             rgb = rgb_plane(images[key], "background image")
             rgba = np.concatenate(

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.scene._validate import check_image, to_unit
+from server.scene._validate import check_image, render_dtype, to_unit
 from server.scene.model import Layer, Placement
 from server.scene.sampling import bilinear, masked_bilinear
 from server.scene.shapemap import ShapeField, decode_shape_map
@@ -42,10 +42,10 @@ def vector_matrix(placement: Placement) -> np.ndarray:
 
 
 def _plane(image: np.ndarray, name: str) -> np.ndarray:
-    """First channel of a grey or colour image as float64 in [0, 1]."""
+    """First channel of a grey or colour image in [0, 1], float32 for an integer image
+    (``render_dtype``); only that channel is converted."""
     check_image(image, name=name, channels=(1, 2, 3, 4), allow_gray=True)
-    unit = to_unit(image)
-    return unit if unit.ndim == 2 else unit[..., 0]
+    return to_unit(image if image.ndim == 2 else image[..., 0], render_dtype(image))
 
 
 @dataclass(frozen=True)
@@ -105,9 +105,14 @@ class LayerGeometry:
         """``(α·N0, α·N1, α)`` inside a ring of zeros (computed once)."""
         cached: np.ndarray | None = self.__dict__.get("_premultiplied_padded")
         if cached is None:
-            alpha = self.shape.alpha[..., None]
-            stacked = np.concatenate([alpha * self.shape.field, alpha], axis=-1)
-            cached = np.pad(stacked, ((1, 1), (1, 1), (0, 0)))
+            # filled in place: no temporaries of the shape map's size
+            alpha = self.shape.alpha
+            rows, cols = alpha.shape
+            cached = np.zeros(
+                (rows + 2, cols + 2, 3), dtype=np.result_type(alpha, self.shape.field)
+            )
+            np.multiply(self.shape.field, alpha[..., None], out=cached[1:-1, 1:-1, :2])
+            cached[1:-1, 1:-1, 2] = alpha
             object.__setattr__(self, "_premultiplied_padded", cached)
         return cached
 
@@ -169,7 +174,10 @@ def layer_geometry(layer: Layer, images: Mapping[str, np.ndarray]) -> LayerGeome
         raise ValueError(f"layer {layer.id!r}: shape image {shape_key!r} is missing")
     try:
         shape = decode_shape_map(
-            images[shape_key], layer.shape_import.convention, layer.shape_import.blue
+            images[shape_key],
+            layer.shape_import.convention,
+            layer.shape_import.blue,
+            dtype=render_dtype(images[shape_key]),  # float32 for uploads: sampled in float64
         )
     except ValueError as error:
         raise ValueError(f"layer {layer.id!r} channel 'shape': {error}") from error

@@ -103,9 +103,11 @@ def masked_bilinear(
 def mip_pyramid(image: np.ndarray) -> list[np.ndarray]:
     """Box-filtered mip chain of ``image`` (level 0 first, down to 1×1).
 
-    Odd sizes repeat their last row or column before halving.
+    Odd sizes repeat their last row or column before halving. A float32 image keeps its
+    type (level 0 is not copied); anything else is float64.
     """
-    levels = [np.asarray(image, dtype=np.float64)]
+    dtype = np.float32 if image.dtype == np.float32 else np.float64
+    levels: list[np.ndarray] = [np.asarray(image, dtype=dtype)]
     while max(levels[-1].shape[:2]) > 1:
         level = levels[-1]
         if level.shape[0] % 2:

@@ -13,7 +13,14 @@ from typing import Literal
 
 import numpy as np
 
-from server.scene._validate import check_field, check_image, check_plane, to_unit
+from server.scene._validate import (
+    check_field,
+    check_image,
+    check_plane,
+    lookup,
+    to_unit,
+    unit_table,
+)
 
 Convention = Literal["normal_gl", "normal_dx", "painted_lit_left"]
 BlueMode = Literal["thickness", "nz_signed", "nz_unsigned"]
@@ -23,7 +30,8 @@ BLUE_MODES: tuple[str, ...] = ("thickness", "nz_signed", "nz_unsigned")
 
 @dataclass(frozen=True)
 class ShapeField:
-    """A decoded shape map, all arrays float64 of the image's (rows, cols).
+    """A decoded shape map, all arrays float64 (float32 for rendering) of the image's
+    (rows, cols).
 
     Attributes
     ----------
@@ -65,10 +73,26 @@ def _signed(channel: np.ndarray, raw: np.ndarray) -> np.ndarray:
     return value
 
 
+def _tables(
+    codes: np.dtype[np.unsignedinteger], blue: BlueMode, dtype: type[np.floating]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per code of an integer shape map: ``2c − 1`` (:func:`_signed`), thickness, unit."""
+    every = np.arange(np.iinfo(codes).max + 1, dtype=codes)
+    unit = unit_table(codes, dtype)
+    signed = _signed(unit, every)
+    if blue == "thickness" or blue == "nz_unsigned":
+        thickness = unit
+    else:
+        thickness = np.clip(signed, 0.0, 1.0)
+    return signed, thickness, unit
+
+
 def decode_shape_map(
     rgba: np.ndarray,
     convention: Convention = "normal_gl",
     blue: BlueMode = "thickness",
+    *,
+    dtype: type[np.floating] = np.float64,
 ) -> ShapeField:
     """Decode a shape-map image into field, thickness and domain.
 
@@ -82,6 +106,9 @@ def decode_shape_map(
     blue : {'thickness', 'nz_signed', 'nz_unsigned'}
         Meaning of blue. For ``nz_*`` (normal maps that store n_z as ``(nz+1)/2`` or
         ``nz``) the thickness is taken as ``clip(nz, 0, 1)``.
+    dtype : float64 or float32
+        Of the decoded arrays: float64 for the builders' maths, float32 for rendering
+        (the renderers sample it in float64; a 40 MP map is 0.6 GB less).
 
     Returns
     -------
@@ -100,7 +127,9 @@ def decode_shape_map(
         )
     if blue not in BLUE_MODES:
         raise ValueError(f"blue: expected one of {', '.join(BLUE_MODES)}, got {blue!r}")
-    unit = to_unit(rgba)
+    if rgba.dtype.kind == "u":
+        return _decode_codes(rgba, convention, blue, dtype)
+    unit = to_unit(rgba, dtype)
     n0 = _signed(unit[..., 0], rgba[..., 0])
     n1 = _signed(unit[..., 1], rgba[..., 1])
     if convention == "normal_dx":
@@ -114,8 +143,25 @@ def decode_shape_map(
         thickness = np.clip(_signed(b, rgba[..., 2]), 0.0, 1.0)
     else:
         thickness = b.copy()
-    alpha = unit[..., 3] if rgba.shape[2] == 4 else np.ones(rgba.shape[:2])
+    alpha = unit[..., 3] if rgba.shape[2] == 4 else np.ones(rgba.shape[:2], dtype)
     return ShapeField(field=gl_to_scene(n0, n1), thickness=thickness, alpha=alpha)
+
+
+def _decode_codes(
+    rgba: np.ndarray, convention: Convention, blue: BlueMode, dtype: type[np.floating]
+) -> ShapeField:
+    """:func:`decode_shape_map` of an integer image through per-code tables: the same
+    values, and no whole-image array but the outputs (field, thickness, alpha)."""
+    signed, thickness_of, unit = _tables(rgba.dtype, blue, dtype)
+    # the scene field is (N0, −N1) (gl_to_scene); the conventions flip one component
+    first = -signed if convention == "painted_lit_left" else signed
+    second = signed if convention == "normal_dx" else -signed
+    field = np.empty((*rgba.shape[:2], 2), dtype)
+    lookup(first, rgba[..., 0], field[..., 0])
+    lookup(second, rgba[..., 1], field[..., 1])
+    thickness = lookup(thickness_of, rgba[..., 2])
+    alpha = lookup(unit, rgba[..., 3]) if rgba.shape[2] == 4 else np.ones(rgba.shape[:2], dtype)
+    return ShapeField(field=field, thickness=thickness, alpha=alpha)
 
 
 def encode_shape_map(

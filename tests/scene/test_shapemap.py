@@ -148,3 +148,58 @@ def test_shading_normals_reject_bad_s() -> None:
     """s must lie in (0, 1]."""
     with pytest.raises(ValueError, match="s: expected"):
         shading_normals(np.zeros((1, 2)), 0.0)
+
+
+def _every_code(dtype: type) -> np.ndarray:
+    """A (1, n, 4) image holding every code of ``dtype`` in each channel (reversed in
+    green and alpha, so the channels differ)."""
+    codes = np.arange(np.iinfo(dtype).max + 1, dtype=dtype)
+    return np.stack([codes, codes[::-1], codes, codes[::-1]], axis=-1)[None]
+
+
+def _elementwise(raw: np.ndarray) -> np.ndarray:
+    """``2c − 1`` per sample, the middle codes 0: decode_shape_map's rule, written out."""
+    top = np.iinfo(raw.dtype).max
+    value = 2.0 * (raw.astype(np.float64) / top) - 1.0
+    return np.where(np.abs(2 * raw.astype(np.int64) - top) <= 1, 0.0, value)
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+@pytest.mark.parametrize("convention", ["normal_gl", "normal_dx", "painted_lit_left"])
+@pytest.mark.parametrize("blue", ["thickness", "nz_signed", "nz_unsigned"])
+def test_decode_integer_codes_equal_the_elementwise_rule(dtype, convention, blue) -> None:
+    """Every integer code decodes (through per-code tables) to exactly the value the
+    per-sample rule gives, in every convention and blue mode; the input is unchanged."""
+    img = _every_code(dtype)
+    before = img.copy()
+    shape = decode_shape_map(img, convention, blue)
+    n0, n1 = _elementwise(img[..., 0]), _elementwise(img[..., 1])
+    n0 = -n0 if convention == "painted_lit_left" else n0
+    n1 = -n1 if convention == "normal_dx" else n1
+    unit = img.astype(np.float64) / np.iinfo(dtype).max
+    thickness = np.clip(_elementwise(img[..., 2]), 0, 1) if blue == "nz_signed" else unit[..., 2]
+    assert shape.field.dtype == np.float64
+    assert_array_equal(shape.field, np.stack([n0, -n1], axis=-1))
+    assert_array_equal(shape.thickness, thickness)
+    assert_array_equal(shape.alpha, unit[..., 3])
+    assert_array_equal(img, before)
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_decode_float32_is_the_float64_decode_rounded(dtype) -> None:
+    """``dtype=float32`` (the renderers' form: half the bytes) gives the float64 decode
+    to within float32's rounding (about 1e-7: ``2c − 1`` is computed in float32)."""
+    img = _every_code(dtype)
+    wide, narrow = decode_shape_map(img), decode_shape_map(img, dtype=np.float32)
+    for name in ("field", "thickness", "alpha"):
+        got = getattr(narrow, name)
+        assert got.dtype == np.float32
+        assert_allclose(got, getattr(wide, name), rtol=2**-24, atol=2**-23)
+
+
+def test_decode_without_alpha_is_all_inside() -> None:
+    """An RGB map's alpha is 1 everywhere, in the asked dtype."""
+    img = np.zeros((2, 3, 3), np.uint8)
+    shape = decode_shape_map(img, dtype=np.float32)
+    assert shape.alpha.dtype == np.float32
+    assert_array_equal(shape.alpha, np.ones((2, 3)))

@@ -164,11 +164,11 @@ class Relighter:
             self.small = _Canvas(frame, small_doc, images, self._setup)
             self.small.prepare(frame, self.uploads)
         self.k = self.small.width / self.full.width
-        pyramid = environment_pyramid(document, images)
+        pyramid = environment_pyramid(document, images, for_render=True)
         env, levels = frame.mip_atlas_of(pyramid)
         self._setup.append(env)
         self.env = (env, levels, (pyramid[0].shape[1], pyramid[0].shape[0]))
-        plane = background_plane(document, images)
+        plane = background_plane(document, images, for_render=True)
         self.background = frame.upload(plane)
         self._setup.append(self.background)
         self.plain_background = (

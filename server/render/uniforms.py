@@ -60,14 +60,15 @@ def _channel(layer: Layer, images: Mapping[str, np.ndarray], kind: str) -> np.nd
         return None
     if key not in images:
         raise ValueError(f"layer {layer.id!r}: {kind} image {key!r} is missing")
-    return _rgba(rgb_plane(images[key], f"layer {layer.id!r} channel {kind!r}"))
+    return _rgba(rgb_plane(images[key], f"layer {layer.id!r} channel {kind!r}", for_render=True))
 
 
 def layer_inputs(
     layer: Layer, images: Mapping[str, np.ndarray], width: int, height: int
 ) -> LayerInputs:
     """Decode-check a layer (through the scene's own validation) and gather its inputs."""
-    geometry = layer_geometry(layer, images)  # validates the shape and depth channels
+    # validates the shape and depth channels; float32 for uploads, sampled in float64
+    geometry = layer_geometry(layer, images, for_render=True)
     # decoded once here, premultiplied (lib/shape.glsl: shapeTexel)
     uploads = {"shape": _premultiplied(geometry.shape)}
     if geometry.depth is not None:

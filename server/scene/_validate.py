@@ -71,12 +71,14 @@ def to_unit(image: np.ndarray, dtype: type[np.floating] = np.float64) -> np.ndar
 
     float64 (the default) is what the builders' maths takes; the renderers take float32
     (``dtype=np.float32``): an image's samples need no more, and a whole upload in
-    float64 is 8 bytes a sample (a 40 MP RGBA shape map: 1.3 GB).
+    float64 is 8 bytes a sample (a 40 MP RGBA shape map: 1.3 GB). An integer image in
+    float32 is the float64 quotient rounded once (what a browser uploads), through a
+    table of its codes (:func:`unit_table`), so no whole-image float64 copy is made.
     """
-    if image.dtype == np.uint8:
-        return image.astype(dtype) / dtype(255.0)
-    if image.dtype == np.uint16:
-        return image.astype(dtype) / dtype(65535.0)
+    if image.dtype == np.uint8 or image.dtype == np.uint16:
+        if dtype == np.float64:
+            return image.astype(np.float64) / float(np.iinfo(image.dtype).max)
+        return lookup(unit_table(image.dtype, dtype), image)
     return image.astype(dtype)
 
 
@@ -87,12 +89,14 @@ def render_dtype(image: np.ndarray) -> type[np.floating]:
 
 
 def unit_table(dtype: np.dtype[np.unsignedinteger], out: type[np.floating]) -> np.ndarray:
-    """``to_unit`` of every code of the unsigned integer ``dtype``: shape (2**bits,).
+    """``code / top`` of every code of the unsigned integer ``dtype``, computed in float64
+    and rounded once to ``out``: shape (2**bits,).
 
-    Indexing it with an image's codes gives ``to_unit`` of the image, exactly, with no
-    other whole-image temporary.
+    Indexing it with an image's codes (:func:`lookup`) converts the image with no other
+    whole-image temporary.
     """
-    return to_unit(np.arange(np.iinfo(dtype).max + 1, dtype=dtype), out)
+    top = np.iinfo(dtype).max
+    return (np.arange(top + 1, dtype=np.float64) / float(top)).astype(out)
 
 
 def lookup(table: np.ndarray, codes: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

@@ -37,11 +37,14 @@ class LayerPaint:
     blur_lod: np.ndarray
 
 
-def rgb_plane(image: np.ndarray, name: str) -> np.ndarray:
-    """Any grey/RGB/RGBA image as RGB in [0, 1] (alpha dropped, never converted), float32
-    for an integer image (``render_dtype``: sampled in float64, it needs no more)."""
+def rgb_plane(image: np.ndarray, name: str, *, for_render: bool = False) -> np.ndarray:
+    """Any grey/RGB/RGBA image as float64 RGB in [0, 1] (alpha dropped, never converted).
+
+    ``for_render``: an integer image in float32 (``render_dtype``: the renderers sample it
+    in float64, and a whole upload in float64 is 8 bytes a sample).
+    """
     check_image(image, name=name, channels=(1, 2, 3, 4), allow_gray=True)
-    dtype = render_dtype(image)
+    dtype = render_dtype(image) if for_render else np.float64
     if image.ndim == 2:
         return np.repeat(to_unit(image, dtype)[..., None], 3, axis=2)
     if image.shape[2] < 3:
@@ -58,8 +61,11 @@ def stretched(image: np.ndarray, width: int, height: int) -> np.ndarray:
     return bilinear(image, x, y)
 
 
-def background_plane(document: Document, images: Mapping[str, np.ndarray]) -> np.ndarray:
-    """The premultiplied RGBA background over the canvas, shape (rows, cols, 4)."""
+def background_plane(
+    document: Document, images: Mapping[str, np.ndarray], *, for_render: bool = False
+) -> np.ndarray:
+    """The premultiplied RGBA background over the canvas, shape (rows, cols, 4), float64
+    (``for_render``: the image is read in float32 first, as :func:`rgb_plane`)."""
     width, height = document.canvas.width, document.canvas.height
     key = document.background.image
     if key is None:
@@ -71,9 +77,10 @@ def background_plane(document: Document, images: Mapping[str, np.ndarray]) -> np
         check_image(images[key], name="background image", channels=(1, 2, 3, 4), allow_gray=True)
         image = images[key]
         if image.ndim == 3 and image.shape[2] == 4:
-            rgba = stretched(to_unit(image, render_dtype(image)), width, height)
+            dtype = render_dtype(image) if for_render else np.float64
+            rgba = stretched(to_unit(image, dtype), width, height)
         else:
-            rgb = rgb_plane(images[key], "background image")
+            rgb = rgb_plane(images[key], "background image", for_render=for_render)
             rgba = np.concatenate(
                 [stretched(rgb, width, height), np.ones((height, width, 1))], axis=2
             )
@@ -81,14 +88,17 @@ def background_plane(document: Document, images: Mapping[str, np.ndarray]) -> np
     return rgba
 
 
-def environment_pyramid(document: Document, images: Mapping[str, np.ndarray]) -> list[np.ndarray]:
-    """Mip chain of the environment image EI (a single texel for a plain colour)."""
+def environment_pyramid(
+    document: Document, images: Mapping[str, np.ndarray], *, for_render: bool = False
+) -> list[np.ndarray]:
+    """Mip chain of the environment image EI (a single texel for a plain colour);
+    ``for_render``: float32 levels for an integer image (:func:`rgb_plane`)."""
     key = document.environment.image
     if key is None:
         return [np.array(document.environment.color, dtype=np.float64).reshape(1, 1, 3)]
     if key not in images:
         raise ValueError(f"environment: image {key!r} is missing")
-    return mip_pyramid(rgb_plane(images[key], "environment image"))
+    return mip_pyramid(rgb_plane(images[key], "environment image", for_render=for_render))
 
 
 def depth_order(keys: Sequence[np.ndarray]) -> np.ndarray:

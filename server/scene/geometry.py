@@ -41,11 +41,11 @@ def vector_matrix(placement: Placement) -> np.ndarray:
     return rot @ flip
 
 
-def _plane(image: np.ndarray, name: str) -> np.ndarray:
-    """First channel of a grey or colour image in [0, 1], float32 for an integer image
-    (``render_dtype``); only that channel is converted."""
+def _plane(image: np.ndarray, name: str, dtype: type[np.floating]) -> np.ndarray:
+    """First channel of a grey or colour image in [0, 1] as ``dtype`` (only that channel
+    is converted)."""
     check_image(image, name=name, channels=(1, 2, 3, 4), allow_gray=True)
-    return to_unit(image if image.ndim == 2 else image[..., 0], render_dtype(image))
+    return to_unit(image if image.ndim == 2 else image[..., 0], dtype)
 
 
 @dataclass(frozen=True)
@@ -161,8 +161,12 @@ def _resampled_mask(geometry: LayerGeometry, rows: int, cols: int) -> np.ndarray
     return bilinear(geometry.shape.alpha, jj, ii, zero_outside=True)
 
 
-def layer_geometry(layer: Layer, images: Mapping[str, np.ndarray]) -> LayerGeometry:
-    """Decode a layer's shape (and depth) channels and its placement.
+def layer_geometry(
+    layer: Layer, images: Mapping[str, np.ndarray], *, for_render: bool = False
+) -> LayerGeometry:
+    """Decode a layer's shape (and depth) channels and its placement: float64 arrays, or
+    with ``for_render`` float32 for integer images (``render_dtype``: the renderers sample
+    them in float64; a 40 MP shape map is then 0.6 GB, not 1.3 GB).
 
     Raises
     ------
@@ -177,7 +181,7 @@ def layer_geometry(layer: Layer, images: Mapping[str, np.ndarray]) -> LayerGeome
             images[shape_key],
             layer.shape_import.convention,
             layer.shape_import.blue,
-            dtype=render_dtype(images[shape_key]),  # float32 for uploads: sampled in float64
+            dtype=render_dtype(images[shape_key]) if for_render else np.float64,
         )
     except ValueError as error:
         raise ValueError(f"layer {layer.id!r} channel 'shape': {error}") from error
@@ -187,7 +191,8 @@ def layer_geometry(layer: Layer, images: Mapping[str, np.ndarray]) -> LayerGeome
         key = layer.channels["depth"]
         if key not in images:
             raise ValueError(f"layer {layer.id!r}: depth image {key!r} is missing")
-        depth = _plane(images[key], f"layer {layer.id!r} channel 'depth'")
+        dtype = render_dtype(images[key]) if for_render else np.float64
+        depth = _plane(images[key], f"layer {layer.id!r} channel 'depth'", dtype)
     forward, backward = placement_matrices(layer.placement, rows, cols)
     return LayerGeometry(
         shape=shape,

@@ -42,7 +42,7 @@ def prepare_layer(
     layer: Layer, images: Mapping[str, np.ndarray], width: int, height: int
 ) -> PreparedLayer:
     """Decode a layer and sample its shape on the canvas grid."""
-    geometry = layer_geometry(layer, images)
+    geometry = layer_geometry(layer, images, for_render=True)
     x, y = canvas_grid(width, height)
     alpha = geometry.alpha(x, y)
     field = np.zeros((height, width, 2))
@@ -56,6 +56,6 @@ def prepare_layer(
 
 def sample_channel(image: np.ndarray, uv: np.ndarray, name: str) -> np.ndarray:
     """A painted channel at layer coordinates ``uv`` (P, 2) → RGB (P, 3); any size."""
-    rgb = rgb_plane(image, name)
+    rgb = rgb_plane(image, name, for_render=True)
     rows, cols = rgb.shape[:2]
     return bilinear(rgb, uv[:, 0] * cols, uv[:, 1] * rows)

@@ -228,7 +228,7 @@ def render_document(
     clock.lap("visibility")
     ao = ambient_occlusion(document, layers, heights[0])
     clock.lap("ao")
-    environment = environment_pyramid(document, images)
+    environment = environment_pyramid(document, images, for_render=True)
     paints = [
         paint_layer(
             document,
@@ -244,7 +244,7 @@ def render_document(
     ]
     clock.lap("shading")
     order = layer_order(document, layers, heights[0])
-    rgba = composite(background_plane(document, images), paints, order)
+    rgba = composite(background_plane(document, images, for_render=True), paints, order)
     clock.lap("composite")
     return RenderResult(unpremultiply(rgba), layers, heights, vis, ao, order, clock.laps)
 

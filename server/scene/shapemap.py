@@ -76,15 +76,15 @@ def _signed(channel: np.ndarray, raw: np.ndarray) -> np.ndarray:
 def _tables(
     codes: np.dtype[np.unsignedinteger], blue: BlueMode, dtype: type[np.floating]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per code of an integer shape map: ``2c − 1`` (:func:`_signed`), thickness, unit."""
+    """Per code of an integer shape map: ``2c − 1`` (:func:`_signed`), the thickness and
+    the unit value, computed in float64 (as per sample before) and rounded once to
+    ``dtype`` (in float32 ``2c − 1`` would lose bits near 0: what a browser computes is
+    the float64 value rounded)."""
     every = np.arange(np.iinfo(codes).max + 1, dtype=codes)
-    unit = unit_table(codes, dtype)
+    unit = unit_table(codes, np.float64)
     signed = _signed(unit, every)
-    if blue == "thickness" or blue == "nz_unsigned":
-        thickness = unit
-    else:
-        thickness = np.clip(signed, 0.0, 1.0)
-    return signed, thickness, unit
+    thickness = unit if blue in ("thickness", "nz_unsigned") else np.clip(signed, 0.0, 1.0)
+    return signed.astype(dtype), thickness.astype(dtype), unit.astype(dtype)
 
 
 def decode_shape_map(

@@ -42,14 +42,15 @@ def test_lookup_equals_indexing_across_strips() -> None:
     assert_array_equal(out[..., 1], to_unit(codes, np.float32))
 
 
-def test_rgb_plane_converts_only_colour_in_float32() -> None:
-    """An 8-bit RGBA painting becomes float32 RGB (alpha dropped); a float64 one stays
-    float64; grey is repeated into RGB."""
+def test_rgb_plane_for_render_is_float32_for_integer_images() -> None:
+    """An 8-bit RGBA painting becomes RGB (alpha dropped): float64, or float32 for a
+    render; a float64 painting stays float64 either way; grey is repeated into RGB."""
     rgba = np.array([[[255, 0, 51, 7]]], dtype=np.uint8)
-    plane = rgb_plane(rgba, "p")
-    assert plane.dtype == np.float32 and plane.shape == (1, 1, 3)
-    assert_array_equal(plane, np.array([[[1.0, 0.0, 0.2]]], np.float32))
-    assert rgb_plane(rgba / 255.0, "p").dtype == np.float64
-    assert_array_equal(
-        rgb_plane(np.array([[51]], np.uint8), "p"), np.full((1, 1, 3), 0.2, np.float32)
-    )
+    wide, narrow = rgb_plane(rgba, "p"), rgb_plane(rgba, "p", for_render=True)
+    assert wide.dtype == np.float64 and narrow.dtype == np.float32
+    assert wide.shape == narrow.shape == (1, 1, 3)
+    assert_array_equal(wide, [[[1.0, 0.0, 0.2]]])
+    assert_array_equal(narrow, np.array([[[1.0, 0.0, 0.2]]], np.float32))
+    assert rgb_plane(rgba / 255.0, "p", for_render=True).dtype == np.float64
+    grey = rgb_plane(np.array([[51]], np.uint8), "p", for_render=True)
+    assert_array_equal(grey, np.full((1, 1, 3), 0.2, np.float32))

@@ -40,6 +40,19 @@ if TYPE_CHECKING:
 #: round a 1024² canvas at the quarter level meets 2 sizes, not 4 (memory only: the passes
 #: draw the rectangle, and these targets are never cleared whole).
 GRID_ROUND = 128
+#: A ray grid's texels per canvas pixel at most (of a canvas of at least GRID_FLOOR_PX):
+#: a layer within the canvas needs up to 9 on parallel lines (the diagonal) and up to about
+#: 41 on polar rays (a point light inside, the layer scaled 1.4 past the canvas). A layer
+#: reaching far beyond the canvas (a 6324² upload on a 2048² canvas: 38 to 390) takes the
+#: walk instead, so that the grid's four targets (16 bytes a texel each) grow with the
+#: render, not with an upload: on parallel lines at most 640 bytes a pixel, what
+#: server/api/rendering.py estimates a render pixel of one layer to hold (600).
+MAX_PARALLEL_TEXELS_PER_PX = 10
+MAX_POLAR_TEXELS_PER_PX = 48
+GRID_FLOOR_PX = 64 * 64
+#: Bytes of one grid target at most: llvmpipe refuses a float32 RGBA texture of 2 GiB or
+#: more (INCOMPLETE_ATTACHMENT, which was a 500), so such a grid takes the walk too.
+MAX_GRID_TARGET_BYTES = (1 << 31) - 1
 
 
 def _layout(
@@ -71,6 +84,16 @@ def _layout(
     }
 
 
+def grid_fits(document: Document, lay: PolarLayout | ParallelLayout) -> bool:
+    """Whether the layout's ray grid is small enough to scan: at most
+    ``MAX_PARALLEL_TEXELS_PER_PX`` (``MAX_POLAR_TEXELS_PER_PX``) texels per canvas pixel,
+    each target (rounded up to ``GRID_ROUND``) at most ``MAX_GRID_TARGET_BYTES``."""
+    per_px = MAX_POLAR_TEXELS_PER_PX if isinstance(lay, PolarLayout) else MAX_PARALLEL_TEXELS_PER_PX
+    canvas = max(GRID_FLOOR_PX, document.canvas.width * document.canvas.height)
+    rounded = -(-lay.count // GRID_ROUND) * -(-lay.samples // GRID_ROUND) * GRID_ROUND**2
+    return lay.count * lay.samples <= per_px * canvas and rounded * 16 <= MAX_GRID_TARGET_BYTES
+
+
 def scan_heights_into(
     frame: Frame,
     document: Document,
@@ -85,13 +108,14 @@ def scan_heights_into(
     angular: float = 1.0,
 ) -> bool:
     """Draw one layer's heights for one light into ``rect`` by scans; False (nothing drawn)
-    where the scan does not apply (quantised depth, or rays beyond the texture size)."""
+    where the scan does not apply (quantised depth, rays beyond the texture size, or a
+    grid too large: :func:`grid_fits`)."""
     if "depth" in inputs.images and inputs.layer.material.n > 0:
         # q_n makes K1 = G1 − Z vary along a segment; the GPU scan keeps no per-sample G1
         return False
     lay, family = _layout(document, inputs, light, oversample, angular)
     polar = isinstance(lay, PolarLayout)
-    if max(lay.count, lay.samples) > frame.max_texture:
+    if max(lay.count, lay.samples) > frame.max_texture or not grid_fits(document, lay):
         return False
     common = {
         **uniforms,

@@ -210,3 +210,49 @@ def test_gl_blend_lookup_matches_the_numpy_blend(
     error = (ours - twin.f0)[domain]
     largest = float(np.abs(twin.f0[domain]).max())
     assert float(np.sqrt(np.mean(error**2))) / largest <= 2e-4
+
+
+def _bomb_document(side: int, canvas: int, light: Light) -> tuple[Document, dict[str, np.ndarray]]:
+    """A flat, covering ``side``² shape map at its default placement on a smaller canvas."""
+    image = np.empty((side, side, 4), np.uint8)
+    image[...] = (128, 128, 200, 255)
+    document = Document(
+        id="bomb",
+        canvas=Canvas(width=canvas, height=canvas),
+        lights=[light],
+        render=RenderSettings(shadows=False, ao="off"),
+        layers=[Layer(id="a", channels={"shape": "s"})],
+    )
+    return document, {"s": image}
+
+
+def test_grid_fits_refuses_grids_sized_by_an_upload() -> None:
+    """On a 2048² canvas: a 6324² upload under the default light (straight down) would scan
+    a 12655² grid, targets of 2.4 GiB each that llvmpipe refuses (a 500), and a 4000² one
+    on the diagonal 31 texels a pixel (four targets of 2 GB): both take the walk; a layer
+    filling the canvas, 8 texels a pixel on the diagonal, is scanned."""
+    from server.render.scan_passes import _layout, grid_fits
+    from server.render.uniforms import layer_inputs
+
+    down = DirectionalLight(direction=(0.0, 0.0, 1.0))
+    diagonal = DirectionalLight(direction=(1.0, 1.0, 1.0))
+    for side, light, fits in ((6324, down, False), (4000, diagonal, False), (2048, diagonal, True)):
+        document, images = _bomb_document(side, 2048, light)
+        inputs = layer_inputs(document.layers[0], images, 2048, 2048)
+        lay, _ = _layout(document, inputs, light, 2.0, 1.0)
+        assert grid_fits(document, lay) is fits, (side, lay.count, lay.samples)
+
+
+def test_gl_layer_far_past_the_canvas_takes_the_walk(gl_frame: Frame, monkeypatch) -> None:
+    """A 400² layer on a 16² canvas (a grid of 2500 texels a pixel) is walked, not scanned,
+    and its heights still match the numpy walk."""
+    drawn: list[str] = []
+    draw = gl_frame.draw
+    monkeypatch.setattr(gl_frame, "draw", lambda name, *a: (drawn.append(name), draw(name, *a)))
+    document, images = _bomb_document(400, 16, DirectionalLight(direction=(0.6, -0.3, 0.5)))
+    result = render(gl_frame, document, images, passes=True, heights="scan")
+    exact = render_document(document, images).heights[0][0]
+    assert "scan_warp" not in drawn and "heights" in drawn
+    assert result.passes is not None
+    scanned = result.passes.heights[0, 0][..., 0]
+    assert np.abs(scanned - exact.f0)[exact.domain].max() <= 0.5

@@ -11,6 +11,28 @@ import { DEPTH_SPREAD_PX, START_SPREAD_PX, parallelLayout, polarLayout } from '.
  * this, so that the frames of a moving light reuse pooled targets.
  */
 export const GRID_ROUND = 128;
+/**
+ * A ray grid's texels per canvas pixel at most, on parallel lines and on polar rays (of a
+ * canvas of at least GRID_FLOOR_PX; server/render/scan_passes.py says why): a layer
+ * reaching far beyond the canvas takes the walk, so its targets grow with the canvas.
+ */
+export const MAX_PARALLEL_TEXELS_PER_PX = 10;
+export const MAX_POLAR_TEXELS_PER_PX = 48;
+export const GRID_FLOOR_PX = 64 * 64;
+export const MAX_GRID_TARGET_BYTES = 2 ** 31 - 1;
+
+/**
+ * Whether the layout's ray grid is small enough to scan (scan_passes.py: grid_fits).
+ * @param {Document} document @param {{count: number, samples: number}} lay
+ * @param {boolean} polar
+ */
+export function gridFits(document, lay, polar) {
+  const perPx = polar ? MAX_POLAR_TEXELS_PER_PX : MAX_PARALLEL_TEXELS_PER_PX;
+  const canvas = Math.max(GRID_FLOOR_PX, document.canvas.width * document.canvas.height);
+  const rounded = Math.ceil(lay.count / GRID_ROUND) * Math.ceil(lay.samples / GRID_ROUND) *
+    GRID_ROUND * GRID_ROUND;
+  return lay.count * lay.samples <= perPx * canvas && rounded * 16 <= MAX_GRID_TARGET_BYTES;
+}
 
 /**
  * @typedef {import('./passes.js').Frame} Frame
@@ -57,7 +79,8 @@ function layout(document, inputs, light, oversample, angular) {
 
 /**
  * Draw one layer's heights for one light into `rect` by scans; false (nothing drawn) where
- * the scan does not apply (quantised depth, or rays beyond the texture size).
+ * the scan does not apply (quantised depth, rays beyond the texture size, or a grid too
+ * large: gridFits).
  * @param {Frame} frame @param {Document} document @param {LayerInputs} inputs @param {Light} light
  * @param {Object<string, any>} uniforms @param {Object<string, Texture>} samplers
  * @param {Framebuffer} fbo @param {import('./frame.js').Rect} rect
@@ -70,7 +93,9 @@ export function scanHeightsInto(frame, document, inputs, light, uniforms, sample
     return false;
   }
   const [lay, polar, family] = layout(document, inputs, light, oversample, angular);
-  if (Math.max(lay.count, lay.samples) > frame.maxTexture) return false;
+  if (Math.max(lay.count, lay.samples) > frame.maxTexture || !gridFits(document, lay, polar)) {
+    return false;
+  }
   /** @type {Object<string, any>} */
   const common = {
     ...uniforms,

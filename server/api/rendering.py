@@ -41,9 +41,10 @@ GLState = Literal["off", "not started", "ready", "unavailable"]
 #: (measured: the GL path on llvmpipe about 400 and 130 at 512², numpy about 300 a layer)
 RENDER_PX_BYTES = 400
 LAYER_PX_BYTES = 200
-#: bytes per sample of each source image while rendering (measured: 18; the scene's
-#: float64 copies of every image at its own size, server/scene/_validate.py)
-SOURCE_SAMPLE_BYTES = 24
+#: bytes per sample of each source image while rendering (measured through the API, the
+#: stored blob's decode included: 13 on the GL path, 9 on numpy; renders hold uploads in
+#: float32, server/scene/_validate.py; it was 27 with float64 copies)
+SOURCE_SAMPLE_BYTES = 16
 
 
 def render_bytes(

@@ -6,8 +6,10 @@ peak resident memory (``VmHWM`` of its process) is reported against its memory b
     python bench/bombs.py                      # 8 bombs of 6324², renders of 2048²
     python bench/bombs.py --count 4 --side 4000 --size 1024 --budget-gib 4
 
-Each client makes a document of SIZE² (the default render settings, or ``--fast``: AO
-and soft shadows off), uploads its bomb and renders ``render.png?width=SIZE``. An
+Each client makes a document of SIZE² (the default render settings, or ``--fast``: soft
+shadows off, ray steps of 2 px and shadow steps of 4: the buffers are sized by the render
+and the images, not by the steps, so the memory is about the defaults'), uploads its
+bomb and renders ``render.png?width=SIZE``. An
 answer 503 (memory-busy, renderer-busy, request-timeout) is retried after its
 ``Retry-After``, so the admitted work runs one after another; every loop is bounded
 (``--retries``, ``--deadline-s``). The table lists each client's statuses in order;
@@ -108,7 +110,8 @@ def _retried(client: Client, what: str, send: Any, args: argparse.Namespace, end
 
 def run_client(client: Client, url: str, bomb: bytes, args: argparse.Namespace, end: float) -> None:
     """Create a document, upload the bomb as its layer's shape, render it at ``args.size``."""
-    render = {} if not args.fast else {"render": {"ao": "off", "soft_shadows": False}}
+    fast = {"soft_shadows": False, "step_px": 2.0, "shadow_step_px": 4.0}
+    render = {"render": fast} if args.fast else {}
     try:
         with httpx2.Client(base_url=url, timeout=args.deadline_s) as http:
             created = http.post(
@@ -157,9 +160,7 @@ def main() -> int:
         "--budget-gib", type=float, default=6.0, help="MOCK3D_MEMORY_BUDGET_BYTES in GiB (6)"
     )
     parser.add_argument("--backend", default="auto", choices=("auto", "gl", "numpy"))
-    parser.add_argument(
-        "--fast", action="store_true", help="AO and soft shadows off (renders take less time)"
-    )
+    parser.add_argument("--fast", action="store_true", help="soft shadows off, coarse ray steps")
     parser.add_argument("--retries", type=int, default=200, help="503s retried per request (200)")
     parser.add_argument(
         "--deadline-s", type=float, default=7200.0, help="the whole run's bound (2 h)"
@@ -171,7 +172,9 @@ def main() -> int:
         "MOCK3D_MEMORY_BUDGET_BYTES": str(budget),
         "MOCK3D_RENDER_BACKEND": args.backend,
         "MOCK3D_MAX_RENDER_PX": str(args.size),
-        "MOCK3D_REQUEST_TIMEOUT_S": str(int(args.deadline_s)),
+        # a request past it is answered 503 while its render goes on: retried, the PNG is
+        # then served from the cache; 3600 is the setting's largest value
+        "MOCK3D_REQUEST_TIMEOUT_S": str(min(3600, int(args.deadline_s))),
         "MOCK3D_RENDER_QUEUE": str(max(8, args.count)),
     }
     with tempfile.TemporaryDirectory(prefix="mock3d-bombs-") as folder:

@@ -143,14 +143,14 @@ class RenderProcess:
             try:
                 _send(pipe, job)
                 if not pipe.poll(self.job_timeout_s):
-                    self._stop(kill=True)
+                    self._stop()
                     raise RenderProcessError(
                         f"the render process took more than {self.job_timeout_s:g} s; stopped"
                     )
                 status, value = _receive(pipe)
             except (EOFError, OSError) as error:
                 code = self._child.poll() if self._child is not None else None
-                self._stop(kill=True)
+                self._stop()
                 raise RenderProcessError(
                     f"the render process died during the job (exit code {code})"
                 ) from error
@@ -163,7 +163,7 @@ class RenderProcess:
         # the child never speaks unasked: an idle pipe that reads is one it closed (died)
         if pipe is not None and child is not None and child.poll() is None and not pipe.poll(0):
             return pipe
-        self._stop(kill=True)
+        self._stop()
         ours, theirs = socket.socketpair()
         try:
             child = subprocess.Popen(
@@ -201,31 +201,27 @@ class RenderProcess:
                 code: int | None = child.wait(5)
             except subprocess.TimeoutExpired:
                 code = None
-            self._stop(kill=True)
+            self._stop()
             raise GLUnavailableError(
                 f"the render process ended while making its GL context (exit code {code})"
             ) from error
         except RenderProcessError:
-            self._stop(kill=True)
+            self._stop()
             raise
         if status == "error":
-            self._stop(kill=True)
+            self._stop()
             raise value
         return str(value)
 
-    def _stop(self, *, kill: bool) -> None:
+    def _stop(self) -> None:
+        """Kill the child, if there is one still running, and forget it."""
         pipe, child = self._pipe, self._child
         self._pipe = self._child = None
         if pipe is not None:
             pipe.close()
         if child is not None and child.poll() is None:
-            if kill:
-                child.kill()
-            try:
-                child.wait(30)
-            except subprocess.TimeoutExpired:
-                child.kill()
-                child.wait(30)
+            child.kill()
+            child.wait(30)
 
     def close(self) -> None:
         """Let the child finish its job and end it."""
@@ -236,7 +232,7 @@ class RenderProcess:
                     _send(self._pipe, ("close",))
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     self._child.wait(self.job_timeout_s)
-            self._stop(kill=True)
+            self._stop()
 
 
 def _send(pipe: Connection, message: object) -> None:

@@ -51,13 +51,11 @@ from loadgen import (  # bench/loadgen.py, beside this file
     Result,
     Seed,
     cluster,
-    print_table,
     run_clients,
-    save,
     seed_documents,
     server_env,
-    table,
 )
+from loadtable import print_table, save, table  # bench/loadtable.py
 
 from server.storage.store import open_store
 from tests.api.live import LiveServer

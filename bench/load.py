@@ -49,14 +49,12 @@ from loadgen import (  # bench/loadgen.py, beside this file
     ROOT,
     WEIGHTS,
     cluster,
-    print_table,
     run_clients,
-    save,
     seed_documents,
     server_env,
-    table,
     warm_up,
 )
+from loadtable import print_table, save, table  # bench/loadtable.py
 
 
 def parse_mix(text: str) -> dict[str, float]:
@@ -104,9 +102,10 @@ def main() -> int:
                 args.clients, lambda: urls, seeds, args.warmup_s + args.seconds, kinds=args.mix
             )
     start = log.started + args.warmup_s
-    summary = table([r for r in log.results if r.started >= start], elapsed - args.warmup_s)
-    warming = [r for r in log.results if r.started < start]
-    summary["warmup"] = {**table(warming, args.warmup_s), "seconds": args.warmup_s}
+    summary = table([r for r in log.results if r.started >= start], args.seconds)
+    # the requests in flight at the end are waited for: renders up to the request deadline
+    summary["drain_s"] = round(elapsed - args.warmup_s - args.seconds, 1)
+    summary["warmup"] = table([r for r in log.results if r.started < start], args.warmup_s)
     # the errors of the whole run, the warm-up's included
     summary["server_errors"] += summary["warmup"]["server_errors"]
     summary["no_answer"] += summary["warmup"]["no_answer"]

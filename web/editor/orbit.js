@@ -229,8 +229,7 @@ export async function recordOrbit(viewer, options = {}) {
   /** @type {{promise: Promise<void>, cancel: () => void} | null} */
   let waiting = null;
   try {
-    recorder.start(1000);
-    const start = performance.now();
+    let start = 0;
     let slot = 0;
     while (slot < frames) {
       if (signal?.aborted) throw aborted();
@@ -239,6 +238,12 @@ export async function recordOrbit(viewer, options = {}) {
       await waiting.promise;
       waiting = null;
       afterRender();
+      if (recorder.state === 'inactive') {
+        // recording starts once the first position is drawn: a video never opens on a
+        // canvas the viewer has not drawn yet (its first frame can take longer than a slot)
+        recorder.start(1000);
+        start = performance.now();
+      }
       onProgress?.(Math.min(1, (slot + 1) / frames));
       await sleep(start + ((slot + 1) * 1000) / fps - performance.now(), signal);
       slot = Math.max(slot + 1, Math.floor(((performance.now() - start) * fps) / 1000));

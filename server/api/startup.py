@@ -14,8 +14,10 @@ import logging
 import threading
 from typing import Literal
 
+from server.api.admission import hold
 from server.api.settings import Settings
 from server.storage.base import MetadataStore, Quotas
+from server.storage.codecs import decode_bytes
 from server.storage.store import DocumentStore, open_store
 
 log = logging.getLogger("mock3d.api")
@@ -27,7 +29,7 @@ State = Literal["migrating", "ready", "failed"]
 def open_configured_store(settings: Settings) -> DocumentStore:
     """The store ``settings`` name (connected, not migrated)."""
     url = settings.database_url.get_secret_value() if settings.database_url else None
-    return open_store(
+    store = open_store(
         settings.data_dir,
         database_url=url,
         pool_size=settings.database_pool_size,
@@ -38,6 +40,16 @@ def open_configured_store(settings: Settings) -> DocumentStore:
             max_layers=settings.max_layers,
         ),
     )
+    store.before_decode = _hold_stored_decode
+    return store
+
+
+def _hold_stored_decode(png: bytes) -> None:
+    """Hold, for the rest of the request, what decoding a stored image takes (from its
+    header): renders, exports and size checks decode stored blobs that the image cache
+    no longer holds, and retried requests for large images would decode them side by
+    side beyond the budget."""
+    hold(decode_bytes(png, max_pixels=2**62), "decoding a stored image")
 
 
 class StoreGate:

@@ -16,7 +16,7 @@ import os
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +54,13 @@ class DocumentStore:
         A blob no document references is deleted by :meth:`collect_orphans` only once
         it was last put this long ago, so an upload whose metadata is still being
         committed keeps its blob.
+
+    Attributes
+    ----------
+    before_decode : callable or None
+        Called with a stored PNG's bytes before :meth:`image` decodes it (not when the
+        decoded image is cached): the web service admits the decode against its memory
+        budget there, as it does an upload's.
     """
 
     def __init__(
@@ -69,6 +76,7 @@ class DocumentStore:
         self.blobs = blobs
         self.orphan_grace_s = orphan_grace_s
         self.quotas = quotas
+        self.before_decode: Callable[[bytes], None] | None = None
         self._cache = _ArrayCache(image_cache_bytes)
 
     def create(self, document: Document, visibility: Visibility, owner: str) -> StoredDocument:
@@ -146,7 +154,10 @@ class DocumentStore:
         """The decoded (read-only) array of the PNG under ``key``."""
         cached = self._cache.get(key)
         if cached is None:
-            cached = decode_png(self.blobs.get(key), max_pixels=2**62)
+            data = self.blobs.get(key)
+            if self.before_decode is not None:
+                self.before_decode(data)
+            cached = decode_png(data, max_pixels=2**62)
             cached.flags.writeable = False
             self._cache.put(key, cached)
         return cached

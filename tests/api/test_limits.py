@@ -97,11 +97,16 @@ def test_limit_settings_are_validated(tmp_path):
             Settings(data_dir=tmp_path, **{field: value})
 
 
+def _bomb_of(side: int) -> bytes:
+    """A ``side``² all-zero RGBA PNG (a zlib bomb)."""
+    buffer = io.BytesIO()
+    Image.new("RGBA", (side, side)).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
 def _bomb() -> bytes:
     """A 6300×6300 all-zero RGBA PNG: about 154 KB that decode to 159 MB."""
-    buffer = io.BytesIO()
-    Image.new("RGBA", (BOMB_SIDE, BOMB_SIDE)).save(buffer, format="PNG")
-    return buffer.getvalue()
+    return _bomb_of(BOMB_SIDE)
 
 
 @pytest.fixture(scope="module")
@@ -254,3 +259,20 @@ def test_bundle_import_decodes_within_the_budget(tmp_path):
         imported = client.post(f"{API}/documents/import", files=files, headers=auth(token))
         assert imported.status_code == 201 and memory.reserved == 0
         assert client.get(f"{API}/documents", headers=auth(token)).json()["count"] == 2
+
+
+def test_decoding_a_stored_image_is_admitted_against_the_budget(tmp_path):
+    """A render whose image is not in the decoded-image cache (a fresh process) holds the
+    decode's estimate first: with the budget all held elsewhere it is 503 memory-busy
+    naming the decode, before anything is decoded; freed, it renders."""
+    with _app(tmp_path, memory_budget_bytes=400_000_000) as client:
+        document_id, token = create_document(client)
+        assert _upload(client, document_id, token, _bomb_of(2000), "b").status_code == 201
+    with _app(tmp_path, memory_budget_bytes=400_000_000) as client:  # an empty image cache
+        memory = client.app.state.memory  # type: ignore[attr-defined]
+        url = f"{API}/documents/{document_id}/render.png?width=16"
+        with memory.reserve(memory.total_bytes - 1_000_000, "other work"):
+            refused = client.get(url)
+        body = assert_problem(refused, 503)
+        assert "decoding a stored image" in body["detail"] and memory.reserved == 0
+        assert client.get(url).status_code == 200 and memory.reserved == 0

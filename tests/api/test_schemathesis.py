@@ -24,9 +24,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import NamedTuple
 
-import httpx2
 import pytest
-import requests
 import schemathesis
 from hypothesis import HealthCheck, Phase, settings
 from schemathesis.checks import not_a_server_error
@@ -42,13 +40,12 @@ MAX_EXAMPLES = int(os.environ.get("MOCK3D_ST_EXAMPLES", "8"))
 
 
 class Live(NamedTuple):
-    """A live server, the document cases are aimed at, its token, a kept client, and
-    the back end's name."""
+    """A live server, the document cases are aimed at, its token, and the back end's
+    name."""
 
     server: LiveServer
     document_id: str
     token: str
-    client: httpx2.Client
     backend: str
     #: answers per (operation, status class), reported at the end (shown with -s)
     counts: Counter[tuple[str, str]]
@@ -84,8 +81,7 @@ def live(
             )
             assert layer.status_code == 201
         counts: Counter[tuple[str, str]] = Counter()
-        with server.client() as kept:  # one connection for every _aim
-            yield Live(server, document_id, token, kept, request.param, counts)
+        yield Live(server, document_id, token, request.param, counts)
         _report(request.param, counts)
 
 
@@ -113,20 +109,16 @@ def live_schema(live: Live) -> schemathesis.BaseSchema:
     return schemathesis.openapi.from_url(f"{live.server.url}{API}/openapi.json", config=config)
 
 
-@pytest.fixture(scope="module")
-def session() -> Iterator[requests.Session]:
-    """One requests session (kept connections) for the generated calls."""
-    with requests.Session() as kept:
-        yield kept
-
-
 schema = schemathesis.pytest.from_fixture("live_schema")
 
 
 def _aim(case: schemathesis.Case, live: Live) -> None:
     """Point the case at the real document, with its token and current ETag."""
     document_id, token = live.document_id, live.token
-    current = live.client.get(f"{API}/documents/{document_id}", headers=auth(token))
+    # a fresh connection, as for the cases: kept ones made the module 1.6 to 2.5 times
+    # slower here (about 40 ms a request, delayed ACKs)
+    with live.server.client() as client:
+        current = client.get(f"{API}/documents/{document_id}", headers=auth(token))
     version = current.json()["version"] if current.status_code == 200 else 1
     if "document_id" in (case.path_parameters or {}):
         case.path_parameters["document_id"] = document_id
@@ -144,12 +136,12 @@ def _aim(case: schemathesis.Case, live: Live) -> None:
     phases=[Phase.explicit, Phase.generate],
     suppress_health_check=list(HealthCheck),
 )
-def test_no_server_errors(case: schemathesis.Case, live: Live, session: requests.Session) -> None:
+def test_no_server_errors(case: schemathesis.Case, live: Live) -> None:
     """No generated request, aimed or not, gets a 5xx answer."""
     drawn = repr((case.path_parameters, case.query, case.body, case.headers)).encode()
     aimed = hashlib.sha256(drawn).digest()[0] % 2 == 0
     if aimed and case.operation.method.upper() != "DELETE":
         _aim(case, live)
-    response = case.call(base_url=live.server.url, session=session, timeout=60)
+    response = case.call(base_url=live.server.url, timeout=60)
     live.counts[(case.operation.label, f"{response.status_code // 100}xx")] += 1
     case.validate_response(response, checks=[not_a_server_error])

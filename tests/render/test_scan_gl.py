@@ -230,17 +230,23 @@ def test_grid_fits_refuses_grids_sized_by_an_upload() -> None:
     """On a 2048² canvas: a 6324² upload under the default light (straight down) would scan
     a 12655² grid, targets of 2.4 GiB each that llvmpipe refuses (a 500), and a 4000² one
     on the diagonal 31 texels a pixel (four targets of 2 GB): both take the walk; a layer
-    filling the canvas, 8 texels a pixel on the diagonal, is scanned."""
+    filling the canvas, 8 texels a pixel on the diagonal, is scanned. (Small images
+    scaled to those sides: the grid follows the layer's extent on the canvas.)"""
     from server.render.scan_passes import _layout, grid_fits
     from server.render.uniforms import layer_inputs
 
     down = DirectionalLight(direction=(0.0, 0.0, 1.0))
     diagonal = DirectionalLight(direction=(1.0, 1.0, 1.0))
-    for side, light, fits in ((6324, down, False), (4000, diagonal, False), (2048, diagonal, True)):
+    for side, scale, light, fits in (
+        (102, 62.0, down, False),  # 6324 px
+        (100, 40.0, diagonal, False),  # 4000 px
+        (64, 32.0, diagonal, True),  # 2048 px
+    ):
         document, images = _bomb_document(side, 2048, light)
-        inputs = layer_inputs(document.layers[0], images, 2048, 2048)
+        layer = document.layers[0].model_copy(update={"placement": Placement(scale=scale)})
+        inputs = layer_inputs(layer, images, 2048, 2048)
         lay, _ = _layout(document, inputs, light, 2.0, 1.0)
-        assert grid_fits(document, lay) is fits, (side, lay.count, lay.samples)
+        assert grid_fits(document, lay) is fits, (side * scale, lay.count, lay.samples)
 
 
 def test_gl_layer_far_past_the_canvas_takes_the_walk(gl_frame: Frame, monkeypatch) -> None:

@@ -39,6 +39,7 @@ import tempfile
 import threading
 import time
 from collections import Counter, defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -68,29 +69,43 @@ MAX_PART_S = 1800.0
 SETTLE_S = 2.0
 
 
+def _load_beside(
+    action: Callable[[], None], servers: list[LiveServer], seeds: list[Seed], clients: int
+) -> tuple[Log, float]:
+    """``clients`` loading ``servers`` while ``action`` runs on a thread of its own; the
+    load stops when it returns (or raises). The load's log and its seconds."""
+    stop, log = threading.Event(), Log()
+    urls = [server.url for server in servers]
+
+    def side() -> None:
+        try:
+            action()
+        finally:
+            stop.set()
+
+    thread = threading.Thread(target=side, daemon=True)
+    thread.start()
+    _, elapsed = run_clients(clients, lambda: urls, seeds, MAX_PART_S, log=log, stop=stop)
+    thread.join(60)
+    return log, elapsed
+
+
 def kill_part(
     servers: list[LiveServer], seeds: list[Seed], args: argparse.Namespace
 ) -> dict[str, Any]:
     """SIGKILL process B ``--kills`` times under load, restarting it each time."""
-    urls = [server.url for server in servers]
     victim, rng = servers[1], random.Random(args.seed)
-    stop, log, kills = threading.Event(), Log(), []
+    kills: list[float] = []
 
     def killer() -> None:
-        try:
-            for _ in range(args.kills):
-                time.sleep(rng.uniform(*args.gap_s))
-                killed = time.monotonic()
-                victim.kill()
-                victim.start()  # the same port; returns once /ready is 200
-                kills.append(round(time.monotonic() - killed, 2))
-        finally:
-            stop.set()
+        for _ in range(args.kills):
+            time.sleep(rng.uniform(*args.gap_s))
+            killed = time.monotonic()
+            victim.kill()
+            victim.start()  # the same port; returns once /ready is 200
+            kills.append(round(time.monotonic() - killed, 2))
 
-    thread = threading.Thread(target=killer, daemon=True)
-    thread.start()
-    _, elapsed = run_clients(args.clients, lambda: urls, seeds, MAX_PART_S, log=log, stop=stop)
-    thread.join(60)
+    log, elapsed = _load_beside(killer, servers, seeds, args.clients)
     by_server = {
         name: table([r for r in log.results if r.server == index], elapsed)
         for index, name in enumerate(("A (kept)", "B (killed)"))
@@ -113,27 +128,20 @@ def database_part(
     args: argparse.Namespace,
 ) -> dict[str, Any]:
     """Stop PostgreSQL for ``--down-s`` under load, then start it again."""
-    urls = [server.url for server in servers]
-    stop, log, marks = threading.Event(), Log(), {}
+    marks: dict[str, float] = {}
 
     def restarter() -> None:
-        try:
-            time.sleep(args.before_s)
-            marks["halt"] = time.monotonic()
-            database.halt()
-            marks["down"] = time.monotonic()
-            time.sleep(args.down_s)
-            marks["resume"] = time.monotonic()
-            database.resume()
-            marks["up"] = time.monotonic()
-            time.sleep(args.after_s)
-        finally:
-            stop.set()
+        time.sleep(args.before_s)
+        marks["halt"] = time.monotonic()
+        database.halt()
+        marks["down"] = time.monotonic()
+        time.sleep(args.down_s)
+        marks["resume"] = time.monotonic()
+        database.resume()
+        marks["up"] = time.monotonic()
+        time.sleep(args.after_s)
 
-    thread = threading.Thread(target=restarter, daemon=True)
-    thread.start()
-    _, elapsed = run_clients(args.clients, lambda: urls, seeds, MAX_PART_S, log=log, stop=stop)
-    thread.join(60)
+    log, elapsed = _load_beside(restarter, servers, seeds, args.clients)
     phases: dict[str, list[Result]] = defaultdict(list)
     for result in log.results:
         phases[_phase(result, marks)].append(result)

@@ -1236,6 +1236,11 @@ export class Editor {
     const focused = /** @type {HTMLElement | null} */ (this.doc.activeElement);
     const focusId = focused && this.panel.contains(focused) ? focused.id : '';
     const openDetails = [...this.panel.querySelectorAll('details[open]')].map((e) => e.closest('section')?.id);
+    // what an error slot says stays said through the redraw (a refused edit redraws the stored
+    // document), unless another layer is shown: its slots would speak of the one before
+    const errorTexts = this.panel.dataset.layer === (this.layer || '')
+      ? [...this.panel.querySelectorAll('p.error[id]')].filter((e) => e.textContent).map((e) => [e.id, e.textContent]) : [];
+    this.panel.dataset.layer = this.layer || '';
     this.titleInput.value = d.title;
     // the whole canvas in view: as wide as the stage, no taller than the window
     const wrap = /** @type {HTMLElement} */ (this.viewer.parentElement);
@@ -1254,6 +1259,10 @@ export class Editor {
     const shapeSection = /** @type {HTMLElement} */ (this.doc.getElementById('section-shape'));
     shapeSection.dataset.layer = this.layer || '';
     for (const id of openDetails) if (id) this.doc.getElementById(id)?.querySelector('details')?.setAttribute('open', '');
+    for (const [id, text] of errorTexts) {
+      const slot = this.doc.getElementById(/** @type {string} */ (id));
+      if (slot && !slot.textContent) slot.textContent = text;
+    }
     if (focusId) this.doc.getElementById(focusId)?.focus();
     this._drawHandles();
   }

@@ -5,7 +5,9 @@ write is one ``BEGIN IMMEDIATE`` transaction, so readers never see half a docume
 killed process loses at most the transaction in flight. ``BEGIN IMMEDIATE`` takes
 SQLite's write lock, a lock on the file, so the compare-and-swap of
 :func:`server.storage.rows.replace` is atomic across the processes of one machine too;
-a writer that finds the lock taken waits up to :data:`BUSY_TIMEOUT_S`.
+a writer that finds the lock taken waits up to :data:`BUSY_TIMEOUT_S`, then fails with
+:class:`DatabaseUnavailableError` (503 ``database-unavailable``, to be retried), having
+written nothing.
 
 Each call opens its own connection: connections are cheap for SQLite, and this keeps the
 store safe to call from any thread of the web server's pool.
@@ -35,14 +37,23 @@ class SQLiteMetadataStore(rows.RowStore):
         self.path = os.fspath(path)
 
     @contextlib.contextmanager
-    def _connect(self, timeout_s: float = BUSY_TIMEOUT_S) -> Iterator[sqlite3.Connection]:
+    def _connect(self, timeout_s: float | None = None) -> Iterator[sqlite3.Connection]:
+        wait_s = BUSY_TIMEOUT_S if timeout_s is None else timeout_s
         connection = sqlite3.connect(
-            self.path, timeout=timeout_s, isolation_level=None, check_same_thread=False
+            self.path, timeout=wait_s, isolation_level=None, check_same_thread=False
         )
         try:
             connection.execute("PRAGMA foreign_keys = ON")
             connection.execute("PRAGMA synchronous = FULL")
             yield connection
+        except sqlite3.OperationalError as error:
+            # SQLITE_BUSY past the wait: another writer holds the lock (a service that
+            # is too busy, not a broken request)
+            if "locked" not in str(error) and "busy" not in str(error):
+                raise
+            raise DatabaseUnavailableError(
+                f"SQLite at {self.path} stayed locked by another writer for {wait_s:g} s: {error}"
+            ) from error
         finally:
             connection.close()
 

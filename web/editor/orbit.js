@@ -5,7 +5,8 @@
 //
 // The viewer draws into the <canvas class="frame"> of its shadow root (web/viewer/element.js,
 // a 'bitmaprenderer' canvas); that canvas's captureStream() is recorded, or, where it has
-// none or refuses, a 2D canvas into which each rendered frame is copied. The light moves by
+// none or refuses, a 2D canvas into which each rendered frame is copied; either way the stream
+// takes a frame when one is drawn (requestFrame), not by rate. The light moves by
 // setting `viewer.lights` and waiting for the viewer's next `render` event (the real-time
 // level while it moves). The orbit is paced by the clock: frame slot k belongs at k / fps
 // seconds, and where the renderer is slower than that the slots it missed are skipped, so
@@ -156,15 +157,29 @@ function nextRender(viewer, signal) {
 }
 
 /**
+ * The stream of `canvas` that takes a frame when asked (captureStream(0) and requestFrame):
+ * each rendered frame is recorded as it is drawn, never a frame the stream sampled before
+ * the viewer drew (a 'bitmaprenderer' canvas captured by rate gave a black first frame).
+ * @param {HTMLCanvasElement} canvas
+ * @returns {{stream: MediaStream, request: () => void}}
+ */
+function requested(canvas) {
+  const stream = canvas.captureStream(0);
+  const track = /** @type {CanvasCaptureMediaStreamTrack | undefined} */ (stream.getVideoTracks()[0]);
+  return { stream, request: () => track?.requestFrame() };
+}
+
+/**
  * The canvas to record and how frames reach it: the viewer's own canvas where its
  * captureStream works, else a 2D canvas that each rendered frame is copied into.
- * @param {HTMLCanvasElement} canvas @param {number} fps @param {boolean} copy
+ * @param {HTMLCanvasElement} canvas @param {boolean} copy
  * @returns {{stream: MediaStream, afterRender: () => void}}
  */
-function captureOf(canvas, fps, copy) {
+function captureOf(canvas, copy) {
   if (!copy && typeof canvas.captureStream === 'function') {
     try {
-      return { stream: canvas.captureStream(fps), afterRender: () => {} };
+      const { stream, request } = requested(canvas);
+      return { stream, afterRender: request };
     } catch { /* a canvas that refuses (a tainted or unusual one): copy it instead */ }
   }
   const target = canvas.ownerDocument.createElement('canvas');
@@ -174,9 +189,13 @@ function captureOf(canvas, fps, copy) {
   if (!ctx || typeof target.captureStream !== 'function') {
     throw new Error('this browser cannot record a canvas (no captureStream)');
   }
+  const { stream, request } = requested(target);
   return {
-    stream: target.captureStream(fps),
-    afterRender: () => ctx.drawImage(canvas, 0, 0, target.width, target.height),
+    stream,
+    afterRender: () => {
+      ctx.drawImage(canvas, 0, 0, target.width, target.height);
+      request();
+    },
   };
 }
 
@@ -209,7 +228,7 @@ export async function recordOrbit(viewer, options = {}) {
     radius: options.radius,
     height: options.height ?? defaultHeight(original, document.canvas),
   });
-  const { stream, afterRender } = captureOf(canvas, fps, Boolean(options.copy));
+  const { stream, afterRender } = captureOf(canvas, Boolean(options.copy));
   /** @type {Blob[]} */
   const chunks = [];
   const recorder = new MediaRecorder(stream, {
@@ -237,13 +256,13 @@ export async function recordOrbit(viewer, options = {}) {
       viewer.lights = orbitLights(original, positions[slot]);
       await waiting.promise;
       waiting = null;
-      afterRender();
       if (recorder.state === 'inactive') {
         // recording starts once the first position is drawn: a video never opens on a
         // canvas the viewer has not drawn yet (its first frame can take longer than a slot)
         recorder.start(1000);
         start = performance.now();
       }
+      afterRender();
       onProgress?.(Math.min(1, (slot + 1) / frames));
       await sleep(start + ((slot + 1) * 1000) / fps - performance.now(), signal);
       slot = Math.max(slot + 1, Math.floor(((performance.now() - start) * fps) / 1000));

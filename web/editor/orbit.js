@@ -258,8 +258,11 @@ export async function recordOrbit(viewer, options = {}) {
       waiting = null;
       if (recorder.state === 'inactive') {
         // recording starts once the first position is drawn: a video never opens on a
-        // canvas the viewer has not drawn yet (its first frame can take longer than a slot)
+        // canvas the viewer has not drawn yet (its first frame can take longer than a slot);
+        // the first frame is taken once the recorder has started, so that it is recorded
+        const recording = new Promise((resolve) => recorder.addEventListener('start', resolve, { once: true }));
         recorder.start(1000);
+        await Promise.race([recording, stopped]); // an error before the start rejects
         start = performance.now();
       }
       afterRender();

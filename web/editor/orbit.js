@@ -200,6 +200,28 @@ function captureOf(canvas, copy) {
 }
 
 /**
+ * Give a started recorder the drawn frame until it is recording (its `start` event comes
+ * with the first frame it takes: a frame asked for before that is lost, and a video whose
+ * first frame comes with the next position opens on black until then).
+ * @param {MediaRecorder} recorder @param {() => void} afterRender asks for the drawn frame
+ * @param {Promise<void>} stopped rejects on a recorder error
+ * @param {AbortSignal | undefined} signal @returns {Promise<void>}
+ */
+async function firstFrame(recorder, afterRender, stopped, signal) {
+  let started = false;
+  recorder.addEventListener('start', () => { started = true; }, { once: true });
+  let failed = /** @type {unknown} */ (null);
+  stopped.catch((error) => { failed = error; });
+  const deadline = performance.now() + RENDER_TIMEOUT_MS;
+  while (!started) {
+    if (failed) throw failed;
+    if (performance.now() > deadline) throw new Error(`the recorder took no frame within ${RENDER_TIMEOUT_MS / 1000} s`);
+    afterRender();
+    await sleep(20, signal);
+  }
+}
+
+/**
  * Record a light-orbit video of what `viewer` shows.
  * @param {OrbitViewer} viewer a <mock3d-viewer> with its document loaded
  * @param {OrbitOptions} [options] seconds (4) and fps (30) of the video; radius and height of
@@ -258,14 +280,13 @@ export async function recordOrbit(viewer, options = {}) {
       waiting = null;
       if (recorder.state === 'inactive') {
         // recording starts once the first position is drawn: a video never opens on a
-        // canvas the viewer has not drawn yet (its first frame can take longer than a slot);
-        // the first frame is taken once the recorder has started, so that it is recorded
-        const recording = new Promise((resolve) => recorder.addEventListener('start', resolve, { once: true }));
+        // canvas the viewer has not drawn yet (its first frame can take longer than a slot)
         recorder.start(1000);
-        await Promise.race([recording, stopped]); // an error before the start rejects
+        await firstFrame(recorder, afterRender, stopped, signal);
         start = performance.now();
+      } else {
+        afterRender();
       }
-      afterRender();
       onProgress?.(Math.min(1, (slot + 1) / frames));
       await sleep(start + ((slot + 1) * 1000) / fps - performance.now(), signal);
       slot = Math.max(slot + 1, Math.floor(((performance.now() - start) * fps) / 1000));

@@ -7,6 +7,7 @@ the refined level, on llvmpipe and SwiftShader, against the exact reference.
                                       relight-4 demo] [--json OUT.json] [--crops DIR]
                             [--before bench/quality-before-512.json]
                             [--references DIR] [--rest-size 256] [--passes]
+                            [--against REV]
 
 Rows: ``interactive`` is the real-time level the viewer shows while a light moves (the best
 of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``),
@@ -31,6 +32,13 @@ saved run's figures (``--json`` of an earlier run) beside this one's:
 walk's reference costs about an hour for the five scenes at 1024² on 2 cores: ``--references
 DIR`` keeps it between runs).
 
+``--against REV`` runs commit REV's own table first, in the same run (its bench/quality.py
+from a temporary git worktree, on the GL back end, at the same size, scenes and frames) and
+prints its T, ρ, err and p99 beside each row in place of ``--before``'s: ρ from another run
+is no comparison on a shared machine, where B moves by 2× within minutes
+(docs/conventions.md, "What a reduced level can reach"); ``--against 3b2d3e1`` is the table
+before the issue's changes.
+
 ``--passes`` splits each reduced level's error by pass: its frame at the document's lights
 (drawn with canvas-size passes) shaded again with its heights, its visibility, its AO, and
 all three, taken from the refined level (Relighter.reshade): the error left with that pass
@@ -49,7 +57,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from contextlib import ExitStack
@@ -371,13 +382,48 @@ def table_rows(
     return rows
 
 
+def against_rows(
+    rev: str, size: int, scenes: list[str], frames: int, references: Path | None
+) -> list[dict[str, Any]]:
+    """The table of commit ``rev`` on the GL back end, run now by its own bench/quality.py
+    from a temporary git worktree with this interpreter (the options it has of
+    ``--rest-size 0`` and ``--references`` passed on)."""
+    root = Path(__file__).resolve().parent.parent
+    with tempfile.TemporaryDirectory() as tmp:
+        tree, out = Path(tmp) / "tree", Path(tmp) / "rows.json"
+        subprocess.run(
+            ["git", "worktree", "add", "--detach", str(tree), rev],
+            cwd=root, check=True, capture_output=True,
+        )  # fmt: skip
+        try:
+            source = (tree / "bench" / "quality.py").read_text(encoding="utf-8")
+            command = [sys.executable, "bench/quality.py", "--size", str(size)]
+            command += ["--backends", "gl", "--frames", str(frames), "--scenes", *scenes]
+            command += ["--json", str(out)]
+            if "--rest-size" in source:
+                command += ["--rest-size", "0"]
+            if "--references" in source and references is not None:
+                command += ["--references", str(references.resolve())]
+            print(f"the table at {rev}:", flush=True)
+            env = {**os.environ, "PYTHONPATH": str(tree)}
+            subprocess.run(command, cwd=tree, env=env, check=True)
+            rows = json.loads(out.read_text(encoding="utf-8"))
+        finally:
+            subprocess.run(
+                ["git", "worktree", "remove", "--force", str(tree)],
+                cwd=root, check=True, capture_output=True,
+            )  # fmt: skip
+    return [row for row in rows if "scene" in row]
+
+
 def _key(row: dict[str, Any]) -> tuple[str, str, str, int]:
     word = row["backend"].rsplit("-", 1)[-1]
     return row["scene"], row["level"], word, row["size"]
 
 
 def print_table(rows: list[dict[str, Any]], before: list[dict[str, Any]]) -> None:
-    """The table, with a saved run's ρ, err and p99 beside each row where it has one."""
+    """The table, with an earlier table's T, ρ, err and p99 beside each row where it has
+    one (``--against``'s, run now, or ``--before``'s, saved)."""
     saved = {_key(row): row for row in before}
     one_light = {
         (r["backend"], r["size"]): r["T_ms"]
@@ -386,7 +432,8 @@ def print_table(rows: list[dict[str, Any]], before: list[dict[str, Any]]) -> Non
     }
     print(
         f"{'scene':22}{'level':15}{'backend':42}{'size':>5}{'B ms':>8}{'T ms':>9}{'rho':>8}"
-        f"{'err':>7}{'p99':>6}{'floor':>12}  worst window (share)        before: rho / err / p99"
+        f"{'err':>7}{'p99':>6}{'floor':>12}  worst window (share)"
+        "     before: T ms / rho / err / p99"
     )
     for row in rows:
         w = row["worst"]
@@ -397,7 +444,11 @@ def print_table(rows: list[dict[str, Any]], before: list[dict[str, Any]]) -> Non
                 extra = f"  ×{row['T_ms'] / base:.2f} the one-light frame"
         old = saved.get(_key(row))
         floor = f"{row['floor_err']:.2f} / {row['floor_p99']:.0f}" if "floor_err" in row else "-"
-        then = f"{old['rho']:8.0f} / {old['err']:.2f} / {old['p99']:.0f}" if old else "        -"
+        then = (
+            f"{old['T_ms']:8.0f} / {old['rho']:.0f} / {old['err']:.2f} / {old['p99']:.0f}"
+            if old
+            else "        -"
+        )
         print(
             f"{row['scene']:22}{row['level']:15}{row['backend']:42}{row['size']:5d}"
             f"{row['B_ms']:8.2f}{row['T_ms']:9.0f}{row['rho']:8.0f}{row['err']:7.2f}"
@@ -422,6 +473,7 @@ def main() -> None:
         "--rest-size", type=int, default=256, help="the convergence at rest's size (0: none)"
     )
     parser.add_argument("--passes", action="store_true", help="each reduced level's error by pass")
+    parser.add_argument("--against", metavar="REV", help="commit REV's table, run first")
     parser.add_argument(
         "--references",
         type=Path,
@@ -430,6 +482,8 @@ def main() -> None:
     args = parser.parse_args()
     saved = json.loads(args.before.read_text(encoding="utf-8")) if args.before else []
     before = [row for row in saved if "scene" in row]
+    if args.against:
+        before = against_rows(args.against, args.size, args.scenes, args.frames, args.references)
     frame = Frame(create_context())
     print(f"GL: {renderer_string(frame.ctx)}")
     rows: list[dict[str, Any]] = []

@@ -200,16 +200,17 @@ function captureOf(canvas, copy) {
 }
 
 /**
- * Give a started recorder the drawn frame until it is recording (its `start` event comes
- * with the first frame it takes: a frame asked for before that is lost, and a video whose
- * first frame comes with the next position opens on black until then).
+ * Start `recorder` and give it the drawn frame until it is recording (its `start` event
+ * comes with the first frame it takes: a frame asked for before that is lost, and a video
+ * whose first frame comes with the next position opens on black until then).
  * @param {MediaRecorder} recorder @param {() => void} afterRender asks for the drawn frame
  * @param {Promise<void>} stopped rejects on a recorder error
  * @param {AbortSignal | undefined} signal @returns {Promise<void>}
  */
-async function firstFrame(recorder, afterRender, stopped, signal) {
+async function startRecording(recorder, afterRender, stopped, signal) {
   let started = false;
   recorder.addEventListener('start', () => { started = true; }, { once: true });
+  recorder.start(1000);
   let failed = /** @type {unknown} */ (null);
   stopped.catch((error) => { failed = error; });
   const deadline = performance.now() + RENDER_TIMEOUT_MS;
@@ -281,8 +282,7 @@ export async function recordOrbit(viewer, options = {}) {
       if (recorder.state === 'inactive') {
         // recording starts once the first position is drawn: a video never opens on a
         // canvas the viewer has not drawn yet (its first frame can take longer than a slot)
-        recorder.start(1000);
-        await firstFrame(recorder, afterRender, stopped, signal);
+        await startRecording(recorder, afterRender, stopped, signal);
         start = performance.now();
       } else {
         afterRender();

@@ -100,7 +100,8 @@ def walk_uniforms(document: Document, inputs: LayerInputs, light: Light) -> dict
         "u_light": tuple(float(v) for v in vector),
         "u_default_dir": default_direction(document.default_ray_angle_deg),
         "u_step": step,
-        "u_max_steps": int(math.ceil((math.hypot(rows, cols) * scale + 4.0) / step)) + 2,
+        # less 1e-9: a whole number of steps that rounds up here may round down in JS
+        "u_max_steps": int(math.ceil((math.hypot(rows, cols) * scale + 4.0) / step - 1e-9)) + 2,
         "u_s0": material.s0,
         "u_s1": material.s1,
         "u_s2": material.s2,

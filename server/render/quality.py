@@ -49,6 +49,12 @@ class Quality:
     edges : "walk" or "blend"
         Heights where a lookup's corner lies on no ray segment (the domain's rim, the
         canvas border): the exact walk, or the other corners' blend (server/scene/scan.py).
+    extra_lights_scale : float or None
+        Fraction of the canvas size at which the heights and hard shadows of the lights
+        past the first are computed (at most ``scale``; None: ``scale``), in frames whose
+        paint reads the reduced passes itself (list order, no ``full_passes``): a frame
+        under four lights then costs about twice a one-light frame, not four times, and
+        the first light (the key light) keeps its shadows' edges (docs/conventions.md).
     """
 
     scale: float = 1.0
@@ -59,6 +65,7 @@ class Quality:
     shadow_step: float | None = None
     angular: float = 1.0
     edges: Literal["walk", "blend"] = "walk"
+    extra_lights_scale: float | None = None
     name: str = "full"
 
     def __post_init__(self) -> None:
@@ -71,6 +78,13 @@ class Quality:
         if not 0.25 <= self.angular <= 1.0:
             raise ValueError(
                 f"angular: expected 0.25 to 1 rays per sample spacing, got {self.angular}"
+            )
+        if self.extra_lights_scale is not None and not (
+            0.0 < self.extra_lights_scale <= self.scale
+        ):
+            raise ValueError(
+                f"extra_lights_scale: expected a fraction in (0, scale = {self.scale}], "
+                f"got {self.extra_lights_scale}"
             )
         if self.shadow_step is not None and not 0.05 <= self.shadow_step <= 4.0:
             raise ValueError(f"shadow_step: expected 0.05 to 4 px, got {self.shadow_step}")
@@ -110,6 +124,7 @@ LEVELS: tuple[Quality, ...] = (
         shadow_step=1.0,
         angular=0.5,
         edges="blend",
+        extra_lights_scale=0.125,
         name="quarter-horizon-ao",
     ),
     Quality(
@@ -119,6 +134,7 @@ LEVELS: tuple[Quality, ...] = (
         shadow_step=1.0,
         angular=0.5,
         edges="blend",
+        extra_lights_scale=0.125,
         name="quarter",
     ),
 )

@@ -6,7 +6,10 @@ environment's mip atlas and the background. Each frame then runs only the passes
 depend on the lights: heights, visibility, AO, paint, compose, present. With a reduced
 :class:`Quality` the first three run on the document scaled by ``k = quality.scale``
 (``scene/resize.py``) and ``upsample.frag`` brings them back to the canvas (edge-aware:
-values never cross a layer's rim, and coverage comes from the full canvas).
+values never cross a layer's rim, and coverage comes from the full canvas). With
+``quality.extra_lights_scale`` the lights past the first run on a third, smaller canvas in
+the frames whose paint reads the reduced passes itself (lib/upsample.glsl
+``upsampleMergedExtra``).
 
 :func:`render` is one set-up and one frame. The viewer and the benchmark keep a
 :class:`Relighter` and call :meth:`Relighter.relight` as the light moves.
@@ -153,17 +156,15 @@ class Relighter:
         self.merged_paint = listed
         # the real-time paint's surface in one texel per pixel (surface_packed)
         self.packed = self._surface(packed=True) if self.over and self.quality.scale < 1.0 else None
-        self.small = self.full
-        if self.quality.scale < 1.0:
-            width, height = self.full.width, self.full.height
-            size = (
-                max(1, round(width * self.quality.scale)),
-                max(1, round(height * self.quality.scale)),
-            )
-            small_doc, _ = resized(geometry_doc, images, None, size)
-            self.small = _Canvas(frame, small_doc, images, self._setup)
-            self.small.prepare(frame, self.uploads)
+        self.small = self._scaled(geometry_doc, images, self.quality.scale)
         self.k = self.small.width / self.full.width
+        # the lights past the first on a smaller canvas, where paint reads the merged atlases
+        extra = self.quality.extra_lights_scale
+        self.extra: _Canvas | None = None
+        reduced = self.small is not self.full
+        if reduced and self.merged_paint and extra is not None and extra < self.quality.scale:
+            self.extra = self._scaled(geometry_doc, images, extra)
+        self.k_extra = self.k if self.extra is None else self.extra.width / self.full.width
         pyramid = environment_pyramid(document, images, for_render=True)
         env, levels = frame.mip_atlas_of(pyramid)
         self._setup.append(env)
@@ -176,6 +177,19 @@ class Relighter:
             if document.background.image is None
             else None
         )
+
+    def _scaled(
+        self, geometry_doc: Document, images: Mapping[str, np.ndarray], scale: float
+    ) -> _Canvas:
+        """The canvas of ``geometry_doc`` scaled by ``scale``, prepared (the full one at 1)."""
+        if scale >= 1.0:
+            return self.full
+        width, height = self.full.width, self.full.height
+        size = (max(1, round(width * scale)), max(1, round(height * scale)))
+        scaled_doc, _ = resized(geometry_doc, images, None, size)
+        canvas = _Canvas(self.frame, scaled_doc, images, self._setup)
+        canvas.prepare(self.frame, self.uploads)
+        return canvas
 
     def _surface(self, *, attachments: int = 1, packed: bool = False) -> Target:
         """The set-up's surface atlas (surface.frag; ``packed``: surface_packed)."""
@@ -232,8 +246,17 @@ class Relighter:
         self._lights = lamps
         clock = _Clock(self.frame)
         ray_lights = lamps or [OVERHEAD]
-        geometry = self._geometry(self.small, scale_lights(lamps, self.k), clock)
-        small = None
+        # the lights past the first on the extra canvas (paint reads the merged atlases)
+        split = self.extra is not None and len(lamps) > 1 and not full_passes
+        first = lamps[:1] if split else lamps
+        geometry = self._geometry(self.small, scale_lights(first, self.k), clock)
+        small = extra = None
+        if split:
+            assert self.extra is not None
+            more = self._geometry(
+                self.extra, scale_lights(lamps[1:], self.k_extra), clock, ao=False
+            )
+            extra = {name: target[0][0] for name, target in more.items()}
         if self.small is not self.full:
             if full_passes or not self.merged_paint:
                 geometry = self._upsample(geometry, len(ray_lights))
@@ -246,7 +269,7 @@ class Relighter:
         full = self.small is self.full
         schedule = Schedule.of(self.small.document, lamps) if full else Schedule(1, 1)
         self._rest = Rest(schedule, geometry["vis"], geometry["ao"])
-        self._shade(lamps, small)
+        self._shade(lamps, small, extra)
         clock.lap("shading+composite")
         return clock.laps
 
@@ -305,15 +328,19 @@ class Relighter:
         self._last = []
         self._shaded = []
 
-    def _geometry(self, canvas: _Canvas, lamps: list[Light], clock: Any) -> dict[str, Target]:
-        """Heights, visibility and AO of ``canvas`` under ``lamps``."""
+    def _geometry(
+        self, canvas: _Canvas, lamps: list[Light], clock: Any, *, ao: bool = True
+    ) -> dict[str, Target]:
+        """Heights, visibility and (with ``ao``) AO of ``canvas`` under ``lamps``; the laps
+        of the extra lights' canvas are named "extra heights" and "extra visibility"."""
         frame, document = self.frame, canvas.document
         ray_lights = lamps or [OVERHEAD]
         width, height = canvas.width, canvas.height
+        lap = "" if canvas is not self.extra else "extra "
         out = {
             "heights": self._target(canvas, rows=len(ray_lights)),
             "vis": self._target(canvas),
-            "ao": self._target(canvas),
+            **({"ao": self._target(canvas)} if ao else {}),
         }
         heights_pass(
             frame,
@@ -329,7 +356,7 @@ class Relighter:
             edges=self.quality.edges,
             angular=self.quality.angular,
         )
-        clock.lap("heights")
+        clock.lap(lap + "heights")
         heights = out["heights"][0][0]
         visibility_pass(
             frame,
@@ -344,7 +371,9 @@ class Relighter:
             oversample=self.quality.oversample,
             angular=self.quality.angular,
         )
-        clock.lap("visibility")
+        clock.lap(lap + "visibility")
+        if not ao:
+            return out
         ao_pass(
             frame,
             document,
@@ -389,29 +418,64 @@ class Relighter:
             "ao": ([textures[2]], fbo),
         }
 
-    def _merge(self, small: Mapping[str, moderngl.Texture], rows: int) -> moderngl.Texture:
-        """Each light's small heights, visibility and AO in one texture, a row per light
-        (merge.frag)."""
-        low = self.small
-        textures, fbo = self._target(low, rows=rows, linear=True, cleared=False)
-        samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis", "ao")}
-        samplers["u_small_prepared"] = low.prepared[0][0]
-        rect = (0, 0, low.columns * low.width, rows * low.height)
-        self.frame.draw("merge", fbo, rect, {}, samplers)
+    def _merge(
+        self, canvas: _Canvas, small: Mapping[str, moderngl.Texture], rows: int
+    ) -> moderngl.Texture:
+        """Each light's heights, visibility and AO of ``canvas`` in one texture, a row per
+        light (merge.frag; the extra lights' canvas has no AO)."""
+        textures, fbo = self._target(canvas, rows=rows, linear=True, cleared=False)
+        with_ao = "ao" in small
+        samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis")}
+        samplers["u_small_ao"] = small["ao"] if with_ao else small["vis"]  # not read
+        samplers["u_small_prepared"] = canvas.prepared[0][0]
+        rect = (0, 0, canvas.columns * canvas.width, rows * canvas.height)
+        self.frame.draw("merge", fbo, rect, {"u_with_ao": int(with_ao)}, samplers)
         return textures[0]
 
-    def _shade(self, lamps: list[Light], small: dict[str, moderngl.Texture] | None) -> None:
+    def _merged(
+        self,
+        lamps: list[Light],
+        small: Mapping[str, moderngl.Texture],
+        extra: Mapping[str, moderngl.Texture] | None,
+    ) -> tuple[dict[str, moderngl.Texture], dict[str, Any]]:
+        """The merged atlases of a frame whose paint reads them, and their uniforms
+        (lib/upsample.glsl: the extra lights' are the first's where they are not apart)."""
+        rows = max(1, len(lamps))
+        first = self._merge(self.small, small, 1 if extra is not None else rows)
+        size = (self.small.width, self.small.height)
+        uniforms: dict[str, Any] = {"u_extra_size": size, "u_extra_k": self.k, "u_extra_skip": 0}
+        samplers = {"u_small_merged": first, "u_extra_merged": first}
+        if extra is not None:
+            assert self.extra is not None
+            samplers["u_extra_merged"] = self._merge(self.extra, extra, rows - 1)
+            uniforms = {
+                "u_extra_size": (self.extra.width, self.extra.height),
+                "u_extra_k": self.k_extra,
+                "u_extra_skip": 1,
+            }
+        return samplers, uniforms
+
+    def _shade(
+        self,
+        lamps: list[Light],
+        small: dict[str, moderngl.Texture] | None,
+        extra: dict[str, moderngl.Texture] | None = None,
+    ) -> None:
         frame, full = self.frame, self.full
         width, height = full.width, full.height
         atlases = {name: target[0][0] for name, target in self._atlases.items()}
         dark, light, normal, specular = self.surface[0]
-        reduced = {
+        reduced: dict[str, Any] = {
             "u_small_size": (self.small.width, self.small.height),
             "u_k": self.k,
         }
         merged = small is not None
+        merged_atlases: dict[str, moderngl.Texture] = {}
+        if small is not None:
+            merged_atlases, extra_uniforms = self._merged(lamps, small, extra)
+            reduced.update(extra_uniforms)
         shading = {
-            **({"u_small_merged": self._merge(small, max(1, len(lamps)))} if small else {}),
+            **merged_atlases,
             **({"u_surface_packed": self.packed[0][0]} if merged and self.packed else {}),
             "u_prepared": atlases["prepared"],
             "u_heights": atlases["heights"],

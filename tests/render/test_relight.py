@@ -7,7 +7,9 @@ of the same GL path (the exact bounds of the renderer issue belong to FULL).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -89,6 +91,38 @@ def test_painting_from_the_small_atlases_equals_upsampling_them_first(gl_frame: 
             relighter.passes()
         assert "upsample" in relighter.relight(full_passes=True)
         np.testing.assert_allclose(direct, relighter.read(), atol=2.0 / 255)
+
+
+def test_the_lights_past_the_first_run_on_the_extra_canvas(gl_frame: Frame) -> None:
+    """With extra_lights_scale, a frame whose paint reads the merged atlases computes the
+    first light at the level's scale and the others at the smaller one (their own laps), and
+    each light reads its own row of the extra atlas: two coloured lights with long shadows
+    of their own, at a quarter of the size in place of a half, stay within 0.8/255 of the
+    frame that computes them at a half (mean; p99 20/255: their shadows' edges, within a few
+    pixels). Reading the extra rows one light off gives mean 1.7, p99 41; the lights'
+    shadows left out, 6.0. Full passes and one-light frames do not split."""
+    lights = [
+        *A,
+        DirectionalLight(direction=(-0.8, 0.0, 0.45), color=(1.0, 0.3, 0.3)),
+        DirectionalLight(direction=(0.0, 0.8, 0.45), color=(0.3, 0.3, 1.0)),
+    ]
+    document, images = dome_document(96, lights, radius=30.0, soft_shadows=False)
+    level = Quality(scale=0.5, oversample=1.0, edges="blend", name="half")
+    apart = dataclasses.replace(level, extra_lights_scale=0.25)
+
+    def frame_of(quality: Quality, **options: Any) -> tuple[np.ndarray, dict[str, float]]:
+        with Relighter(gl_frame, document, images, quality=quality) as relighter:
+            laps = relighter.relight(**options)
+            return np.rint(np.clip(relighter.read(), 0, 1) * 255), laps
+
+    together, laps = frame_of(level)
+    split, split_laps = frame_of(apart)
+    assert "extra heights" not in laps
+    assert {"extra heights", "extra visibility"} <= set(split_laps)
+    delta = np.abs(split - together)
+    assert delta.mean() <= 0.8 and np.percentile(delta, 99) <= 20.0
+    assert "extra heights" not in frame_of(apart, full_passes=True)[1]
+    assert "extra heights" not in frame_of(apart, lights=lights[:1])[1]
 
 
 def test_reshade_with_every_pass_of_the_full_level_gives_its_frame(gl_frame: Frame) -> None:
@@ -248,6 +282,8 @@ def test_quality_and_choose_refuse_bad_values() -> None:
         Quality(angular=2.0)
     with pytest.raises(ValueError, match="shadow_step: expected 0.05 to 4 px"):
         Quality(shadow_step=0.0)
+    with pytest.raises(ValueError, match=r"extra_lights_scale: expected a fraction in \(0, scale"):
+        Quality(scale=0.25, extra_lights_scale=0.5)
     with pytest.raises(ValueError, match="budget_s"):
         choose(0.0, 0.001, {"full": 1.0})
     with pytest.raises(ValueError, match="no cost"):

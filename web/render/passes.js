@@ -113,7 +113,8 @@ export function walkUniforms(document, inputs, light) {
     u_light: [...vector],
     u_default_dir: defaultDirection(document.default_ray_angle_deg),
     u_step: step,
-    u_max_steps: Math.ceil((hypot(rows, cols) * scale + 4.0) / step) + 2,
+    // less 1e-9: a whole number of steps that rounds up in one language rounds down in another
+    u_max_steps: Math.ceil((hypot(rows, cols) * scale + 4.0) / step - 1e-9) + 2,
     u_s0: material.s0,
     u_s1: material.s1,
     u_s2: material.s2,

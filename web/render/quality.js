@@ -8,7 +8,8 @@ export const SCAN_OVERSAMPLE = 2.0;
 /**
  * @typedef {{scale: number, oversample: number, ao_directions: number | null,
  *   ao_samples: number | null, ao: 'multiscale' | null, shadow_step: number | null,
- *   angular: number, edges: 'walk' | 'blend', name: string}} Quality
+ *   angular: number, edges: 'walk' | 'blend', extra_lights_scale: number | null,
+ *   name: string}} Quality
  */
 
 /**
@@ -20,7 +21,8 @@ export function quality(fields = {}) {
   /** @type {Quality} */
   const level = {
     scale: 1.0, oversample: SCAN_OVERSAMPLE, ao_directions: null, ao_samples: null, ao: null,
-    shadow_step: null, angular: 1.0, edges: 'walk', name: 'full', ...fields,
+    shadow_step: null, angular: 1.0, edges: 'walk', extra_lights_scale: null, name: 'full',
+    ...fields,
   };
   if (!(level.scale > 0.0 && level.scale <= 1.0)) {
     throw new RangeError(`scale: expected a fraction in (0, 1], got ${level.scale}`);
@@ -30,6 +32,11 @@ export function quality(fields = {}) {
   }
   if (!(level.angular >= 0.25 && level.angular <= 1.0)) {
     throw new RangeError(`angular: expected 0.25 to 1 rays per sample spacing, got ${level.angular}`);
+  }
+  const extra = level.extra_lights_scale;
+  if (extra !== null && !(extra > 0.0 && extra <= level.scale)) {
+    throw new RangeError(
+      `extra_lights_scale: expected a fraction in (0, scale = ${level.scale}], got ${extra}`);
   }
   if (level.shadow_step !== null && !(level.shadow_step >= 0.05 && level.shadow_step <= 4.0)) {
     throw new RangeError(`shadow_step: expected 0.05 to 4 px, got ${level.shadow_step}`);
@@ -69,9 +76,9 @@ export const LEVELS = Object.freeze([
   quality({ scale: 0.5, oversample: 1.0, ao_directions: 8, ao_samples: 8, edges: 'blend',
     name: 'half' }),
   quality({ scale: 0.25, oversample: 1.0, ao_directions: 8, ao_samples: 4, shadow_step: 1.0,
-    angular: 0.5, edges: 'blend', name: 'quarter-horizon-ao' }),
+    angular: 0.5, edges: 'blend', extra_lights_scale: 0.125, name: 'quarter-horizon-ao' }),
   quality({ scale: 0.25, oversample: 1.0, ao: 'multiscale', shadow_step: 1.0, angular: 0.5,
-    edges: 'blend', name: 'quarter' }),
+    edges: 'blend', extra_lights_scale: 0.125, name: 'quarter' }),
 ]);
 
 /**

@@ -141,17 +141,16 @@ export class Relighter {
     // canvas-size heights (list order): no upsample
     this.mergedPaint = listed;
     this.packed = this.over && this.quality.scale < 1.0 ? this._surface(1, true) : null;
-    this.small = this.full;
-    if (this.quality.scale < 1.0) {
-      const size = /** @type {[number, number]} */ ([
-        Math.max(1, Math.round(full.width * this.quality.scale)),
-        Math.max(1, Math.round(full.height * this.quality.scale)),
-      ]);
-      const { document: smallDoc } = resized(geometryDoc, images, null, size);
-      this.small = new Canvas(frame, smallDoc, images, this._setup);
-      this.small.prepare(frame, this.uploads);
-    }
+    this.small = this._scaled(geometryDoc, images, this.quality.scale);
     this.k = this.small.width / full.width;
+    // the lights past the first on a smaller canvas, where paint reads the merged atlases
+    const extra = this.quality.extra_lights_scale;
+    /** @type {Canvas | null} */
+    this.extra = null;
+    if (this.small !== full && this.mergedPaint && extra !== null && extra < this.quality.scale) {
+      this.extra = this._scaled(geometryDoc, images, extra);
+    }
+    this.kExtra = this.extra === null ? this.k : this.extra.width / full.width;
     const pyramid = environmentPyramid(document, images);
     const [env, levels] = frame.mipAtlasOf(pyramid);
     this._setup.push(env);
@@ -163,6 +162,22 @@ export class Relighter {
     this._setup.push(this.background);
     this.plainBackground = document.background.image === null
       ? [plane.data[0], plane.data[1], plane.data[2], plane.data[3]] : null;
+  }
+
+  /** The canvas of `geometryDoc` scaled by `scale`, prepared (the full one at 1).
+   *  @param {Document} geometryDoc @param {Images} images @param {number} scale
+   *  @returns {Canvas} */
+  _scaled(geometryDoc, images, scale) {
+    const full = /** @type {Canvas} */ (this.full);
+    if (scale >= 1.0) return full;
+    const size = /** @type {[number, number]} */ ([
+      Math.max(1, Math.round(full.width * scale)),
+      Math.max(1, Math.round(full.height * scale)),
+    ]);
+    const { document: scaledDoc } = resized(geometryDoc, images, null, size);
+    const canvas = new Canvas(this.frame, scaledDoc, images, this._setup);
+    canvas.prepare(this.frame, /** @type {Object<string, Texture>[]} */ (this.uploads));
+    return canvas;
   }
 
   /** The set-up's surface atlas (surface.frag; packed: surface_packed).
@@ -239,10 +254,23 @@ export class Relighter {
     const clock = new Clock(this.frame, timed);
     const rayLights = lamps.length ? lamps : [OVERHEAD];
     const small = /** @type {Canvas} */ (this.small);
-    const scaled = scaleLights(lamps, /** @type {number} */ (this.k));
+    // the lights past the first on the extra canvas (paint reads the merged atlases)
+    const split = this.extra !== null && lamps.length > 1 && !fullPasses;
+    const first = split ? lamps.slice(0, 1) : lamps;
+    const scaled = scaleLights(first, /** @type {number} */ (this.k));
     /** @type {Object<string, Target>} */
     let geometry = {};
     yield* this._geometry(small, scaled, clock, geometry);
+    /** @type {Object<string, Texture> | null} */
+    let extraTextures = null;
+    if (split) {
+      /** @type {Object<string, Target>} */
+      const more = {};
+      const extraLights = scaleLights(lamps.slice(1), /** @type {number} */ (this.kExtra));
+      yield* this._geometry(/** @type {Canvas} */ (this.extra), extraLights, clock, more, false);
+      extraTextures = Object.fromEntries(
+        Object.entries(more).map(([name, target]) => [name, target[0][0]]));
+    }
     /** @type {Object<string, Texture> | null} */
     let smallTextures = null;
     if (this.small !== this.full) {
@@ -261,7 +289,7 @@ export class Relighter {
     const schedule = this.small === this.full ? Schedule.of(small.document, lamps)
       : new Schedule(1, 1);
     this._rest = new Rest(schedule, geometry.vis, geometry.ao);
-    this.onScreen = this._shade(lamps, smallTextures, screen);
+    this.onScreen = this._shade(lamps, smallTextures, screen, extraTextures);
     clock.lap('shading+composite');
     this._laps = clock.laps;
     yield 'shading+composite';
@@ -318,28 +346,32 @@ export class Relighter {
     return made;
   }
 
-  /** Heights, visibility and AO of `canvas` under `lamps`, into `out`, a slice each.
+  /** Heights, visibility and (with `ao`) AO of `canvas` under `lamps`, into `out`, a slice
+   *  each; the extra lights' canvas's are named "extra heights" and "extra visibility".
    *  @param {Canvas} canvas @param {Light[]} lamps @param {Clock} clock
-   *  @param {Object<string, Target>} out @returns {Generator<string, void, void>} */
-  * _geometry(canvas, lamps, clock, out) {
+   *  @param {Object<string, Target>} out @param {boolean} [ao]
+   *  @returns {Generator<string, void, void>} */
+  * _geometry(canvas, lamps, clock, out, ao = true) {
     const frame = this.frame;
     const document = canvas.document;
     const rayLights = lamps.length ? lamps : [OVERHEAD];
     const { width, height } = canvas;
+    const lap = canvas === this.extra ? 'extra ' : '';
     out.heights = this._target(canvas, rayLights.length);
     out.vis = this._target(canvas);
-    out.ao = this._target(canvas);
+    if (ao) out.ao = this._target(canvas);
     const uploads = /** @type {Object<string, Texture>[]} */ (this.uploads);
     heightsPass(frame, document, canvas.layers, uploads, rayLights, out.heights[1], width, height,
       { method: this.method, oversample: this.quality.oversample, edges: this.quality.edges,
         angular: this.quality.angular });
-    clock.lap('heights');
-    yield 'heights';
+    clock.lap(`${lap}heights`);
+    yield `${lap}heights`;
     const heights = out.heights[0][0];
     visibilityPass(frame, document, canvas.layers, lamps, heights, out.vis[1], width, height,
       { method: this.method, oversample: this.quality.oversample, angular: this.quality.angular });
-    clock.lap('visibility');
-    yield 'visibility';
+    clock.lap(`${lap}visibility`);
+    yield `${lap}visibility`;
+    if (!ao) return;
     aoPass(frame, document, canvas.layers, heights, canvas.prepared[0][0], out.ao[1], width, height,
       this.quality.ao_samples);
     clock.lap('ao');
@@ -373,23 +405,45 @@ export class Relighter {
     return { heights: [[textures[0]], fbo], vis: [[textures[1]], fbo], ao: [[textures[2]], fbo] };
   }
 
-  /** Each light's small heights, visibility and AO in one texture, a row per light
-   *  (merge.frag). @param {Object<string, Texture>} small @param {number} rows */
-  _merge(small, rows) {
-    const low = /** @type {Canvas} */ (this.small);
-    const [textures, fbo] = this._target(low, rows, 1, { linear: true, cleared: false });
+  /** Each light's heights, visibility and AO of `canvas` in one texture, a row per light
+   *  (merge.frag; the extra lights' canvas has no AO).
+   *  @param {Canvas} canvas @param {Object<string, Texture>} small @param {number} rows */
+  _merge(canvas, small, rows) {
+    const [textures, fbo] = this._target(canvas, rows, 1, { linear: true, cleared: false });
+    const withAo = 'ao' in small;
     /** @type {Object<string, Texture>} */
-    const samplers = {};
-    for (const key of ['heights', 'vis', 'ao']) samplers[`u_small_${key}`] = small[key];
-    samplers.u_small_prepared = low.prepared[0][0];
-    this.frame.draw('merge', fbo, [0, 0, low.columns * low.width, rows * low.height], {}, samplers);
+    const samplers = { u_small_heights: small.heights, u_small_vis: small.vis };
+    samplers.u_small_ao = withAo ? small.ao : small.vis; // not read
+    samplers.u_small_prepared = canvas.prepared[0][0];
+    this.frame.draw('merge', fbo, [0, 0, canvas.columns * canvas.width, rows * canvas.height],
+      { u_with_ao: withAo ? 1 : 0 }, samplers);
     return textures[0];
+  }
+
+  /** The merged atlases of a frame whose paint reads them, and their uniforms
+   *  (lib/upsample.glsl: the extra lights' are the first's where they are not apart).
+   *  @param {Light[]} lamps @param {Object<string, Texture>} small
+   *  @param {Object<string, Texture> | null} extra
+   *  @returns {[Object<string, Texture>, Object<string, any>]} */
+  _merged(lamps, small, extra) {
+    const low = /** @type {Canvas} */ (this.small);
+    const rows = Math.max(1, lamps.length);
+    const first = this._merge(low, small, extra !== null ? 1 : rows);
+    if (extra === null) {
+      return [{ u_small_merged: first, u_extra_merged: first },
+        { u_extra_size: [low.width, low.height], u_extra_k: this.k, u_extra_skip: 0 }];
+    }
+    const canvas = /** @type {Canvas} */ (this.extra);
+    return [{ u_small_merged: first, u_extra_merged: this._merge(canvas, extra, rows - 1) },
+      { u_extra_size: [canvas.width, canvas.height], u_extra_k: this.kExtra, u_extra_skip: 1 }];
   }
 
   /** Shade and composite; whether the frame went to `screen` (relightSteps).
    * @param {Light[]} lamps @param {Object<string, Texture> | null} small
-   * @param {Framebuffer | null} screen @returns {boolean} */
-  _shade(lamps, small, screen) {
+   * @param {Framebuffer | null} screen
+   * @param {Object<string, Texture> | null} [extra] the extra lights' passes (relightSteps)
+   * @returns {boolean} */
+  _shade(lamps, small, screen, extra = null) {
     const frame = this.frame;
     const full = /** @type {Canvas} */ (this.full);
     const low = /** @type {Canvas} */ (this.small);
@@ -398,11 +452,19 @@ export class Relighter {
     const atlases = Object.fromEntries(
       Object.entries(this._atlases).map(([name, target]) => [name, target[0][0]]));
     const [dark, light, normal, specular] = /** @type {Target} */ (this.surface)[0];
+    /** @type {Object<string, any>} */
     const reduced = { u_small_size: [low.width, low.height], u_k: this.k };
     const merged = small !== null;
     /** @type {Object<string, Texture>} */
+    let mergedAtlases = {};
+    if (small !== null) {
+      const [atlasesOf, uniforms] = this._merged(lamps, small, extra);
+      mergedAtlases = atlasesOf;
+      Object.assign(reduced, uniforms);
+    }
+    /** @type {Object<string, Texture>} */
     const shading = {
-      ...(small ? { u_small_merged: this._merge(small, Math.max(1, lamps.length)) } : {}),
+      ...mergedAtlases,
       ...(merged && this.packed ? { u_surface_packed: this.packed[0][0] } : {}),
       u_prepared: atlases.prepared,
       u_heights: atlases.heights,

@@ -199,8 +199,8 @@ void main() {
         float seen = vis[i];
 #if GEOMETRY == 2
         if (i > 0) {
-            // the merged atlas's row i: base + F0 and the visibility of light i
-            Upsampled gi = upsampleMerged(p, u_layer, i);
+            // base + F0 and the visibility of light i (its merged atlas's row)
+            Upsampled gi = upsampleMergedExtra(p, u_layer, i);
             f0 = gi.heights.x;
             seen = gi.vis.x;
         }

@@ -14,6 +14,10 @@ uniform sampler2D u_small_ao;
 uniform sampler2D u_small_merged;   // merge.frag: w * (base + F0, vis, AO, 1), filtered
 uniform ivec2 u_small_size;         // the small canvas
 uniform float u_k;                  // small canvas / full canvas
+uniform sampler2D u_extra_merged;   // the lights past the first (upsampleMergedExtra)
+uniform ivec2 u_extra_size;
+uniform float u_extra_k;
+uniform int u_extra_skip;
 
 struct Upsampled {
     vec2 heights;   // (F0, F1) in canvas pixels
@@ -57,24 +61,38 @@ Upsampled upsampleAt(vec2 p, int layer, int light, bool withShading) {
     return result;
 }
 
-// upsampleAt(p, layer, light, true) from the merged atlas (merge.frag), but heights.x is
+// upsampleAt(p, layer, light, true) from a merged atlas (merge.frag), but heights.x is
 // base + F0 (the front's height) and vis.x the light's visibility: one bilinear fetch (the
 // atlas is filtered) in place of twelve texel fetches of three atlases and their weights,
 // for the real-time paint variants. Inside texels outweigh outside ones a million to one,
 // which stands in for upsampleAt's weights; the footprint is clamped to the layer's column
-// and the light's row as it clamps texels.
-Upsampled upsampleMerged(vec2 p, int layer, int light) {
-    vec2 small = clamp(p * u_k, vec2(0.5), vec2(u_small_size) - 0.5);
-    vec2 column = vec2(float(layer * u_small_size.x), float(light * u_small_size.y));
-    vec2 at = (column + small) / vec2(textureSize(u_small_merged, 0));
-    vec4 m = textureLod(u_small_merged, at, 0.0);
+// and the light's row as it clamps texels. `size` is the atlas's canvas and `k` its
+// fraction of the full one.
+Upsampled mergedAt(sampler2D atlas, ivec2 size, float k, vec2 p, int layer, int row) {
+    vec2 small = clamp(p * k, vec2(0.5), vec2(size) - 0.5);
+    vec2 column = vec2(float(layer * size.x), float(row * size.y));
+    vec2 at = (column + small) / vec2(textureSize(atlas, 0));
+    vec4 m = textureLod(atlas, at, 0.0);
     vec3 value = m.xyz / m.w;
     Upsampled result;
     result.inside = true;
-    result.heights = vec2(value.x, 0.0) / u_k;
+    result.heights = vec2(value.x, 0.0) / k;
     result.vis = vec4(value.y, 1.0, 1.0, 1.0);
     result.ao = value.z;
     return result;
+}
+
+// Light `light`'s row of the merged small atlas.
+Upsampled upsampleMerged(vec2 p, int layer, int light) {
+    return mergedAt(u_small_merged, u_small_size, u_k, p, layer, light);
+}
+
+// Light `light` (past the first) from the extra lights' merged atlas: computed at the
+// smaller canvas u_extra_size (Quality.extra_lights_scale), its row light - u_extra_skip;
+// the orchestrators bind u_small_merged, its size and 0 where every light is at one size.
+// Its AO is not the layer's: take the AO from light 0's row.
+Upsampled upsampleMergedExtra(vec2 p, int layer, int light) {
+    return mergedAt(u_extra_merged, u_extra_size, u_extra_k, p, layer, light - u_extra_skip);
 }
 
 #endif

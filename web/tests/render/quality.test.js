@@ -39,6 +39,8 @@ test('bad knobs and unknown names are refused with the field named', () => {
   assert.throws(() => quality({ oversample: 8 }), /oversample/);
   assert.throws(() => quality({ angular: 2 }), /angular/);
   assert.throws(() => quality({ shadow_step: 9 }), /shadow_step/);
+  assert.throws(() => quality({ scale: 0.25, extra_lights_scale: 0.5 }),
+    /extra_lights_scale: expected a fraction in \(0, scale = 0.25\], got 0.5/);
   assert.throws(() => quality({ ao_samples: 0 }), /ao_samples/);
   assert.throws(() => level('ultra'), /unknown level "ultra"; known: full, half/);
 });

@@ -134,7 +134,7 @@ LEVELS: tuple[Quality, ...] = (
         shadow_step=1.0,
         angular=0.5,
         edges="blend",
-        extra_lights_scale=0.125,
+        extra_lights_scale=0.0625,
         name="quarter",
     ),
 )

@@ -55,7 +55,8 @@ def _bytes(image: np.ndarray, bits: int = 8) -> np.ndarray:
 
 
 def _opaque() -> tuple[Document, dict[str, np.ndarray]]:
-    """List order, nothing transmits: the "over" paint, packed surfaces and their variants."""
+    """List order, nothing transmits: the "over" paint, packed surfaces and their variants;
+    one layer casts (the dome: the ao_one variants)."""
     rng = np.random.default_rng(0)
     grey = rng.uniform(0.2, 0.9, (20, 30))
     images = {
@@ -67,7 +68,11 @@ def _opaque() -> tuple[Document, dict[str, np.ndarray]]:
         "backdrop": _bytes(rng.uniform(0.0, 1.0, (12, 16, 3))),
     }
     layers = [
-        Layer(id="ground", channels={"shape": "ground"}, material=Material(color=(0.7, 0.6, 0.5))),
+        Layer(
+            id="ground",
+            channels={"shape": "ground"},
+            material=Material(color=(0.7, 0.6, 0.5), casts_shadows=False),
+        ),
         Layer(
             id="dome",
             placement=Placement(x=6.0, y=10.0, scale=1.25, rotation_deg=30.0, flip_x=True),
@@ -78,6 +83,7 @@ def _opaque() -> tuple[Document, dict[str, np.ndarray]]:
             id="swirl",
             placement=Placement(x=36.0, y=4.0, rotation_deg=-75.0, flip_y=True),
             channels={"shape": "swirl"},
+            material=Material(casts_shadows=False),
             shape_import=ShapeImport(convention="normal_dx", blue="nz_signed"),
         ),
     ]

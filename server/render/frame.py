@@ -74,6 +74,10 @@ PROGRAMS = (
     "merge",
     "ao_envelope",
     "ao_multiscale",
+    "premultiply",
+    "ao_filtered",
+    "ao_one",
+    "ao_filtered_one",
 )
 
 

@@ -287,10 +287,13 @@ def ao_pass(
     *,
     max_samples: int | None = None,
     phase: float = 0.5,
+    filtered: bool = False,
 ) -> None:
     """AO of every receiving layer; ``max_samples`` caps the samples per direction, and
     ``phase`` places the horizon directions in their share of the circle (0.5: the middle;
-    the frames at rest step it, Relighter.converge)."""
+    the frames at rest step it, Relighter.converge). ``filtered``: the horizon AO reads
+    light 0's heights premultiplied and bilinearly filtered by the GPU (one fetch per sample
+    in place of four: the reduced levels; the filter's weights may be coarser than float)."""
     settings = document.render
     radius = settings.ao_radius * width
     samples = max(2, min(16, int(math.ceil(radius))))
@@ -316,10 +319,26 @@ def ao_pass(
     if settings.ao == "multiscale" and receivers:
         _multiscale_ao(frame, common, receivers, heights, fbo, width, height)
         return
+    samplers = {"u_heights": heights, "u_prepared": prepared}
+    program = "ao"
+    premultiplied = None
+    if filtered and settings.ao == "horizon" and receivers:
+        columns = heights.size[0] // width
+        premultiplied = frame.target(columns * width, height, linear=True, cleared=False)
+        rect = (0, 0, columns * width, height)
+        frame.draw("premultiply", premultiplied[1], rect, {}, {"u_heights": heights})
+        samplers["u_heights_filtered"] = premultiplied[0][0]
+        program = "ao_filtered"
+    casters = [i for i, inputs in enumerate(layers) if inputs.layer.material.casts_shadows]
+    if settings.ao == "horizon" and len(casters) == 1:
+        program += "_one"
+        common = {**common, "u_caster": casters[0]}
     for index in receivers:
         rect = (index * width, 0, width, height)
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
-        frame.draw("ao", fbo, rect, uniforms, {"u_heights": heights, "u_prepared": prepared})
+        frame.draw(program, fbo, rect, uniforms, samplers)
+    if premultiplied is not None:
+        frame.release(*premultiplied[0], premultiplied[1])
 
 
 def _multiscale_ao(

@@ -384,6 +384,7 @@ class Relighter:
             width,
             height,
             max_samples=self.quality.ao_samples,
+            filtered=canvas is not self.full,
         )
         clock.lap("ao")
         return out

@@ -1,4 +1,5 @@
-"""Multi-scale AO on the GPU against the numpy reference (server/scene/ao.py)."""
+"""AO on the GPU against the numpy reference (server/scene/ao.py): the multi-scale AO, and
+the horizon AO's variants."""
 
 from __future__ import annotations
 
@@ -6,7 +7,9 @@ import numpy as np
 import pytest
 
 from server.render.frame import Frame
+from server.render.passes import ao_pass
 from server.render.relight import render
+from server.render.uniforms import layer_inputs
 from server.scene.fields import constant_shape, dome_shape
 from server.scene.model import (
     Canvas,
@@ -60,3 +63,55 @@ def test_multiscale_ao_matches_the_reference(gl_frame: Frame) -> None:
     assert ground.min() < 0.9 and ground.max() == 1.0
     inner = shrink(reference.heights[0][1].domain, 2)  # the rim's fringe sits at F0 = 0
     assert reference.ao[1][inner].min() > 0.95
+
+
+def _ao_of(
+    frame: Frame, document: Document, images: dict[str, np.ndarray], filtered: bool
+) -> np.ndarray:
+    """The horizon AO pass alone on the walk's heights of ``document`` (its layers side by
+    side), read back."""
+    drawn = render(frame, document, images, passes=True, heights="walk")
+    assert drawn.passes is not None
+    width, height = document.canvas.width, document.canvas.height
+    layers = [layer_inputs(layer, images, width, height) for layer in document.layers]
+    heights = frame.upload(np.concatenate(list(drawn.passes.heights[0]), axis=1))
+    prepared = frame.upload(np.concatenate(list(drawn.passes.prepared), axis=1))
+    textures, fbo = frame.target(len(layers) * width, height)
+    try:
+        ao_pass(frame, document, layers, heights, prepared, fbo, width, height, filtered=filtered)
+        return frame.read_target(fbo)[..., 0]
+    finally:
+        frame.release(heights, prepared, *textures, fbo)
+
+
+@pytest.mark.parametrize("casters", ["one", "both"])
+def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: str) -> None:
+    """Where one layer casts, the AO takes a variant without the bands' union (ao_one); the
+    reduced levels read light 0's heights premultiplied and filtered by the GPU, one fetch a
+    sample (ao_filtered*). The first is the numpy reference's AO within 1e-4 (measured
+    2.6e-6, as the generic pass's), the filtered ones the texel-fetch pass's within 1e-5
+    (llvmpipe filters float textures in float: 6e-7; a GPU's 8-bit filter weights give
+    more, which only the reduced levels accept)."""
+    images = {"flat": constant_shape(64, 64, (0.0, 0.0), thickness=0.0)}
+    images["dome"] = dome_shape(30, 30, 12.0)
+    document = Document(
+        id="ao",
+        canvas=Canvas(width=64, height=64),
+        lights=[DirectionalLight(direction=(0.4, 0.3, 0.8))],
+        render=RenderSettings(ao="horizon", ao_radius=0.15, shadows=False),
+        layers=[
+            Layer(
+                id="ground",
+                channels={"shape": "flat"},
+                material=Material(casts_shadows=casters == "both"),
+            ),
+            Layer(id="dome", channels={"shape": "dome"}, placement=Placement(x=9.0, y=13.0)),
+        ],
+    )
+    reference = render_document(document, images)
+    exact = _ao_of(gl_frame, document, images, filtered=False)
+    for layer, ao in enumerate(reference.ao):
+        np.testing.assert_allclose(exact[:, layer * 64 : (layer + 1) * 64], ao, atol=1e-4)
+    assert reference.ao[0].min() < 0.9  # the ground next to the dome is occluded
+    filtered = _ao_of(gl_frame, document, images, filtered=True)
+    assert np.abs(filtered - exact).max() <= 1e-5

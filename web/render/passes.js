@@ -274,18 +274,21 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
 /**
  * AO of every receiving layer; `maxSamples` caps the samples per direction, and `phase`
  * places the horizon directions in their share of the circle (0.5: the middle; the frames
- * at rest step it, Relighter.converge).
+ * at rest step it, Relighter.converge). `filtered`: the horizon AO reads light 0's heights
+ * premultiplied and bilinearly filtered by the GPU (one fetch per sample in place of four:
+ * the reduced levels).
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Texture} heights @param {Texture} prepared @param {Framebuffer} fbo
  * @param {number} width @param {number} height @param {number | null} [maxSamples]
- * @param {number} [phase]
+ * @param {number} [phase] @param {boolean} [filtered]
  */
 export function aoPass(frame, document, layers, heights, prepared, fbo, width, height,
-  maxSamples = null, phase = 0.5) {
+  maxSamples = null, phase = 0.5, filtered = false) {
   const settings = document.render;
   const radius = settings.ao_radius * width;
   let samples = Math.max(2, Math.min(16, Math.ceil(radius)));
   if (maxSamples !== null) samples = Math.max(1, Math.min(samples, maxSamples));
+  /** @type {Object<string, any>} */
   const common = {
     ...layerArrays(layers, width, height),
     u_mode: settings.ao === 'divergence' ? 2 : 1,
@@ -307,12 +310,31 @@ export function aoPass(frame, document, layers, heights, prepared, fbo, width, h
     multiscaleAo(frame, common, receivers, heights, fbo, width, height);
     return;
   }
+  /** @type {Object<string, Texture>} */
+  const samplers = { u_heights: heights, u_prepared: prepared };
+  let program = 'ao';
+  /** @type {import('./frame.js').Target | null} */
+  let premultiplied = null;
+  if (filtered && settings.ao === 'horizon' && receivers.length) {
+    const columns = Math.floor(heights.size[0] / width);
+    premultiplied = frame.target(columns * width, height, 1, { linear: true, cleared: false });
+    frame.draw('premultiply', premultiplied[1], [0, 0, columns * width, height], {},
+      { u_heights: heights });
+    samplers.u_heights_filtered = premultiplied[0][0];
+    program = 'ao_filtered';
+  }
+  const casters = layers.flatMap((inputs, index) => (inputs.layer.material.casts_shadows ? [index] : []));
+  if (settings.ao === 'horizon' && casters.length === 1) {
+    program += '_one';
+    common.u_caster = casters[0];
+  }
   for (const index of receivers) {
     /** @type {import('./frame.js').Rect} */
     const rect = [index * width, 0, width, height];
     const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-    frame.draw('ao', fbo, rect, uniforms, { u_heights: heights, u_prepared: prepared });
+    frame.draw(program, fbo, rect, uniforms, samplers);
   }
+  if (premultiplied !== null) frame.release(...premultiplied[0], premultiplied[1]);
 }
 
 /**

@@ -373,7 +373,7 @@ export class Relighter {
     yield `${lap}visibility`;
     if (!ao) return;
     aoPass(frame, document, canvas.layers, heights, canvas.prepared[0][0], out.ao[1], width, height,
-      this.quality.ao_samples);
+      this.quality.ao_samples, 0.5, canvas !== this.full);
     clock.lap('ao');
     yield 'ao';
   }

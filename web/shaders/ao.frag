@@ -5,6 +5,11 @@
 // Divergence mode: the ShapeMap prototype's filter on the prepared field.
 #include "lib/solids.glsl"
 
+// ONE_CASTER 1: the ao_one variants, for documents where one layer (u_caster) casts.
+#ifndef ONE_CASTER
+#define ONE_CASTER 0
+#endif
+
 const int MAX_DIRECTIONS = 64;
 const float PI = 3.14159265358979;
 
@@ -16,6 +21,7 @@ uniform int u_directions;
 uniform int u_samples;
 uniform float u_strength;
 uniform float u_phase;       // direction k at 2 pi (k + u_phase) / u_directions (0.5: centred)
+uniform int u_caster;        // ONE_CASTER 1: the one casting layer
 uniform sampler2D u_prepared; // atlas: (field.xy, alpha, base) per layer at (l*W, 0)
 
 out vec4 o_color;
@@ -53,6 +59,30 @@ float unionAbove(float lo[MAX_LAYERS], float hi[MAX_LAYERS], int count, float fl
     return total;
 }
 
+// The band of sin(elevation) that layer l's solid spans along e from the receiver's point
+// (p, z): (lowest, highest) over the samples; (2, -2) where no sample is inside it.
+vec2 bandAlong(int l, vec2 p, float z, vec2 e) {
+    float bandLo = 2.0;
+    float bandHi = -2.0;
+    for (int j = 1; j <= 16; ++j) {
+        if (j > u_samples) {
+            break;
+        }
+        float r = u_radius * float(j) / float(u_samples);
+        bool inside;
+        float bottom;
+        float top;
+        solidAt(l, 0, p + r * e, inside, bottom, top);
+        if (inside) {
+            float riseLo = bottom - z;
+            float riseHi = top - z;
+            bandLo = min(bandLo, riseLo / sqrt(r * r + riseLo * riseLo));
+            bandHi = max(bandHi, riseHi / sqrt(r * r + riseHi * riseHi));
+        }
+    }
+    return vec2(bandLo, bandHi);
+}
+
 float horizonAo(vec2 p, float z) {
     float occlusion = 0.0;
     for (int k = 0; k < MAX_DIRECTIONS; ++k) {
@@ -63,6 +93,12 @@ float horizonAo(vec2 p, float z) {
         vec2 e = vec2(cos(theta), sin(theta));
         float tangent = frontSlope(u_receiver, p, z, e);
         float floorValue = tangent / sqrt(1.0 + tangent * tangent);
+#if ONE_CASTER == 1
+        // unionAbove of one band, written out (no arrays: a CPU rasteriser pays for each
+        // indexed one as memory)
+        vec2 band = bandAlong(u_caster, p, z, e);
+        occlusion += max(min(band.y, 1.0) - max(band.x, floorValue), 0.0);
+#else
         float lo[MAX_LAYERS];
         float hi[MAX_LAYERS];
         for (int l = 0; l < MAX_LAYERS; ++l) {
@@ -74,30 +110,14 @@ float horizonAo(vec2 p, float z) {
             if (u_layer_casts[l] < 0.5) {
                 continue;
             }
-            float bandLo = 2.0;
-            float bandHi = -2.0;
-            for (int j = 1; j <= 16; ++j) {
-                if (j > u_samples) {
-                    break;
-                }
-                float r = u_radius * float(j) / float(u_samples);
-                bool inside;
-                float bottom;
-                float top;
-                solidAt(l, 0, p + r * e, inside, bottom, top);
-                if (inside) {
-                    float riseLo = bottom - z;
-                    float riseHi = top - z;
-                    bandLo = min(bandLo, riseLo / sqrt(r * r + riseLo * riseLo));
-                    bandHi = max(bandHi, riseHi / sqrt(r * r + riseHi * riseHi));
-                }
-            }
-            if (bandHi > -2.0) {
-                lo[l] = bandLo;
-                hi[l] = bandHi;
+            vec2 band = bandAlong(l, p, z, e);
+            if (band.y > -2.0) {
+                lo[l] = band.x;
+                hi[l] = band.y;
             }
         }
         occlusion += unionAbove(lo, hi, u_layer_count, floorValue);
+#endif
     }
     return clamp(1.0 - u_strength * occlusion / float(u_directions), 0.0, 1.0);
 }

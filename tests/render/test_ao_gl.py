@@ -86,12 +86,13 @@ def _ao_of(
 
 @pytest.mark.parametrize("casters", ["one", "both"])
 def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: str) -> None:
-    """Where one layer casts, the AO takes a variant without the bands' union (ao_one); the
-    reduced levels read light 0's heights premultiplied and filtered by the GPU, one fetch a
-    sample (ao_filtered*). The first is the numpy reference's AO within 1e-4 (measured
-    2.6e-6, as the generic pass's), the filtered ones the texel-fetch pass's within 1e-5
-    (llvmpipe filters float textures in float: 6e-7; a GPU's 8-bit filter weights give
-    more, which only the reduced levels accept)."""
+    """Where one layer casts, the AO takes a variant without the bands' union (ao_one): the
+    numpy reference's AO within 1e-4 (measured 2.6e-6, as the generic pass's). The reduced
+    levels' variants (ao_filtered*) read light 0's heights premultiplied and filtered by the
+    GPU, one fetch a sample, and take the receiver's slope along each direction from its
+    gradient (4 samples a pixel, not 2 a direction): within 0.012 of the texel-fetch pass
+    2 px inside each domain (the dome's curvature: measured 0.011), 0.1 at its rim, and
+    1e-3 on average."""
     images = {"flat": constant_shape(64, 64, (0.0, 0.0), thickness=0.0)}
     images["dome"] = dome_shape(30, 30, 12.0)
     document = Document(
@@ -113,5 +114,8 @@ def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: str) -> None:
     for layer, ao in enumerate(reference.ao):
         np.testing.assert_allclose(exact[:, layer * 64 : (layer + 1) * 64], ao, atol=1e-4)
     assert reference.ao[0].min() < 0.9  # the ground next to the dome is occluded
-    filtered = _ao_of(gl_frame, document, images, filtered=True)
-    assert np.abs(filtered - exact).max() <= 1e-5
+    delta = np.abs(_ao_of(gl_frame, document, images, filtered=True) - exact)
+    assert delta.mean() <= 1e-3 and delta.max() <= 0.1
+    for layer, heights in enumerate(reference.heights[0]):
+        inner = shrink(heights.domain, 2)
+        assert delta[:, layer * 64 : (layer + 1) * 64][inner].max() <= 0.012, layer

@@ -85,13 +85,20 @@ vec2 bandAlong(int l, vec2 p, float z, vec2 e) {
 
 float horizonAo(vec2 p, float z) {
     float occlusion = 0.0;
+#if FILTERED_HEIGHTS == 1
+    vec2 gradient = frontGradient(u_receiver, p, z);
+#endif
     for (int k = 0; k < MAX_DIRECTIONS; ++k) {
         if (k >= u_directions) {
             break;
         }
         float theta = 2.0 * PI * (float(k) + u_phase) / float(u_directions);
         vec2 e = vec2(cos(theta), sin(theta));
+#if FILTERED_HEIGHTS == 1
+        float tangent = dot(gradient, e);
+#else
         float tangent = frontSlope(u_receiver, p, z, e);
+#endif
         float floorValue = tangent / sqrt(1.0 + tangent * tangent);
 #if ONE_CASTER == 1
         // unionAbove of one band, written out (no arrays: a CPU rasteriser pays for each

@@ -74,4 +74,10 @@ float frontSlope(int layer, vec2 p, float z, vec2 e) {
     return 0.0;
 }
 
+// frontSlope along x and along y: with it, the slope along e is dot(gradient, e) (the
+// reduced levels' AO: 4 samples a pixel in place of 2 a direction).
+vec2 frontGradient(int layer, vec2 p, float z) {
+    return vec2(frontSlope(layer, p, z, vec2(1.0, 0.0)), frontSlope(layer, p, z, vec2(0.0, 1.0)));
+}
+
 #endif

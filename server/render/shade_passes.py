@@ -195,15 +195,12 @@ def _paint_program(
     if not over:
         name = "paint_merged" if merged else "paint"
         return name + ("_one_light" if lights <= 1 else "")
-    if lights > 1:
-        if not merged:
-            return "paint"
-        return "paint_over_packed_lights" if packed else "paint_over_merged_lights"
     if not merged:
-        return "paint_over"
+        return "paint" if lights > 1 else "paint_over"
     if not packed:
-        return "paint_over_merged"
-    return "paint_over_packed" + ("_plain" if plain else "") + ("" if specular else "_matte")
+        return "paint_over_merged_lights" if lights > 1 else "paint_over_merged"
+    plain_matte = ("_plain" if plain else "") + ("" if specular else "_matte")
+    return "paint_over_packed" + plain_matte + ("_lights" if lights > 1 else "")
 
 
 def layer_order(document: Document, layers: Sequence[LayerInputs]) -> str:

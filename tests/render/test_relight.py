@@ -157,7 +157,10 @@ def test_reshade_with_every_pass_of_the_full_level_gives_its_frame(gl_frame: Fra
         ("background image", "paint_over_packed_matte"),
         ("specular", "paint_over_packed_plain"),
         ("specular image", "paint_over_merged"),
-        ("three lights", "paint_over_packed_lights"),
+        ("three lights", "paint_over_packed_plain_lights"),
+        ("three lights, plain background", "paint_over_packed_plain_matte_lights"),
+        ("three lights, background image", "paint_over_packed_matte_lights"),
+        ("three lights, background image, specular", "paint_over_packed_lights"),
         ("three lights, specular image", "paint_over_merged_lights"),
     ],
 )
@@ -180,15 +183,15 @@ def test_the_merged_paint_variants_match_the_upsampled_frame(
         document = document.model_copy(update={"lights": lights})
         case = case.removeprefix("three lights").removeprefix(", ") or "specular"
     rows = np.linspace(0.0, 1.0, 64)
-    if case == "background image":
+    if "background image" in case:
         images["bg"] = np.stack(np.broadcast_arrays(rows[:, None], rows[None, :], 0.3), -1)
         document = document.model_copy(
             update={"background": document.background.model_copy(update={"image": "bg"})}
         )
-    if case.startswith("specular"):
+    if "specular" in case:
         dome = document.layers[1]
         channels = dict(dome.channels)
-        if case == "specular image":
+        if "specular image" in case:
             images["spec"] = np.broadcast_to(rows[None, :, None], (64, 64, 3)).copy()
             channels["specular"] = "spec"
         dome = dome.model_copy(

@@ -177,13 +177,10 @@ function paintRect(inputs, column, whole, flipped, width, height) {
  */
 function paintProgram(lights, over, merged, packed, plain, specular) {
   if (!over) return (merged ? 'paint_merged' : 'paint') + (lights <= 1 ? '_one_light' : '');
-  if (lights > 1) {
-    if (!merged) return 'paint';
-    return packed ? 'paint_over_packed_lights' : 'paint_over_merged_lights';
-  }
-  if (!merged) return 'paint_over';
-  if (!packed) return 'paint_over_merged';
-  return `paint_over_packed${plain ? '_plain' : ''}${specular ? '' : '_matte'}`;
+  const many = lights > 1;
+  if (!merged) return many ? 'paint' : 'paint_over';
+  if (!packed) return many ? 'paint_over_merged_lights' : 'paint_over_merged';
+  return `paint_over_packed${plain ? '_plain' : ''}${specular ? '' : '_matte'}${many ? '_lights' : ''}`;
 }
 
 /**

@@ -28,7 +28,8 @@ as a PNG. ``relight-4`` is the relight scene under four lights; its interactive 
 reports its T over the one-light frame's (the directional light's). ``--before`` prints a
 saved run's figures (``--json`` of an earlier run) beside this one's:
 ``bench/quality-before-512.json`` is the table at 512² before the issue's changes and
-``bench/quality-512.json`` the latest whole run, with the convergence at rest (the exact
+``bench/quality-512.json`` the latest whole run, with the convergence at rest, and
+``bench/quality-1024.json`` the interactive rows at 1024² (issue 15's size; the exact
 walk's reference costs about an hour for the five scenes at 1024² on 2 cores: ``--references
 DIR`` keeps it between runs).
 

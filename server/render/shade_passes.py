@@ -243,8 +243,13 @@ def compose_pass(
         frame.release(fbo)
         return textures[0], textures
     for step in range(len(layers)):
-        behind, levels = frame.mip_atlas(current)
-        made.append(behind)
+        if mode == "list" and not transmits([layers[step]]):
+            # this step's layer lets nothing through: compose.frag reads what is behind it
+            # only where its opacity is below 1 (nowhere), so no mip atlas is made for it
+            behind, levels = current, 1
+        else:
+            behind, levels = frame.mip_atlas(current)
+            made.append(behind)
         textures, fbo = frame.target(width, height)
         made.extend(textures)
         uniforms = {

@@ -223,8 +223,12 @@ export function composePass(frame, document, layers, background, atlases, width,
     return [textures[0], textures];
   }
   for (let step = 0; step < layers.length; step += 1) {
-    const [behind, levels] = frame.mipAtlas(current);
-    made.push(behind);
+    // this step's layer lets nothing through (list order): compose.frag reads what is
+    // behind it only where its opacity is below 1 (nowhere), so no mip atlas is made for it
+    const opaque = mode === 'list' && !transmits([layers[step]]);
+    /** @type {[Texture, number]} */
+    const [behind, levels] = opaque ? [current, 1] : frame.mipAtlas(current);
+    if (!opaque) made.push(behind);
     const [textures, fbo] = frame.target(width, height);
     made.push(...textures);
     const uniforms = { u_canvas: [width, height], u_step: step, u_layer_count: layers.length,

@@ -323,7 +323,7 @@ def ao_pass(
     program = "ao"
     premultiplied = None
     if filtered and settings.ao == "horizon" and receivers:
-        columns = heights.size[0] // width
+        columns = len(layers)  # receivers: at least one layer
         premultiplied = frame.target(columns * width, height, linear=True, cleared=False)
         rect = (0, 0, columns * width, height)
         frame.draw("premultiply", premultiplied[1], rect, {}, {"u_heights": heights})

@@ -443,18 +443,17 @@ class Relighter:
         (lib/upsample.glsl: the extra lights' are the first's where they are not apart)."""
         rows = max(1, len(lamps))
         first = self._merge(self.small, small, 1 if extra is not None else rows)
-        size = (self.small.width, self.small.height)
-        uniforms: dict[str, Any] = {"u_extra_size": size, "u_extra_k": self.k, "u_extra_skip": 0}
-        samplers = {"u_small_merged": first, "u_extra_merged": first}
+        canvas, atlas, k = self.small, first, self.k
         if extra is not None:
             assert self.extra is not None
-            samplers["u_extra_merged"] = self._merge(self.extra, extra, rows - 1)
-            uniforms = {
-                "u_extra_size": (self.extra.width, self.extra.height),
-                "u_extra_k": self.k_extra,
-                "u_extra_skip": 1,
-            }
-        return samplers, uniforms
+            canvas, k = self.extra, self.k_extra
+            atlas = self._merge(canvas, extra, rows - 1)
+        uniforms = {
+            "u_extra_size": (canvas.width, canvas.height),
+            "u_extra_k": k,
+            "u_extra_skip": int(extra is not None),
+        }
+        return {"u_small_merged": first, "u_extra_merged": atlas}, uniforms
 
     def _shade(
         self,

@@ -65,11 +65,11 @@ def test_multiscale_ao_matches_the_reference(gl_frame: Frame) -> None:
     assert reference.ao[1][inner].min() > 0.95
 
 
-def _ao_of(
-    frame: Frame, document: Document, images: dict[str, np.ndarray], filtered: bool
-) -> np.ndarray:
+def _ao_both_ways(
+    frame: Frame, document: Document, images: dict[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
     """The horizon AO pass alone on the walk's heights of ``document`` (its layers side by
-    side), read back."""
+    side), read back: with texel fetches, and ``filtered`` (the reduced levels')."""
     drawn = render(frame, document, images, passes=True, heights="walk")
     assert drawn.passes is not None
     width, height = document.canvas.width, document.canvas.height
@@ -78,8 +78,13 @@ def _ao_of(
     prepared = frame.upload(np.concatenate(list(drawn.passes.prepared), axis=1))
     textures, fbo = frame.target(len(layers) * width, height)
     try:
-        ao_pass(frame, document, layers, heights, prepared, fbo, width, height, filtered=filtered)
-        return frame.read_target(fbo)[..., 0]
+        out = []
+        for filtered in (False, True):
+            ao_pass(
+                frame, document, layers, heights, prepared, fbo, width, height, filtered=filtered
+            )
+            out.append(frame.read_target(fbo)[..., 0])
+        return out[0], out[1]
     finally:
         frame.release(heights, prepared, *textures, fbo)
 
@@ -110,11 +115,11 @@ def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: str) -> None:
         ],
     )
     reference = render_document(document, images)
-    exact = _ao_of(gl_frame, document, images, filtered=False)
+    exact, filtered = _ao_both_ways(gl_frame, document, images)
     for layer, ao in enumerate(reference.ao):
         np.testing.assert_allclose(exact[:, layer * 64 : (layer + 1) * 64], ao, atol=1e-4)
     assert reference.ao[0].min() < 0.9  # the ground next to the dome is occluded
-    delta = np.abs(_ao_of(gl_frame, document, images, filtered=True) - exact)
+    delta = np.abs(filtered - exact)
     assert delta.mean() <= 1e-3 and delta.max() <= 0.1
     for layer, heights in enumerate(reference.heights[0]):
         inner = shrink(heights.domain, 2)

@@ -316,7 +316,7 @@ export function aoPass(frame, document, layers, heights, prepared, fbo, width, h
   /** @type {import('./frame.js').Target | null} */
   let premultiplied = null;
   if (filtered && settings.ao === 'horizon' && receivers.length) {
-    const columns = Math.floor(heights.size[0] / width);
+    const columns = layers.length; // receivers: at least one layer
     premultiplied = frame.target(columns * width, height, 1, { linear: true, cleared: false });
     frame.draw('premultiply', premultiplied[1], [0, 0, columns * width, height], {},
       { u_heights: heights });

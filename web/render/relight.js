@@ -429,13 +429,13 @@ export class Relighter {
     const low = /** @type {Canvas} */ (this.small);
     const rows = Math.max(1, lamps.length);
     const first = this._merge(low, small, extra !== null ? 1 : rows);
-    if (extra === null) {
-      return [{ u_small_merged: first, u_extra_merged: first },
-        { u_extra_size: [low.width, low.height], u_extra_k: this.k, u_extra_skip: 0 }];
+    let [canvas, atlas, k] = [low, first, /** @type {number} */ (this.k)];
+    if (extra !== null) {
+      [canvas, k] = [/** @type {Canvas} */ (this.extra), /** @type {number} */ (this.kExtra)];
+      atlas = this._merge(canvas, extra, rows - 1);
     }
-    const canvas = /** @type {Canvas} */ (this.extra);
-    return [{ u_small_merged: first, u_extra_merged: this._merge(canvas, extra, rows - 1) },
-      { u_extra_size: [canvas.width, canvas.height], u_extra_k: this.kExtra, u_extra_skip: 1 }];
+    return [{ u_small_merged: first, u_extra_merged: atlas },
+      { u_extra_size: [canvas.width, canvas.height], u_extra_k: k, u_extra_skip: extra !== null ? 1 : 0 }];
   }
 
   /** Shade and composite; whether the frame went to `screen` (relightSteps).

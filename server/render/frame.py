@@ -13,7 +13,9 @@ texel rows are scene rows (row 0 = top, no flips anywhere until the present pass
 * ``visibility`` (L·W × H): visibility of lights 0–3 in the channels;
 * ``ao``       (L·W × H);
 * ``paint``    (3 × L·W × H): ``(FI, opacity)``, ``(EI(R), f)``, ``(T(p), LOD, coverage)``;
-* ``compose``  (W × H, ping-pong): L back-to-front steps over the background.
+* ``compose``  (W × H): L back-to-front steps over the background (in list order each over
+  its layer's covered rectangle: in place for an opaque layer, over a copy for a
+  transmitting one).
 
 This module runs on the renderer's worker thread only (it owns no thread itself).
 """
@@ -58,6 +60,8 @@ PROGRAMS = (
     "band_merge",
     "upsample",
     "compose_opaque",
+    "compose_over",
+    "compose_under",
     "surface",
     "paint_one_light",
     "paint_merged",

@@ -242,25 +242,75 @@ def compose_pass(
         frame.draw("compose_opaque", fbo, (0, 0, width, height), uniforms, samplers)
         frame.release(fbo)
         return textures[0], textures
+    if mode == "list":
+        return _compose_listed(frame, layers, background, atlases, width, height)
     for step in range(len(layers)):
-        if mode == "list" and not transmits([layers[step]]):
-            # this step's layer lets nothing through: compose.frag reads what is behind it
-            # only where its opacity is below 1 (nowhere), so no mip atlas is made for it
-            behind, levels = current, 1
-        else:
-            behind, levels = frame.mip_atlas(current)
-            made.append(behind)
-        textures, fbo = frame.target(width, height)
+        behind, levels = frame.mip_atlas(current)
+        made.append(behind)
+        textures, fbo = frame.target(width, height, cleared=False)
         made.extend(textures)
         uniforms = {
             "u_canvas": (width, height),
             "u_step": step,
             "u_layer_count": len(layers),
-            "u_depth_order": int(mode == "depth"),
+            "u_depth_order": 1,
             "u_behind_levels": levels,
         }
         samplers = {**atlases, "u_previous": current, "u_behind": behind}
         frame.draw("compose", fbo, (0, 0, width, height), uniforms, samplers)
         frame.release(fbo)
         current = textures[0]
+    return current, made
+
+
+def _compose_listed(
+    frame: Frame,
+    layers: Sequence[LayerInputs],
+    background: moderngl.Texture,
+    atlases: Mapping[str, moderngl.Texture],
+    width: int,
+    height: int,
+) -> tuple[moderngl.Texture, list[moderngl.Texture]]:
+    """compose_pass in list order, where step k is layer k at every pixel, so that a step
+    changes only the pixels its layer covers (``inputs.covered``). A layer that lets
+    nothing through is drawn in place over what is there (compose_over; the bottom one,
+    compose_under, over the background into the buffer); one that transmits reads what is
+    behind it, so the buffer is copied and compose.frag draws over the copy."""
+    made: list[moderngl.Texture] = []
+    current, current_fbo = background, None
+    canvas = {"u_canvas": (width, height)}
+    paint = {name: atlases[name] for name in ("u_prepared", "u_paint_color", "u_paint_refract")}
+    for step, inputs in enumerate(layers):
+        layer = {**canvas, "u_layer": step}
+        if not transmits([inputs]):
+            if current_fbo is None:
+                # the bottom step, every pixel
+                textures, current_fbo = frame.target(width, height, cleared=False)
+                made.extend(textures)
+                samplers = {**paint, "u_previous": current}
+                frame.draw("compose_under", current_fbo, (0, 0, width, height), layer, samplers)
+                current = textures[0]
+            else:
+                with frame.blend_over():
+                    frame.draw("compose_over", current_fbo, inputs.covered, layer, paint)
+            continue
+        behind, levels = frame.mip_atlas(current)
+        made.append(behind)
+        textures, fbo = frame.target(width, height, cleared=False)
+        made.extend(textures)
+        frame.draw("copy", fbo, (0, 0, width, height), {}, {"u_source": current})
+        uniforms = {
+            **canvas,
+            "u_step": step,
+            "u_layer_count": len(layers),
+            "u_depth_order": 0,
+            "u_behind_levels": levels,
+        }
+        samplers = {**atlases, "u_previous": current, "u_behind": behind}
+        frame.draw("compose", fbo, inputs.covered, uniforms, samplers)
+        if current_fbo is not None:
+            frame.release(current_fbo)
+        current, current_fbo = textures[0], fbo
+    if current_fbo is not None:
+        frame.release(current_fbo)
     return current, made

@@ -194,6 +194,58 @@ def test_frame_glass_layer_refracts_what_is_behind(
     _compare(*_both(gl_frame, document, images, heights))
 
 
+def test_list_order_steps_draw_only_their_layers_rectangles(gl_frame: Frame) -> None:
+    """In list order each compositing step changes only the pixels its layer covers: the
+    opaque layers go over the buffer in place (compose_over, the bottom one compose_under)
+    and a transmitting one composites over a copy, each over its covered rectangle. With the
+    layers' depths in list order everywhere, per-pixel depth order composites the same
+    layers in the same order with every step over the whole canvas: the two frames agree to
+    float rounding, whatever the steps above or below a transmitting layer."""
+    images = {
+        "dome": dome_shape(28, 28, 13.0, thickness=0.5),
+        "disc": dome_shape(20, 20, 9.0, thickness=0.5),
+        "red": np.array([[[230, 40, 30]]], dtype=np.uint8),
+    }
+    glass = Material(opacity=0.2, refraction="linear", refraction_a=0.5, specular=0.5)
+    layers = [
+        Layer(
+            id="glass-low",
+            channels={"shape": "dome"},
+            placement=Placement(x=4.0, y=6.0),
+            material=glass,
+        ),
+        Layer(
+            id="opaque",
+            channels={"shape": "disc", "albedo": "red"},
+            placement=Placement(x=20.0, y=14.0),
+            z=30.0,
+        ),
+        Layer(
+            id="glass-high",
+            channels={"shape": "dome"},
+            placement=Placement(x=14.0, y=26.0),
+            z=60.0,
+            material=glass,
+        ),
+        Layer(id="on-top", channels={"shape": "disc"}, placement=Placement(x=38.0, y=34.0), z=90.0),
+    ]
+    listed = Document(
+        id="steps",
+        canvas=Canvas(width=64, height=56),
+        lights=[PointLight(position=(20.0, 12.0, 160.0))],
+        render=RenderSettings(layer_order="list", soft_shadows=False),
+        layers=layers,
+    )
+    per_pixel = listed.model_copy(
+        update={"render": listed.render.model_copy(update={"layer_order": "depth"})}
+    )
+    ours = render(gl_frame, listed, images).rgba
+    theirs = render(gl_frame, per_pixel, images).rgba
+    assert np.abs(ours - theirs).max() <= 1e-5
+    # the layers show: the frame is not the background alone
+    assert (np.abs(ours - ours[0, -1]).max(axis=-1) > 0.05).mean() > 0.3
+
+
 def test_frame_demo_document(gl_frame: Frame, heights: str) -> None:
     """The demo (impossible ring, glass, two lights, soft shadow) at 64²."""
     document, images = build_demo(64)

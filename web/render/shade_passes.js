@@ -222,21 +222,68 @@ export function composePass(frame, document, layers, background, atlases, width,
     frame.release(fbo);
     return [textures[0], textures];
   }
+  if (mode === 'list') return composeListed(frame, layers, background, atlases, width, height);
   for (let step = 0; step < layers.length; step += 1) {
-    // this step's layer lets nothing through (list order): compose.frag reads what is
-    // behind it only where its opacity is below 1 (nowhere), so no mip atlas is made for it
-    const opaque = mode === 'list' && !transmits([layers[step]]);
-    /** @type {[Texture, number]} */
-    const [behind, levels] = opaque ? [current, 1] : frame.mipAtlas(current);
-    if (!opaque) made.push(behind);
-    const [textures, fbo] = frame.target(width, height);
+    const [behind, levels] = frame.mipAtlas(current);
+    made.push(behind);
+    const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
     made.push(...textures);
     const uniforms = { u_canvas: [width, height], u_step: step, u_layer_count: layers.length,
-      u_depth_order: mode === 'depth' ? 1 : 0, u_behind_levels: levels };
+      u_depth_order: 1, u_behind_levels: levels };
     frame.draw('compose', fbo, [0, 0, width, height], uniforms,
       { ...atlases, u_previous: current, u_behind: behind });
     frame.release(fbo);
     current = textures[0];
   }
+  return [current, made];
+}
+
+/**
+ * composePass in list order, where step k is layer k at every pixel, so that a step changes
+ * only the pixels its layer covers (inputs.covered). A layer that lets nothing through is
+ * drawn in place over what is there (compose_over; the bottom one, compose_under, over the
+ * background into the buffer); one that transmits reads what is behind it, so the buffer is
+ * copied and compose.frag draws over the copy (shade_passes.py _compose_listed).
+ * @param {Frame} frame @param {LayerInputs[]} layers @param {Texture} background
+ * @param {Object<string, Texture>} atlases @param {number} width @param {number} height
+ * @returns {[Texture, Texture[]]}
+ */
+function composeListed(frame, layers, background, atlases, width, height) {
+  /** @type {Texture[]} */
+  const made = [];
+  let current = background;
+  /** @type {Framebuffer | null} */
+  let currentFbo = null;
+  const paint = { u_prepared: atlases.u_prepared, u_paint_color: atlases.u_paint_color,
+    u_paint_refract: atlases.u_paint_refract };
+  layers.forEach((inputs, step) => {
+    const layer = { u_canvas: [width, height], u_layer: step };
+    if (!transmits([inputs])) {
+      if (currentFbo === null) {
+        // the bottom step, every pixel
+        const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
+        made.push(...textures);
+        frame.draw('compose_under', fbo, [0, 0, width, height], layer,
+          { ...paint, u_previous: current });
+        [current, currentFbo] = [textures[0], fbo];
+      } else {
+        const into = currentFbo;
+        frame.blendOver(() => frame.draw('compose_over', into, inputs.covered, layer, paint));
+      }
+      return;
+    }
+    const [behind, levels] = frame.mipAtlas(current);
+    made.push(behind);
+    const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
+    made.push(...textures);
+    frame.draw('copy', fbo, [0, 0, width, height], {}, { u_source: current });
+    const uniforms = { u_canvas: [width, height], u_step: step, u_layer_count: layers.length,
+      u_depth_order: 0, u_behind_levels: levels };
+    frame.draw('compose', fbo, inputs.covered, uniforms,
+      { ...atlases, u_previous: current, u_behind: behind });
+    if (currentFbo !== null) frame.release(currentFbo);
+    [current, currentFbo] = [textures[0], fbo];
+  });
+  if (currentFbo !== null) frame.release(currentFbo);
   return [current, made];
 }

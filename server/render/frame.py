@@ -60,8 +60,6 @@ PROGRAMS = (
     "band_merge",
     "upsample",
     "compose_opaque",
-    "compose_over",
-    "compose_under",
     "surface",
     "paint_one_light",
     "paint_merged",

@@ -154,8 +154,11 @@ class Relighter:
         # at a reduced level, paint reads the merged small atlas wherever compositing needs
         # no canvas-size heights (list order): no upsample
         self.merged_paint = listed
-        # the real-time paint's surface in one texel per pixel (surface_packed)
-        self.packed = self._surface(packed=True) if self.over and self.quality.scale < 1.0 else None
+        # the real-time paint's surface in one texel per pixel (surface_packed), for the
+        # layers painted straight onto the composite (list order, letting nothing through)
+        self.packed = (
+            self._surface(packed=True) if self.merged_paint and self.quality.scale < 1.0 else None
+        )
         self.small = self._scaled(geometry_doc, images, self.quality.scale)
         self.k = self.small.width / self.full.width
         # the lights past the first on a smaller canvas, where paint reads the merged atlases
@@ -503,11 +506,17 @@ class Relighter:
             target = out[1]
             options = {"over": self.background, "plain_background": self.plain_background}
         else:
-            paint = frame.target(full.columns * width, height, 3)
+            # in list order the layers that let nothing through are painted onto the
+            # compositing buffer by compose_pass, not here. Compositing reads a layer's
+            # paint only where the layer covers, which its paint writes whole, so the atlas
+            # is cleared (about a baseline pass a column and output) only in frames whose
+            # passes may be read back
+            paint = frame.target(full.columns * width, height, 3, cleared=self._full_passes)
             self._shaded.extend([*paint[0], paint[1]])
             self._atlases["paint"] = paint
             target = paint[1]
-        paint_pass(
+            options = {"background": self.background, "plain_background": self.plain_background}
+        painter = paint_pass(
             frame,
             self.document,
             full.layers,
@@ -531,7 +540,7 @@ class Relighter:
             "u_paint_refract": paint[0][2],
         }
         final, made = compose_pass(
-            frame, self.document, full.layers, self.background, composed, width, height
+            frame, self.document, full.layers, self.background, composed, width, height, painter
         )
         self._shaded.extend(made)
         frame.draw("present", out[1], rect, {}, {"u_source": final})

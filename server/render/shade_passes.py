@@ -99,6 +99,112 @@ def surface_pass(
         frame.draw("surface_packed" if packed else "surface", fbo, rect, uniforms, samplers)
 
 
+class Painter:
+    """The paint of one frame: the uniforms its layers share, and one layer's draw, into
+    the paint atlas (:meth:`into_atlas`) or over a buffer (:meth:`over`). ``background``:
+    the premultiplied background, for the bottom layer's draw over it (``plain_background``:
+    the colour it is made of, if it is); ``extra``: more uniforms; ``merged``: geometry from
+    the merged small atlases (and the packed surface, ``u_surface_packed`` in ``atlases``,
+    for layers without a specular image)."""
+
+    def __init__(
+        self,
+        frame: Frame,
+        document: Document,
+        layers: Sequence[LayerInputs],
+        lights: Sequence[Light],
+        atlases: Mapping[str, moderngl.Texture],
+        env: tuple[moderngl.Texture, int, tuple[int, int]],
+        width: int,
+        height: int,
+        *,
+        background: moderngl.Texture | None = None,
+        extra: Mapping[str, Any] | None = None,
+        merged: bool = False,
+        plain_background: tuple[float, float, float, float] | None = None,
+    ) -> None:
+        from server.scene.lights import OVERHEAD, light_vectors
+
+        self.frame, self.document, self.layers, self.lights = frame, document, layers, lights
+        self.width, self.height, self.merged = width, height, merged
+        self.plain = plain_background is not None
+        toward, _ = light_vectors(
+            lights[0] if lights else OVERHEAD,
+            np.array(width / 2),
+            np.array(height / 2),
+            np.array(0.0),
+        )
+        self.common = {
+            **light_arrays(document, lights),
+            "u_opaque_document": int(not transmits(layers)),
+            "u_canvas": (width, height),
+            "u_ambient": document.ambient,
+            "u_toward": tuple(float(v) for v in toward),
+            "u_env_size": env[2],
+            "u_env_levels": env[1],
+            **(extra or {}),
+        }
+        self.samplers = {**atlases, "u_env": env[0]}
+        if background is not None:
+            self.samplers["u_background"] = background
+        if plain_background is not None:
+            self.common["u_background_color"] = plain_background
+
+    def into_atlas(self, index: int, fbo: moderngl.Framebuffer) -> None:
+        """Layer ``index``'s three outputs into its column of the paint atlas, where it can
+        cover."""
+        origin = (index * self.width, 0)
+        rect = _paint_rect(self.layers[index], origin, False, False, self.width, self.height)
+        self._draw(index, fbo, rect, origin, over=False)
+
+    def over(self, index: int, fbo: moderngl.Framebuffer, *, under: bool, scene_rows: bool) -> None:
+        """Layer ``index`` (which lets nothing through) onto ``fbo``: ``under``, unblended
+        over the background, every pixel; otherwise under "over" blending, where it can
+        cover. ``scene_rows``: onto a compositing buffer; otherwise onto the presented
+        target, in the rows ``present`` would give."""
+        rect = _paint_rect(
+            self.layers[index], (0, 0), under, not scene_rows, self.width, self.height
+        )
+        extra = {"u_under": int(under), "u_scene_rows": int(scene_rows)}
+        if under:
+            self._draw(index, fbo, rect, (0, 0), over=True, extra=extra)
+        else:
+            with self.frame.blend_over():
+                self._draw(index, fbo, rect, (0, 0), over=True, extra=extra)
+
+    def _draw(
+        self,
+        index: int,
+        fbo: moderngl.Framebuffer,
+        rect: tuple[int, int, int, int],
+        origin: tuple[int, int],
+        *,
+        over: bool,
+        extra: Mapping[str, int] | None = None,
+    ) -> None:
+        inputs = self.layers[index]
+        uniforms = {
+            **self.common,
+            **_material_uniforms(self.document, inputs),
+            "u_origin": origin,
+            "u_layer": index,
+            "u_over": int(over),
+            "u_under": 0,
+            "u_scene_rows": 0,
+            **(extra or {}),
+        }
+        packed = "u_surface_packed" in self.samplers and "specular" not in inputs.images
+        program = _paint_program(
+            len(self.lights),
+            over,
+            self.merged,
+            packed,
+            self.plain,
+            specular=uniforms["u_specular"] > 0.0,
+        )
+        self.frame.draw(program, fbo, rect, uniforms, self.samplers)
+
+
 def paint_pass(
     frame: Frame,
     document: Document,
@@ -111,63 +217,40 @@ def paint_pass(
     height: int,
     *,
     over: moderngl.Texture | None = None,
+    background: moderngl.Texture | None = None,
     extra: Mapping[str, Any] | None = None,
     merged: bool = False,
     plain_background: tuple[float, float, float, float] | None = None,
-) -> None:
-    """Shade every layer into the paint atlas (``extra``: more uniforms). With ``over``, the
-    premultiplied background (nothing transmits, list order), draw the layers straight onto
-    ``fbo`` in the rows ``present`` would give, back to front: the bottom layer over the
-    background unblended, the others under "over" blending. That is the whole compositing
-    of such documents. ``merged``: one light, geometry from the merged small atlas (and
-    the packed surface, ``u_surface_packed`` in ``atlases``, for layers without a specular
-    image); ``plain_background``: the premultiplied colour ``over`` is made of, if it is."""
-    from server.scene.lights import OVERHEAD, light_vectors
-
-    toward, _ = light_vectors(
-        lights[0] if lights else OVERHEAD, np.array(width / 2), np.array(height / 2), np.array(0.0)
+) -> Painter:
+    """Shade every layer into the paint atlas, or, with ``over`` (the premultiplied
+    background: nothing transmits, list order), straight onto ``fbo`` in the rows ``present``
+    would give, back to front: the bottom layer over the background unblended, the others
+    under "over" blending. That is the whole compositing of such documents. In list order
+    where some layer transmits, only the layers that do go into the atlas: the others are
+    painted over the buffer as compositing reaches them (``compose_pass``, with the
+    :class:`Painter` returned, which paints the bottom one over ``background``). Other
+    options as :class:`Painter`'s."""
+    painter = Painter(
+        frame,
+        document,
+        layers,
+        lights,
+        atlases,
+        env,
+        width,
+        height,
+        background=over if over is not None else background,
+        extra=extra,
+        merged=merged,
+        plain_background=plain_background,
     )
-    common = {
-        **light_arrays(document, lights),
-        "u_opaque_document": int(not transmits(layers)),
-        "u_over": int(over is not None),
-        "u_canvas": (width, height),
-        "u_ambient": document.ambient,
-        "u_toward": tuple(float(v) for v in toward),
-        "u_env_size": env[2],
-        "u_env_levels": env[1],
-        **(extra or {}),
-    }
-    samplers = {**atlases, "u_env": env[0]}
-    if over is not None:
-        samplers["u_background"] = over
-    if plain_background is not None:
-        common["u_background_color"] = plain_background
+    listed = layer_order(document, layers) == "list"
     for index, inputs in enumerate(layers):
-        origin = (0, 0) if over is not None else (index * width, 0)
-        whole = over is not None and index == 0
-        rect = _paint_rect(inputs, origin, whole, over is not None, width, height)
-        uniforms = {
-            **common,
-            **_material_uniforms(document, inputs),
-            "u_origin": origin,
-            "u_layer": index,
-            "u_under": int(over is not None and index == 0),
-        }
-        packed = "u_surface_packed" in atlases and "specular" not in inputs.images
-        program = _paint_program(
-            len(lights),
-            over is not None,
-            merged,
-            packed,
-            plain_background is not None,
-            specular=uniforms["u_specular"] > 0.0,
-        )
-        if over is not None and index > 0:
-            with frame.blend_over():
-                frame.draw(program, fbo, rect, uniforms, samplers)
-        else:
-            frame.draw(program, fbo, rect, uniforms, samplers)
+        if over is not None:
+            painter.over(index, fbo, under=index == 0, scene_rows=False)
+        elif not listed or transmits([inputs]):
+            painter.into_atlas(index, fbo)
+    return painter
 
 
 def _paint_rect(
@@ -219,9 +302,11 @@ def compose_pass(
     atlases: Mapping[str, moderngl.Texture],
     width: int,
     height: int,
+    painter: Painter | None = None,
 ) -> tuple[moderngl.Texture, list[moderngl.Texture]]:
     """Composite all layers over ``background`` (premultiplied RGBA, rows = scene rows);
-    the composite and the textures made for it (the caller releases them)."""
+    the composite and the textures made for it (the caller releases them). In list order,
+    ``painter`` (paint_pass's) paints the layers that let nothing through."""
     mode = layer_order(document, layers)
     transmitting = transmits(layers)
     current = background
@@ -243,24 +328,51 @@ def compose_pass(
         frame.release(fbo)
         return textures[0], textures
     if mode == "list":
-        return _compose_listed(frame, layers, background, atlases, width, height)
+        if painter is None:
+            raise ValueError("compose_pass: list order needs paint_pass's painter")
+        return _compose_listed(frame, layers, background, atlases, painter, width, height)
     for step in range(len(layers)):
-        behind, levels = frame.mip_atlas(current)
-        made.append(behind)
-        textures, fbo = frame.target(width, height, cleared=False)
-        made.extend(textures)
-        uniforms = {
-            "u_canvas": (width, height),
-            "u_step": step,
-            "u_layer_count": len(layers),
-            "u_depth_order": 1,
-            "u_behind_levels": levels,
-        }
-        samplers = {**atlases, "u_previous": current, "u_behind": behind}
-        frame.draw("compose", fbo, (0, 0, width, height), uniforms, samplers)
+        whole = (0, 0, width, height)
+        current, fbo = _compose_step(
+            frame, len(layers), atlases, current, step, whole, made, (width, height)
+        )
         frame.release(fbo)
-        current = textures[0]
     return current, made
+
+
+def _compose_step(
+    frame: Frame,
+    count: int,
+    atlases: Mapping[str, moderngl.Texture],
+    current: moderngl.Texture,
+    step: int,
+    rect: tuple[int, int, int, int],
+    made: list[moderngl.Texture],
+    size: tuple[int, int],
+    *,
+    listed: bool = False,
+) -> tuple[moderngl.Texture, moderngl.Framebuffer]:
+    """compose.frag's step ``step`` of ``count`` over ``current`` into a new buffer (its
+    textures added to ``made``), drawn over ``rect``: where that is not the whole canvas the
+    rest of the buffer is a copy of ``current`` (``size``: the canvas's). ``listed``: list
+    order. The buffer and its framebuffer."""
+    width, height = size
+    behind, levels = frame.mip_atlas(current)
+    made.append(behind)
+    textures, fbo = frame.target(width, height, cleared=False)
+    made.extend(textures)
+    if rect != (0, 0, width, height):
+        frame.draw("copy", fbo, (0, 0, width, height), {}, {"u_source": current})
+    uniforms = {
+        "u_canvas": (width, height),
+        "u_step": step,
+        "u_layer_count": count,
+        "u_depth_order": int(not listed),
+        "u_behind_levels": levels,
+    }
+    samplers = {**atlases, "u_previous": current, "u_behind": behind}
+    frame.draw("compose", fbo, rect, uniforms, samplers)
+    return textures[0], fbo
 
 
 def _compose_listed(
@@ -268,49 +380,36 @@ def _compose_listed(
     layers: Sequence[LayerInputs],
     background: moderngl.Texture,
     atlases: Mapping[str, moderngl.Texture],
+    painter: Painter,
     width: int,
     height: int,
 ) -> tuple[moderngl.Texture, list[moderngl.Texture]]:
     """compose_pass in list order, where step k is layer k at every pixel, so that a step
     changes only the pixels its layer covers (``inputs.covered``). A layer that lets
-    nothing through is drawn in place over what is there (compose_over; the bottom one,
-    compose_under, over the background into the buffer); one that transmits reads what is
-    behind it, so the buffer is copied and compose.frag draws over the copy."""
+    nothing through is painted straight over the buffer (``painter.over``: its compositing
+    step is ``CI = coverage·(FI, 1) + (1 − coverage)·CI``, the bottom one over the
+    background into the buffer); one that transmits reads what is behind it, so the buffer
+    is copied and compose.frag draws its step over the copy (where it does not cover the
+    whole canvas)."""
     made: list[moderngl.Texture] = []
     current, current_fbo = background, None
-    canvas = {"u_canvas": (width, height)}
-    paint = {name: atlases[name] for name in ("u_prepared", "u_paint_color", "u_paint_refract")}
     for step, inputs in enumerate(layers):
-        layer = {**canvas, "u_layer": step}
         if not transmits([inputs]):
             if current_fbo is None:
-                # the bottom step, every pixel
                 textures, current_fbo = frame.target(width, height, cleared=False)
                 made.extend(textures)
-                samplers = {**paint, "u_previous": current}
-                frame.draw("compose_under", current_fbo, (0, 0, width, height), layer, samplers)
                 current = textures[0]
+                painter.over(step, current_fbo, under=True, scene_rows=True)
             else:
-                with frame.blend_over():
-                    frame.draw("compose_over", current_fbo, inputs.covered, layer, paint)
+                painter.over(step, current_fbo, under=False, scene_rows=True)
             continue
-        behind, levels = frame.mip_atlas(current)
-        made.append(behind)
-        textures, fbo = frame.target(width, height, cleared=False)
-        made.extend(textures)
-        frame.draw("copy", fbo, (0, 0, width, height), {}, {"u_source": current})
-        uniforms = {
-            **canvas,
-            "u_step": step,
-            "u_layer_count": len(layers),
-            "u_depth_order": 0,
-            "u_behind_levels": levels,
-        }
-        samplers = {**atlases, "u_previous": current, "u_behind": behind}
-        frame.draw("compose", fbo, inputs.covered, uniforms, samplers)
+        covered = inputs.covered
+        composed, fbo = _compose_step(
+            frame, len(layers), atlases, current, step, covered, made, (width, height), listed=True
+        )
         if current_fbo is not None:
             frame.release(current_fbo)
-        current, current_fbo = textures[0], fbo
+        current, current_fbo = composed, fbo
     if current_fbo is not None:
         frame.release(current_fbo)
     return current, made

@@ -195,9 +195,9 @@ def test_frame_glass_layer_refracts_what_is_behind(
 
 
 def test_list_order_steps_draw_only_their_layers_rectangles(gl_frame: Frame) -> None:
-    """In list order each compositing step changes only the pixels its layer covers: the
-    opaque layers go over the buffer in place (compose_over, the bottom one compose_under)
-    and a transmitting one composites over a copy, each over its covered rectangle. With the
+    """In list order each compositing step changes only the pixels its layer covers: an
+    opaque layer is painted over the buffer (the bottom one over the background) and a
+    transmitting one composites over a copy, each over its covered rectangle. With the
     layers' depths in list order everywhere, per-pixel depth order composites the same
     layers in the same order with every step over the whole canvas: the two frames agree to
     float rounding, whatever the steps above or below a transmitting layer."""

@@ -14,7 +14,7 @@ export const PROGRAMS = [
   'copy', 'accumulate', 'present', 'place', 'downsample', 'prepare', 'heights', 'visibility',
   'ao', 'paint', 'compose', 'scan_warp', 'scan_step', 'scan_carry', 'scan_corners',
   'heights_lookup', 'heights_lookup_depth', 'band_warp', 'band_step', 'band_first', 'band_query',
-  'band_merge', 'upsample', 'compose_opaque', 'compose_over', 'compose_under', 'surface',
+  'band_merge', 'upsample', 'compose_opaque', 'surface',
   'paint_one_light', 'paint_merged', 'paint_merged_one_light', 'paint_over', 'paint_over_merged',
   'paint_over_packed', 'paint_over_packed_plain', 'paint_over_packed_matte',
   'paint_over_packed_plain_matte', 'paint_over_merged_lights', 'paint_over_packed_lights',

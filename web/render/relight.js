@@ -140,7 +140,9 @@ export class Relighter {
     // at a reduced level, paint reads the merged small atlas wherever compositing needs no
     // canvas-size heights (list order): no upsample
     this.mergedPaint = listed;
-    this.packed = this.over && this.quality.scale < 1.0 ? this._surface(1, true) : null;
+    // the real-time paint's surface in one texel per pixel (surface_packed), for the layers
+    // painted straight onto the composite (list order, letting nothing through)
+    this.packed = this.mergedPaint && this.quality.scale < 1.0 ? this._surface(1, true) : null;
     this.small = this._scaled(geometryDoc, images, this.quality.scale);
     this.k = this.small.width / full.width;
     // the lights past the first on a smaller canvas, where paint reads the merged atlases
@@ -504,11 +506,15 @@ export class Relighter {
       frame.draw('present', last, rect, {}, { u_source: background });
       return direct;
     }
-    const paint = frame.target(full.columns * width, height, 3);
+    // in list order the layers that let nothing through are painted onto the compositing
+    // buffer by composePass, not here. Compositing reads a layer's paint only where the layer
+    // covers, which its paint writes whole, so the atlas is cleared (about a baseline pass a
+    // column and output) only in frames whose passes may be read back
+    const paint = frame.target(full.columns * width, height, 3, { cleared: this._fullPasses });
     this._shaded.push(...paint[0], paint[1]);
     this._atlases.paint = paint;
-    paintPass(frame, this.document, full.layers, lamps, shading, env, paint[1], width, height,
-      { extra: reduced, merged });
+    const painter = paintPass(frame, this.document, full.layers, lamps, shading, env, paint[1],
+      width, height, { background, extra: reduced, merged, plainBackground: this.plainBackground });
     const composed = {
       u_prepared: atlases.prepared,
       u_heights: atlases.heights,
@@ -517,7 +523,7 @@ export class Relighter {
       u_paint_refract: paint[0][2],
     };
     const [final, made] = composePass(frame, this.document, full.layers, background, composed,
-      width, height);
+      width, height, painter);
     this._shaded.push(...made);
     frame.draw('present', last, rect, {}, { u_source: final });
     return direct;

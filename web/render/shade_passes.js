@@ -103,56 +103,132 @@ export function surfacePass(frame, document, layers, uploads, prepared, fbo, wid
 }
 
 /**
- * Shade every layer into the paint atlas; with `over` (the premultiplied background: nothing
- * transmits, list order) straight onto `fbo`, back to front (shade_passes.py paint_pass).
+ * @typedef {{background?: Texture | null, extra?: Object<string, any>, merged?: boolean,
+ *   plainBackground?: number[] | null}} PainterOptions
+ */
+
+/**
+ * The paint of one frame: the uniforms its layers share, and one layer's draw, into the paint
+ * atlas (intoAtlas) or over a buffer (over) (shade_passes.py Painter).
+ */
+export class Painter {
+  /**
+   * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
+   * @param {Light[]} lights @param {Object<string, Texture>} atlases
+   * @param {[Texture, number, [number, number]]} env @param {number} width
+   * @param {number} height @param {PainterOptions} [options]
+   */
+  constructor(frame, document, layers, lights, atlases, env, width, height, options = {}) {
+    const { background = null, extra = {}, merged = false, plainBackground = null } = options;
+    this.frame = frame;
+    this.document = document;
+    this.layers = layers;
+    this.lights = lights;
+    this.width = width;
+    this.height = height;
+    this.merged = merged;
+    this.plain = plainBackground !== null;
+    const { toward } = lightVectors(lights.length ? lights[0] : OVERHEAD, width / 2, height / 2,
+      0.0);
+    /** @type {Object<string, any>} */
+    this.common = {
+      ...lightArrays(document, lights),
+      u_opaque_document: transmits(layers) ? 0 : 1,
+      u_canvas: [width, height],
+      u_ambient: document.ambient,
+      u_toward: [...toward],
+      u_env_size: env[2],
+      u_env_levels: env[1],
+      ...extra,
+    };
+    /** @type {Object<string, Texture>} */
+    this.samplers = { ...atlases, u_env: env[0] };
+    if (background !== null) this.samplers.u_background = background;
+    if (plainBackground !== null) this.common.u_background_color = plainBackground;
+  }
+
+  /** Layer `index`'s three outputs into its column of the paint atlas, where it can cover.
+   *  @param {number} index @param {Framebuffer} fbo */
+  intoAtlas(index, fbo) {
+    /** @type {import('./frame.js').Rect} */
+    const column = [index * this.width, 0, this.width, this.height];
+    const rect = paintRect(this.layers[index], column, false, false, this.width, this.height);
+    this._draw(index, fbo, rect, column, false, {});
+  }
+
+  /**
+   * Layer `index` (which lets nothing through) onto `fbo`: `under`, unblended over the
+   * background, every pixel; otherwise under "over" blending, where it can cover.
+   * `sceneRows`: onto a compositing buffer; otherwise onto the presented target, in the rows
+   * present would give.
+   * @param {number} index @param {Framebuffer} fbo
+   * @param {{under: boolean, sceneRows: boolean}} how
+   */
+  over(index, fbo, { under, sceneRows }) {
+    /** @type {import('./frame.js').Rect} */
+    const column = [0, 0, this.width, this.height];
+    const rect = paintRect(this.layers[index], column, under, !sceneRows, this.width,
+      this.height);
+    const extra = { u_under: under ? 1 : 0, u_scene_rows: sceneRows ? 1 : 0 };
+    if (under) {
+      this._draw(index, fbo, rect, column, true, extra);
+    } else {
+      this.frame.blendOver(() => this._draw(index, fbo, rect, column, true, extra));
+    }
+  }
+
+  /**
+   * @param {number} index @param {Framebuffer} fbo @param {import('./frame.js').Rect} rect
+   * @param {import('./frame.js').Rect} column @param {boolean} over
+   * @param {Object<string, number>} extra
+   */
+  _draw(index, fbo, rect, column, over, extra) {
+    const inputs = this.layers[index];
+    const uniforms = {
+      ...this.common,
+      ...materialUniforms(this.document, inputs),
+      u_origin: [column[0], column[1]],
+      u_layer: index,
+      u_over: over ? 1 : 0,
+      u_under: 0,
+      u_scene_rows: 0,
+      ...extra,
+    };
+    const packed = 'u_surface_packed' in this.samplers && !('specular' in inputs.images);
+    const program = paintProgram(this.lights.length, over, this.merged, packed, this.plain,
+      uniforms.u_specular > 0.0);
+    this.frame.draw(program, fbo, rect, uniforms, this.samplers);
+  }
+}
+
+/**
+ * Shade every layer into the paint atlas, or, with `over` (the premultiplied background:
+ * nothing transmits, list order), straight onto `fbo` in the rows present would give, back to
+ * front. In list order where some layer transmits, only the layers that do go into the atlas:
+ * the others are painted over the buffer as compositing reaches them (composePass, with the
+ * Painter returned, which paints the bottom one over `background`) (shade_passes.py
+ * paint_pass).
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Light[]} lights @param {Object<string, Texture>} atlases
  * @param {[Texture, number, [number, number]]} env @param {Framebuffer} fbo
  * @param {number} width @param {number} height
- * @param {{over?: Texture | null, extra?: Object<string, any>, merged?: boolean,
- *   plainBackground?: number[] | null}} [options]
+ * @param {PainterOptions & {over?: Texture | null}} [options]
+ * @returns {Painter}
  */
 export function paintPass(frame, document, layers, lights, atlases, env, fbo, width, height,
   options = {}) {
-  const { over = null, extra = {}, merged = false, plainBackground = null } = options;
-  const { toward } = lightVectors(lights.length ? lights[0] : OVERHEAD, width / 2, height / 2, 0.0);
-  /** @type {Object<string, any>} */
-  const common = {
-    ...lightArrays(document, lights),
-    u_opaque_document: transmits(layers) ? 0 : 1,
-    u_over: over !== null ? 1 : 0,
-    u_canvas: [width, height],
-    u_ambient: document.ambient,
-    u_toward: [...toward],
-    u_env_size: env[2],
-    u_env_levels: env[1],
-    ...extra,
-  };
-  /** @type {Object<string, Texture>} */
-  const samplers = { ...atlases, u_env: env[0] };
-  if (over !== null) samplers.u_background = over;
-  if (plainBackground !== null) common.u_background_color = plainBackground;
+  const { over = null, background = null, ...rest } = options;
+  const painter = new Painter(frame, document, layers, lights, atlases, env, width, height,
+    { ...rest, background: over !== null ? over : background });
+  const listed = layerOrder(document, layers) === 'list';
   layers.forEach((inputs, index) => {
-    /** @type {import('./frame.js').Rect} */
-    const origin = over !== null ? [0, 0, width, height] : [index * width, 0, width, height];
-    const rect = paintRect(inputs, origin, over !== null && index === 0, over !== null, width,
-      height);
-    const uniforms = {
-      ...common,
-      ...materialUniforms(document, inputs),
-      u_origin: [origin[0], origin[1]],
-      u_layer: index,
-      u_under: over !== null && index === 0 ? 1 : 0,
-    };
-    const packed = 'u_surface_packed' in atlases && !('specular' in inputs.images);
-    const program = paintProgram(lights.length, over !== null, merged, packed,
-      plainBackground !== null, uniforms.u_specular > 0.0);
-    if (over !== null && index > 0) {
-      frame.blendOver(() => frame.draw(program, fbo, rect, uniforms, samplers));
-    } else {
-      frame.draw(program, fbo, rect, uniforms, samplers);
+    if (over !== null) {
+      painter.over(index, fbo, { under: index === 0, sceneRows: false });
+    } else if (!listed || transmits([inputs])) {
+      painter.intoAtlas(index, fbo);
     }
   });
+  return painter;
 }
 
 /**
@@ -205,9 +281,13 @@ export function hasDepth(layer) {
  * caller releases them).
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Texture} background @param {Object<string, Texture>} atlases
- * @param {number} width @param {number} height @returns {[Texture, Texture[]]}
+ * @param {number} width @param {number} height
+ * @param {Painter | null} [painter] in list order, paintPass's: it paints the layers that let
+ *   nothing through
+ * @returns {[Texture, Texture[]]}
  */
-export function composePass(frame, document, layers, background, atlases, width, height) {
+export function composePass(frame, document, layers, background, atlases, width, height,
+  painter = null) {
   const mode = layerOrder(document, layers);
   let current = background;
   /** @type {Texture[]} */
@@ -222,67 +302,77 @@ export function composePass(frame, document, layers, background, atlases, width,
     frame.release(fbo);
     return [textures[0], textures];
   }
-  if (mode === 'list') return composeListed(frame, layers, background, atlases, width, height);
+  if (mode === 'list') {
+    if (painter === null) throw new Error("composePass: list order needs paintPass's painter");
+    return composeListed(frame, layers, background, atlases, painter, width, height);
+  }
   for (let step = 0; step < layers.length; step += 1) {
-    const [behind, levels] = frame.mipAtlas(current);
-    made.push(behind);
-    const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
-    made.push(...textures);
-    const uniforms = { u_canvas: [width, height], u_step: step, u_layer_count: layers.length,
-      u_depth_order: 1, u_behind_levels: levels };
-    frame.draw('compose', fbo, [0, 0, width, height], uniforms,
-      { ...atlases, u_previous: current, u_behind: behind });
+    const [composed, fbo] = composeStep(frame, layers.length, atlases, current, step,
+      [0, 0, width, height], made, [width, height], false);
     frame.release(fbo);
-    current = textures[0];
+    current = composed;
   }
   return [current, made];
 }
 
 /**
+ * compose.frag's step `step` of `count` over `current` into a new buffer (its textures added
+ * to `made`), drawn over `rect`: where that is not the whole canvas the rest of the buffer is
+ * a copy of `current` (`size`: the canvas's). `listed`: list order. The buffer and its
+ * framebuffer (shade_passes.py _compose_step).
+ * @param {Frame} frame @param {number} count @param {Object<string, Texture>} atlases
+ * @param {Texture} current @param {number} step @param {import('./frame.js').Rect} rect
+ * @param {Texture[]} made @param {[number, number]} size @param {boolean} listed
+ * @returns {[Texture, Framebuffer]}
+ */
+function composeStep(frame, count, atlases, current, step, rect, made, size, listed) {
+  const [width, height] = size;
+  const [behind, levels] = frame.mipAtlas(current);
+  made.push(behind);
+  const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
+  made.push(...textures);
+  if (rect[0] !== 0 || rect[1] !== 0 || rect[2] !== width || rect[3] !== height) {
+    frame.draw('copy', fbo, [0, 0, width, height], {}, { u_source: current });
+  }
+  const uniforms = { u_canvas: [width, height], u_step: step, u_layer_count: count,
+    u_depth_order: listed ? 0 : 1, u_behind_levels: levels };
+  frame.draw('compose', fbo, rect, uniforms, { ...atlases, u_previous: current, u_behind: behind });
+  return [textures[0], fbo];
+}
+
+/**
  * composePass in list order, where step k is layer k at every pixel, so that a step changes
  * only the pixels its layer covers (inputs.covered). A layer that lets nothing through is
- * drawn in place over what is there (compose_over; the bottom one, compose_under, over the
- * background into the buffer); one that transmits reads what is behind it, so the buffer is
- * copied and compose.frag draws over the copy (shade_passes.py _compose_listed).
+ * painted straight over the buffer (painter.over; the bottom one over the background into the
+ * buffer); one that transmits reads what is behind it, so the buffer is copied and
+ * compose.frag draws its step over the copy, where it does not cover the whole canvas
+ * (shade_passes.py _compose_listed).
  * @param {Frame} frame @param {LayerInputs[]} layers @param {Texture} background
- * @param {Object<string, Texture>} atlases @param {number} width @param {number} height
- * @returns {[Texture, Texture[]]}
+ * @param {Object<string, Texture>} atlases @param {Painter} painter @param {number} width
+ * @param {number} height @returns {[Texture, Texture[]]}
  */
-function composeListed(frame, layers, background, atlases, width, height) {
+function composeListed(frame, layers, background, atlases, painter, width, height) {
   /** @type {Texture[]} */
   const made = [];
   let current = background;
   /** @type {Framebuffer | null} */
   let currentFbo = null;
-  const paint = { u_prepared: atlases.u_prepared, u_paint_color: atlases.u_paint_color,
-    u_paint_refract: atlases.u_paint_refract };
   layers.forEach((inputs, step) => {
-    const layer = { u_canvas: [width, height], u_layer: step };
     if (!transmits([inputs])) {
       if (currentFbo === null) {
-        // the bottom step, every pixel
         const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
         made.push(...textures);
-        frame.draw('compose_under', fbo, [0, 0, width, height], layer,
-          { ...paint, u_previous: current });
         [current, currentFbo] = [textures[0], fbo];
+        painter.over(step, fbo, { under: true, sceneRows: true });
       } else {
-        const into = currentFbo;
-        frame.blendOver(() => frame.draw('compose_over', into, inputs.covered, layer, paint));
+        painter.over(step, currentFbo, { under: false, sceneRows: true });
       }
       return;
     }
-    const [behind, levels] = frame.mipAtlas(current);
-    made.push(behind);
-    const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
-    made.push(...textures);
-    frame.draw('copy', fbo, [0, 0, width, height], {}, { u_source: current });
-    const uniforms = { u_canvas: [width, height], u_step: step, u_layer_count: layers.length,
-      u_depth_order: 0, u_behind_levels: levels };
-    frame.draw('compose', fbo, inputs.covered, uniforms,
-      { ...atlases, u_previous: current, u_behind: behind });
+    const [composed, fbo] = composeStep(frame, layers.length, atlases, current, step,
+      inputs.covered, made, [width, height], true);
     if (currentFbo !== null) frame.release(currentFbo);
-    [current, currentFbo] = [textures[0], fbo];
+    [current, currentFbo] = [composed, fbo];
   });
   if (currentFbo !== null) frame.release(currentFbo);
   return [current, made];

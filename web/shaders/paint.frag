@@ -1,9 +1,10 @@
 // Shade one layer's covered pixels (DESIGN §4; server/scene/paint.py): barycentric
 // diffuse between the dark and light paintings, Blinn-Phong specular, opacity, Fresnel,
 // the reflected environment and where refraction looks behind. Three outputs per pixel;
-// or (u_over = 1, documents where nothing transmits, list order) the layer premultiplied,
+// or (u_over = 1, list order, layers that let nothing through) the layer premultiplied,
 // coverage * (FI, 1), drawn with "over" blending straight onto the presented background
-// (so in the present pass's flipped rows).
+// (so in the present pass's flipped rows) where no layer transmits, or onto the compositing
+// buffer (u_scene_rows 1: scene rows) where some other layer does.
 // What no light changes comes from the surface atlas (surface.frag, once per document).
 #include "lib/mips.glsl"
 #include "lib/pack.glsl"
@@ -65,6 +66,7 @@ uniform sampler2D u_surface_light;     // (light.rgb, coverage)
 uniform sampler2D u_surface_normal;    // (n.xyz, base)
 uniform sampler2D u_surface_specular;  // (ks.rgb, F0 - F1)
 uniform int u_over;
+uniform int u_scene_rows;       // over: 1 onto the compositing buffer (scene rows, no flip)
 uniform int u_under;            // over: 1 for the bottom layer, drawn unblended over u_background
 uniform sampler2D u_background; // premultiplied, texel row i = scene row i
 uniform vec4 u_background_color;  // BACKGROUND 1: the premultiplied background colour
@@ -135,7 +137,7 @@ vec4 overColor(vec4 layer, float coverage, ivec2 texel) {
 
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
-    if (PAINT_OVER == 1 || u_over == 1) {
+    if ((PAINT_OVER == 1 || u_over == 1) && u_scene_rows == 0) {
         // drawn over the presented background: framebuffer row r shows scene row H-1-r
         p.y = float(u_canvas.y) - p.y;
     }

@@ -44,6 +44,7 @@ PROGRAMS = (
     "prepare",
     "heights",
     "visibility",
+    "visibility_layers4",
     "ao",
     "paint",
     "compose",

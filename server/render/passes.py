@@ -257,6 +257,8 @@ def visibility_pass(
         texels = np.zeros((*tiles.shape, 4), dtype=np.float32)
         texels[..., 0] = tiles
         tiled = frame.upload(texels)
+    # constant layer loops where there are at most four layers (visibility.frag LAYER_LOOP)
+    program = "visibility_layers4" if len(layers) <= 4 else "visibility"
     for index, inputs in enumerate(layers):
         rect = (index * width, 0, width, height)
         receives = lights and document.render.shadows and inputs.layer.material.receives_shadows
@@ -265,7 +267,7 @@ def visibility_pass(
             frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
-        frame.draw("visibility", fbo, rect, uniforms, {"u_heights": heights, "u_tiles": tiled})
+        frame.draw(program, fbo, rect, uniforms, {"u_heights": heights, "u_tiles": tiled})
     if tiled is not None:
         frame.release(tiled)
     for row, light in enumerate(lights):

@@ -246,6 +246,40 @@ def test_list_order_steps_draw_only_their_layers_rectangles(gl_frame: Frame) -> 
     assert (np.abs(ours - ours[0, -1]).max(axis=-1) > 0.05).mean() > 0.3
 
 
+def test_the_layer_loops_bound_leaves_the_shadows_as_they_are(gl_frame: Frame) -> None:
+    """visibility_layers4 (documents of at most four layers) and visibility (up to eight)
+    differ only in their loops' bound: the demo's layers, all casting, under a marched soft
+    light and a soft directional one, with two more layers placed off the canvas (they
+    cover and cast nothing), give the same visibility to the bit, and the frame with them is
+    the frame without."""
+    document, images = build_demo(64)
+    lights: list[Light] = [
+        PointLight(position=(12.0, 10.0, 70.0), radius_px=5.0),
+        DirectionalLight(direction=(0.9, 0.15, 0.36), angular_radius_deg=2.0),
+    ]
+    # every layer casts, the lens too (the demo's does not), so that each loop counts
+    layers = [
+        layer.model_copy(
+            update={"material": layer.material.model_copy(update={"casts_shadows": True})}
+        )
+        for layer in document.layers
+    ]
+    document = document.model_copy(update={"lights": lights, "layers": layers})
+    away = [
+        layer.model_copy(update={"id": f"away-{k}", "placement": Placement(x=500.0 + 100 * k)})
+        for k, layer in enumerate(document.layers[1:])
+    ]
+    more = document.model_copy(update={"layers": [*document.layers, *away]})
+    assert len(document.layers) <= 4 < len(more.layers)
+    few = render(gl_frame, document, images, passes=True)
+    many = render(gl_frame, more, images, passes=True)
+    assert few.passes is not None and many.passes is not None
+    count = len(document.layers)
+    assert np.array_equal(few.passes.visibility, many.passes.visibility[:count])
+    assert few.passes.visibility[..., :2].min() < 0.5  # the lights cast shadows here
+    assert np.abs(few.rgba - many.rgba).max() <= 1e-6
+
+
 def test_frame_demo_document(gl_frame: Frame, heights: str) -> None:
     """The demo (impossible ring, glass, two lights, soft shadow) at 64²."""
     document, images = build_demo(64)

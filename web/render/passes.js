@@ -249,6 +249,8 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
     tiles.data.forEach((value, k) => { data[k * 4] = value; });
     tiled = frame.upload({ rows: tiles.rows, cols: tiles.cols, data });
   }
+  // constant layer loops where there are at most four layers (visibility.frag LAYER_LOOP)
+  const program = layers.length <= 4 ? 'visibility_layers4' : 'visibility';
   layers.forEach((inputs, index) => {
     /** @type {import('./frame.js').Rect} */
     const rect = [index * width, 0, width, height];
@@ -260,7 +262,7 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
       return;
     }
     const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-    frame.draw('visibility', fbo, rect, uniforms, { u_heights: heights, u_tiles: tiled });
+    frame.draw(program, fbo, rect, uniforms, { u_heights: heights, u_tiles: tiled });
   });
   if (tiled) frame.release(tiled);
   lights.forEach((light, row) => {

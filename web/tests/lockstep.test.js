@@ -136,7 +136,7 @@ test('the JS orchestrator records the Python plan for every case', () => {
       `${theirs.length} in Python`);
   }
   // the set exercises the scan, band, walk, compose and real-time paint variants
-  for (const name of ['scan_warp', 'band_query', 'heights', 'visibility', 'compose',
+  for (const name of ['scan_warp', 'band_query', 'heights', 'visibility_layers4', 'compose',
     'compose_opaque', 'paint_over_packed_matte',
     'paint_over_merged', 'ao_multiscale', 'upsample', 'accumulate']) {
     assert.ok(programs.has(name), `no case draws ${name}`);

@@ -166,6 +166,47 @@ def test_frame_soft_shadows(gl_frame: Frame, heights: str) -> None:
     _compare(*_both(gl_frame, document, images, heights), hard=False)
 
 
+@pytest.mark.parametrize(
+    "light",
+    [
+        PointLight(position=(10.0, 12.0, 40.0), radius_px=6.0),
+        DirectionalLight(direction=(0.6, 0.3, 0.5), angular_radius_deg=8.0),
+    ],
+    ids=["point", "directional"],
+)
+def test_soft_shadow_rays_taken_as_one_interval_a_piece_are_the_marchs(
+    gl_frame: Frame, light: Light
+) -> None:
+    """visibility.frag finds the rays a march piece blocks as one interval of ray indices
+    (the elevations between the solid's corner slopes), the numpy march tests each ray: over
+    flat layers, whose heights both compute exactly, a slab's soft shadow on the ground is
+    the same ray for ray, but for a pixel in a thousand one ray apart (rounding at an
+    interval's end). Dropping each interval's first ray moves 0.7 % and 1.5 % of the pixels."""
+    images = {
+        "flat": constant_shape(64, 64, (0.0, 0.0), thickness=0.0),
+        "slab": constant_shape(20, 24, (0.0, 0.0), thickness=0.4),
+    }
+    document = Document(
+        id="slab",
+        canvas=Canvas(width=64, height=64),
+        lights=[light],
+        render=RenderSettings(ao="off"),
+        layers=[
+            Layer(id="ground", channels={"shape": "flat"}),
+            Layer(
+                id="slab", channels={"shape": "slab"}, placement=Placement(x=22.0, y=24.0), z=8.0
+            ),
+        ],
+    )
+    ours = render(gl_frame, document, images, passes=True).passes
+    assert ours is not None
+    theirs = render_document(document, images).visibility[0][0]
+    assert ((theirs > 0.0) & (theirs < 1.0)).mean() > 0.03  # a penumbra to test
+    delta = np.abs(ours.visibility[0][..., 0] - theirs)
+    assert delta.max() <= 1.0 / 16.0 + 1e-6  # at most one of the 16 rays
+    assert (delta > 1e-6).mean() <= 0.001
+
+
 @pytest.mark.parametrize("mode", ["linear", "snell"])
 def test_frame_glass_layer_refracts_what_is_behind(
     gl_frame: Frame, mode: str, heights: str

@@ -53,6 +53,65 @@ float tileExit(vec2 q, vec2 e) {
     return min(tx, ty);
 }
 
+// The rays (bits of the mask, 0 .. rays - 1) that enter a solid between two samples of the
+// march at ta and tb (inside flag, bottom, top at each end; pieceHits' piece, for every ray
+// at once). Ray m leaves the receiver's height z at the elevation beta + alpha * offset(m),
+// offset(m) = (m + u_ray_phase) / rays * 2 - 1, clamped to +-MAX_ELEVATION. Where the solid
+// covers both ends it is the convex quadrilateral of the four (t, height) corners, and a
+// ray from (0, z) meets it exactly where its slope lies between the corners' slopes; where
+// it covers one end, between that end's two; so the rays that hit are those whose
+// elevation lies in [atan of the lowest slope, atan of the highest]: one interval of m.
+// A corner at t = 0 (the receiver's own column) is straight above or below, or holds the
+// receiver, which blocks every ray.
+uint raysHitting(bool inA, float bottomA, float topA, bool inB, float bottomB, float topB,
+                 float z, float ta, float tb, float beta, float alpha, int rays, uint everyRay) {
+    float low = BIG;  // the interval of slopes; empty to begin with
+    float high = -BIG;
+    if (inA) {
+        if (ta > 0.0) {
+            low = (bottomA - z) / ta;
+            high = (topA - z) / ta;
+        } else if (z >= bottomA && z <= topA) {
+            return everyRay;
+        } else {
+            low = z < bottomA ? BIG : -BIG;
+            high = low;
+        }
+    }
+    if (inB) {
+        low = min(low, (bottomB - z) / tb);
+        high = max(high, (topB - z) / tb);
+    }
+    if (!(inA || inB) || high < low) {
+        return 0u;
+    }
+    // elevations: the rays' are clamped to +-MAX_ELEVATION, so an interval reaching past it
+    // takes in every ray beyond, and one wholly past it none
+    float lowAngle = atan(low);
+    float highAngle = atan(high);
+    if (lowAngle > MAX_ELEVATION || highAngle < -MAX_ELEVATION) {
+        return 0u;
+    }
+    lowAngle = lowAngle <= -MAX_ELEVATION ? -BIG : lowAngle;
+    highAngle = highAngle >= MAX_ELEVATION ? BIG : highAngle;
+    if (rays == 1 || alpha <= 0.0) {
+        // every ray at beta
+        float angle = clamp(beta, -MAX_ELEVATION, MAX_ELEVATION);
+        return angle >= lowAngle && angle <= highAngle ? everyRay : 0u;
+    }
+    // beta + alpha offset(m) in [lowAngle, highAngle], offset(m) = (m + phase) 2 / rays - 1
+    float halfRays = 0.5 * float(rays);
+    float first = ceil(((lowAngle - beta) / alpha + 1.0) * halfRays - u_ray_phase);
+    float last = floor(((highAngle - beta) / alpha + 1.0) * halfRays - u_ray_phase);
+    int m0 = int(clamp(first, 0.0, 32.0));
+    int m1 = int(clamp(last, -1.0, float(rays - 1)));
+    if (m1 < m0) {
+        return 0u;
+    }
+    uint upTo = m1 >= 31 ? 0xffffffffu : (2u << uint(m1)) - 1u;
+    return upTo & ~((1u << uint(m0)) - 1u);
+}
+
 float lightVisibility(int light, vec2 p, float z) {
     int kind = u_light_kinds[light];
     vec3 l = u_lights[light];
@@ -80,11 +139,6 @@ float lightVisibility(int light, vec2 p, float z) {
         zTop = l.z;
     }
     int rays = u_light_rays[light];
-    float slopes[MAX_RAYS];
-    for (int m = 0; m < MAX_RAYS; ++m) {
-        float offset = rays == 1 ? 0.0 : (float(m) + u_ray_phase) / float(rays) * 2.0 - 1.0;
-        slopes[m] = tan(clamp(beta + alpha * offset, -MAX_ELEVATION, MAX_ELEVATION));
-    }
     uint full = rays >= 32 ? 0xffffffffu : (1u << uint(rays)) - 1u;
     uint blocked = 0u;
     if (reach < 1e-9) {
@@ -118,12 +172,9 @@ float lightVisibility(int light, vec2 p, float z) {
             solidAt(k, light, p, prevIn[k], prevBottom[k], prevTop[k]);
         }
     }
-    float lowest = slopes[0];
-    for (int m = 1; m < MAX_RAYS; ++m) {
-        if (m < rays) {
-            lowest = min(lowest, slopes[m]);
-        }
-    }
+    // ray 0, the lowest (the offsets rise with m)
+    float lowestOffset = rays == 1 ? 0.0 : u_ray_phase / float(rays) * 2.0 - 1.0;
+    float lowest = tan(clamp(beta + alpha * lowestOffset, -MAX_ELEVATION, MAX_ELEVATION));
     int steps = int(ceil(reach / u_shadow_step));
     bool prevValid = true;  // prevIn, prevBottom, prevTop hold the solids at the piece's start
     int s = 0;              // the piece [s, s + 1] steps from the receiver
@@ -173,16 +224,8 @@ float lightVisibility(int light, vec2 p, float z) {
             float top;
             solidAt(k, light, q, inside, bottom, top);
             if (k != u_receiver || ta >= SELF_EXCLUSION_PX) {
-                for (int m = 0; m < MAX_RAYS; ++m) {
-                    if (m >= rays) {
-                        break;
-                    }
-                    float za = z + ta * slopes[m];
-                    float zb = z + tb * slopes[m];
-                    if (pieceHits(prevIn[k], prevBottom[k], prevTop[k], inside, bottom, top, za, zb)) {
-                        blocked |= 1u << uint(m);
-                    }
-                }
+                blocked |= raysHitting(prevIn[k], prevBottom[k], prevTop[k], inside, bottom,
+                    top, z, ta, tb, beta, alpha, rays, full);
             }
             prevIn[k] = inside;
             prevBottom[k] = bottom;

@@ -45,6 +45,8 @@ PROGRAMS = (
     "heights",
     "visibility",
     "visibility_layers4",
+    "visibility_filtered",
+    "visibility_filtered_layers4",
     "ao",
     "paint",
     "compose",

@@ -213,6 +213,19 @@ def _dilated(values: np.ndarray, reach: int) -> np.ndarray:
     return out
 
 
+def premultiplied_heights(
+    frame: Frame, heights: moderngl.Texture, columns: int, width: int, height: int, rows: int
+) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
+    """The first ``rows`` light rows of the heights atlas premultiplied by their domain
+    (premultiply.frag) in a bilinearly filtered target, for the *_filtered variants' one
+    fetch a sample (the reduced levels; the filter's weights may be coarser than float).
+    The caller releases it."""
+    made = frame.target(columns * width, rows * height, linear=True, cleared=False)
+    rect = (0, 0, columns * width, rows * height)
+    frame.draw("premultiply", made[1], rect, {}, {"u_heights": heights})
+    return made
+
+
 def visibility_pass(
     frame: Frame,
     document: Document,
@@ -227,11 +240,13 @@ def visibility_pass(
     oversample: float = SCAN_OVERSAMPLE,
     angular: float = 1.0,
     ray_phase: float = 0.5,
+    filtered: bool = False,
 ) -> None:
     """Visibility of every light on every layer: marched, or (``scan``) hard shadows by
     band scans along rays (``shadow_passes``) and the rest marched. ``ray_phase``: where in
     its share of the light's diameter each soft ray lies (0.5: the middle; the frames at
-    rest step it, Relighter.converge)."""
+    rest step it, Relighter.converge). ``filtered``: the march reads the heights
+    premultiplied and filtered (:func:`premultiplied_heights`: the reduced levels)."""
     use_scan = [
         method == "scan"
         and document.render.shadows
@@ -257,8 +272,15 @@ def visibility_pass(
         texels = np.zeros((*tiles.shape, 4), dtype=np.float32)
         texels[..., 0] = tiles
         tiled = frame.upload(texels)
+    samplers = {"u_heights": heights}
+    premultiplied = None
+    if filtered and tiled is not None:
+        columns = max(1, len(layers))
+        premultiplied = premultiplied_heights(frame, heights, columns, width, height, len(lights))
+        samplers["u_heights_filtered"] = premultiplied[0][0]
     # constant layer loops where there are at most four layers (visibility.frag LAYER_LOOP)
-    program = "visibility_layers4" if len(layers) <= 4 else "visibility"
+    program = "visibility" + ("_filtered" if premultiplied is not None else "")
+    program += "_layers4" if len(layers) <= 4 else ""
     for index, inputs in enumerate(layers):
         rect = (index * width, 0, width, height)
         receives = lights and document.render.shadows and inputs.layer.material.receives_shadows
@@ -267,9 +289,11 @@ def visibility_pass(
             frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
-        frame.draw(program, fbo, rect, uniforms, {"u_heights": heights, "u_tiles": tiled})
+        frame.draw(program, fbo, rect, uniforms, {**samplers, "u_tiles": tiled})
     if tiled is not None:
         frame.release(tiled)
+    if premultiplied is not None:
+        frame.release(*premultiplied[0], premultiplied[1])
     for row, light in enumerate(lights):
         if use_scan[row]:
             scan_light_into(
@@ -325,10 +349,8 @@ def ao_pass(
     program = "ao"
     premultiplied = None
     if filtered and settings.ao == "horizon" and receivers:
-        columns = len(layers)  # receivers: at least one layer
-        premultiplied = frame.target(columns * width, height, linear=True, cleared=False)
-        rect = (0, 0, columns * width, height)
-        frame.draw("premultiply", premultiplied[1], rect, {}, {"u_heights": heights})
+        # light 0's row (receivers: at least one layer)
+        premultiplied = premultiplied_heights(frame, heights, len(layers), width, height, 1)
         samplers["u_heights_filtered"] = premultiplied[0][0]
         program = "ao_filtered"
     casters = [i for i, inputs in enumerate(layers) if inputs.layer.material.casts_shadows]

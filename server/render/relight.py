@@ -373,6 +373,7 @@ class Relighter:
             method=self.method,
             oversample=self.quality.oversample,
             angular=self.quality.angular,
+            filtered=canvas is not self.full,
         )
         clock.lap(lap + "visibility")
         if not ao:

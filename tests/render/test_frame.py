@@ -18,7 +18,9 @@ import pytest
 
 from server.render.frame import Frame
 from server.render.limits import GPULimitError
+from server.render.passes import visibility_pass
 from server.render.relight import FrameResult, render
+from server.render.uniforms import layer_inputs
 from server.scene.demo import build_demo
 from server.scene.fields import constant_shape, dome_shape, ring_shape, rotational_shape
 from server.scene.model import (
@@ -205,6 +207,48 @@ def test_soft_shadow_rays_taken_as_one_interval_a_piece_are_the_marchs(
     delta = np.abs(ours.visibility[0][..., 0] - theirs)
     assert delta.max() <= 1.0 / 16.0 + 1e-6  # at most one of the 16 rays
     assert (delta > 1e-6).mean() <= 0.001
+
+
+def test_the_filtered_march_is_the_texel_fetch_march(gl_frame: Frame) -> None:
+    """At the reduced levels the march reads the heights premultiplied and filtered by the
+    GPU (visibility_filtered*, one fetch a solid in place of maskedHeights' four): on the
+    demo's heights, with every layer casting, under a marched soft light and a marched soft
+    directional light, its visibility is the texel-fetch march's (measured: on every pixel;
+    the bound, a ray on a pixel in a hundred, leaves room for a GPU's coarser filter
+    weights). Reading every light's solids from light 0's row fails it."""
+    document, images = build_demo(64)
+    lights: list[Light] = [
+        PointLight(position=(12.0, 10.0, 70.0), radius_px=5.0),
+        DirectionalLight(direction=(0.9, 0.15, 0.36), angular_radius_deg=2.0),
+    ]
+    layers = [
+        layer.model_copy(
+            update={"material": layer.material.model_copy(update={"casts_shadows": True})}
+        )
+        for layer in document.layers
+    ]
+    document = document.model_copy(update={"lights": lights, "layers": layers})
+    drawn = render(gl_frame, document, images, passes=True, heights="walk")
+    assert drawn.passes is not None
+    width, height = document.canvas.width, document.canvas.height
+    inputs = [layer_inputs(layer, images, width, height) for layer in document.layers]
+    rows = [np.concatenate(list(per_light), axis=1) for per_light in drawn.passes.heights]
+    heights = gl_frame.upload(np.concatenate(rows, axis=0))
+    textures, fbo = gl_frame.target(len(inputs) * width, height)
+    try:
+        out = []
+        for filtered in (False, True):
+            visibility_pass(
+                gl_frame, document, inputs, lights, heights, fbo, width, height, filtered=filtered
+            )
+            out.append(gl_frame.read_target(fbo)[..., :2])
+    finally:
+        gl_frame.release(heights, *textures, fbo)
+    plain, filtered_vis = out
+    assert ((plain > 0.0) & (plain < 1.0)).mean() > 0.02  # penumbrae to compare
+    delta = np.abs(filtered_vis - plain)
+    assert delta.max() <= 1.0 / 16.0 + 1e-6
+    assert (delta > 1e-6).mean() <= 0.01
 
 
 @pytest.mark.parametrize("mode", ["linear", "snell"])

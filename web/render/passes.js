@@ -205,19 +205,35 @@ export function ceilings(frame, layers, lights, heights, width, height, stepPx) 
 }
 
 /**
+ * The first `rows` light rows of the heights atlas premultiplied by their domain
+ * (premultiply.frag) in a bilinearly filtered target, for the *_filtered variants' one fetch a
+ * sample (the reduced levels). The caller releases it (passes.py premultiplied_heights).
+ * @param {Frame} frame @param {Texture} heights @param {number} columns @param {number} width
+ * @param {number} height @param {number} rows @returns {import('./frame.js').Target}
+ */
+export function premultipliedHeights(frame, heights, columns, width, height, rows) {
+  const made = frame.target(columns * width, rows * height, 1, { linear: true, cleared: false });
+  frame.draw('premultiply', made[1], [0, 0, columns * width, rows * height], {},
+    { u_heights: heights });
+  return made;
+}
+
+/**
  * Visibility of every light on every layer: marched, or (scan) hard shadows by band scans
  * along rays (shadow_passes.js) and the rest marched.
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Light[]} lights @param {Texture} heights @param {Framebuffer} fbo
  * @param {number} width @param {number} height
  * `rayPhase`: where in its share of the light's diameter each soft ray lies (0.5: the
- * middle; the frames at rest step it, Relighter.converge).
- * @param {{method?: string, oversample?: number, angular?: number, rayPhase?: number}} [options]
+ * middle; the frames at rest step it, Relighter.converge). `filtered`: the march reads the
+ * heights premultiplied and filtered (premultipliedHeights: the reduced levels).
+ * @param {{method?: string, oversample?: number, angular?: number, rayPhase?: number,
+ *   filtered?: boolean}} [options]
  */
 export function visibilityPass(frame, document, layers, lights, heights, fbo, width, height,
   options = {}) {
-  const { method = 'walk', oversample = SCAN_OVERSAMPLE, angular = 1.0, rayPhase = 0.5 } =
-    options;
+  const { method = 'walk', oversample = SCAN_OVERSAMPLE, angular = 1.0, rayPhase = 0.5,
+    filtered = false } = options;
   const useScan = lights.map((light) => method === 'scan' && document.render.shadows &&
     scannable(frame, document, light, oversample, angular));
   const marched = !useScan.every(Boolean);
@@ -249,8 +265,18 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
     tiles.data.forEach((value, k) => { data[k * 4] = value; });
     tiled = frame.upload({ rows: tiles.rows, cols: tiles.cols, data });
   }
+  /** @type {Object<string, Texture>} */
+  const samplers = { u_heights: heights };
+  /** @type {import('./frame.js').Target | null} */
+  let premultiplied = null;
+  if (filtered && tiled) {
+    premultiplied = premultipliedHeights(frame, heights, Math.max(1, layers.length), width,
+      height, lights.length);
+    samplers.u_heights_filtered = premultiplied[0][0];
+  }
   // constant layer loops where there are at most four layers (visibility.frag LAYER_LOOP)
-  const program = layers.length <= 4 ? 'visibility_layers4' : 'visibility';
+  const program = `visibility${premultiplied !== null ? '_filtered' : ''}` +
+    `${layers.length <= 4 ? '_layers4' : ''}`;
   layers.forEach((inputs, index) => {
     /** @type {import('./frame.js').Rect} */
     const rect = [index * width, 0, width, height];
@@ -262,9 +288,10 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
       return;
     }
     const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-    frame.draw(program, fbo, rect, uniforms, { u_heights: heights, u_tiles: tiled });
+    frame.draw(program, fbo, rect, uniforms, { ...samplers, u_tiles: tiled });
   });
   if (tiled) frame.release(tiled);
+  if (premultiplied !== null) frame.release(...premultiplied[0], premultiplied[1]);
   lights.forEach((light, row) => {
     if (useScan[row]) {
       scanLightInto(frame, layers, light, row, common, heights, fbo, width, height, oversample,
@@ -318,10 +345,8 @@ export function aoPass(frame, document, layers, heights, prepared, fbo, width, h
   /** @type {import('./frame.js').Target | null} */
   let premultiplied = null;
   if (filtered && settings.ao === 'horizon' && receivers.length) {
-    const columns = layers.length; // receivers: at least one layer
-    premultiplied = frame.target(columns * width, height, 1, { linear: true, cleared: false });
-    frame.draw('premultiply', premultiplied[1], [0, 0, columns * width, height], {},
-      { u_heights: heights });
+    // light 0's row (receivers: at least one layer)
+    premultiplied = premultipliedHeights(frame, heights, layers.length, width, height, 1);
     samplers.u_heights_filtered = premultiplied[0][0];
     program = 'ao_filtered';
   }

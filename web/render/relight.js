@@ -370,7 +370,8 @@ export class Relighter {
     yield `${lap}heights`;
     const heights = out.heights[0][0];
     visibilityPass(frame, document, canvas.layers, lamps, heights, out.vis[1], width, height,
-      { method: this.method, oversample: this.quality.oversample, angular: this.quality.angular });
+      { method: this.method, oversample: this.quality.oversample, angular: this.quality.angular,
+        filtered: canvas !== this.full });
     clock.lap(`${lap}visibility`);
     yield `${lap}visibility`;
     if (!ao) return;

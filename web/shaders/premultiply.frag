@@ -1,7 +1,8 @@
-// Light 0's heights premultiplied by their domain, for one bilinear fetch per sample
-// (lib/solids.glsl solidAt with FILTERED_HEIGHTS, the reduced levels' AO): (F0·d, F1·d,
-// alpha, d) of row 0 of the heights atlas (F0, F1, alpha, domain), so that a filtered fetch
-// gives maskedHeights' sums: masked F0 = x / w, masked F1 = y / w, alpha = z.
+// Heights premultiplied by their domain, for one bilinear fetch per sample (lib/solids.glsl
+// solidAt with FILTERED_HEIGHTS, the reduced levels' AO and march): (F0·d, F1·d, alpha, d)
+// of each texel (F0, F1, alpha, domain) of the heights atlas's rows drawn (the AO's: row 0),
+// so that a filtered fetch gives maskedHeights' sums: masked F0 = x / w, masked F1 = y / w,
+// alpha = z.
 uniform sampler2D u_heights;
 
 out vec4 o_color;

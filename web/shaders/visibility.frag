@@ -16,6 +16,9 @@ const int MAX_RAYS = 32;
 #ifndef LAYER_LOOP
 #define LAYER_LOOP 8  // MAX_LAYERS
 #endif
+// FILTERED_HEIGHTS 1 (lib/solids.glsl; visibility_filtered*, the reduced levels): the march
+// reads the heights premultiplied and filtered by the GPU, one fetch a solid in place of
+// four.
 const float SELF_EXCLUSION_PX = 1.0;
 const float MAX_ELEVATION = 1.5706218;  // 89.99 degrees
 const float BIG = 1e30;

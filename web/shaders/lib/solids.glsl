@@ -23,25 +23,26 @@ float layerBase(int layer, vec2 p) {
 }
 
 #ifndef FILTERED_HEIGHTS
-#define FILTERED_HEIGHTS 0  // 1: the ao_filtered variant (a reduced level's AO)
+#define FILTERED_HEIGHTS 0  // 1: the *_filtered variants (a reduced level's AO and march)
 #endif
 #if FILTERED_HEIGHTS == 1
-// premultiply.frag's light 0 (F0·d, F1·d, alpha, d), filtered: one fetch is maskedHeights
+// premultiply.frag's (F0·d, F1·d, alpha, d) of the heights atlas's rows (the AO's: row 0
+// only), filtered: one fetch is maskedHeights
 uniform sampler2D u_heights_filtered;
 
-vec3 filteredHeights(int layer, vec2 p) {
-    // clamping to the texel centres of the layer's column is clamp-to-edge within it
-    vec2 q = clamp(p, vec2(0.5), vec2(u_canvas) - 0.5) + vec2(float(layer * u_canvas.x), 0.0);
+vec3 filteredHeights(int layer, int light, vec2 p) {
+    // clamping to the texel centres of the layer's block is clamp-to-edge within it
+    vec2 q = clamp(p, vec2(0.5), vec2(u_canvas) - 0.5)
+        + vec2(float(layer * u_canvas.x), float(light * u_canvas.y));
     vec4 m = textureLod(u_heights_filtered, q / vec2(textureSize(u_heights_filtered, 0)), 0.0);
     return vec3(m.w > 0.0 ? m.xy / m.w : vec2(0.0), m.z);
 }
 #endif
 
-// (inside, bottom, top) of a layer's solid at canvas point p, for light `light` (with
-// FILTERED_HEIGHTS, light 0 only).
+// (inside, bottom, top) of a layer's solid at canvas point p, for light `light`.
 void solidAt(int layer, int light, vec2 p, out bool inside, out float bottom, out float top) {
 #if FILTERED_HEIGHTS == 1
-    vec3 s = filteredHeights(layer, p);
+    vec3 s = filteredHeights(layer, light, p);
 #else
     vec3 s = maskedHeights(u_heights, heightsGrid(layer, light), p);
 #endif

@@ -384,11 +384,16 @@ def table_rows(
 
 
 def against_rows(
-    rev: str, size: int, scenes: list[str], frames: int, references: Path | None
+    rev: str,
+    size: int,
+    scenes: list[str],
+    frames: int,
+    references: Path | None,
+    levels: list[str] | None = None,
 ) -> list[dict[str, Any]]:
     """The table of commit ``rev`` on the GL back end, run now by its own bench/quality.py
     from a temporary git worktree with this interpreter (the options it has of
-    ``--rest-size 0`` and ``--references`` passed on)."""
+    ``--rest-size 0``, ``--references`` and ``--levels`` passed on)."""
     root = Path(__file__).resolve().parent.parent
     with tempfile.TemporaryDirectory() as tmp:
         tree, out = Path(tmp) / "tree", Path(tmp) / "rows.json"
@@ -405,6 +410,8 @@ def against_rows(
                 command += ["--rest-size", "0"]
             if "--references" in source and references is not None:
                 command += ["--references", str(references.resolve())]
+            if "--levels" in source and levels:
+                command += ["--levels", *levels]
             print(f"the table at {rev}:", flush=True)
             env = {**os.environ, "PYTHONPATH": str(tree)}
             subprocess.run(command, cwd=tree, env=env, check=True)
@@ -484,7 +491,9 @@ def main() -> None:
     saved = json.loads(args.before.read_text(encoding="utf-8")) if args.before else []
     before = [row for row in saved if "scene" in row]
     if args.against:
-        before = against_rows(args.against, args.size, args.scenes, args.frames, args.references)
+        before = against_rows(
+            args.against, args.size, args.scenes, args.frames, args.references, args.levels
+        )
     frame = Frame(create_context())
     print(f"GL: {renderer_string(frame.ctx)}")
     rows: list[dict[str, Any]] = []

@@ -271,7 +271,11 @@ class Frame:
         uniforms: Mapping[str, Any],
         textures: Mapping[str, moderngl.Texture],
     ) -> None:
-        """One full-screen triangle of program ``name`` into ``rect`` of ``fbo``."""
+        """One full-screen triangle of program ``name`` into ``rect`` of ``fbo`` (nothing
+        where ``rect`` is empty: moderngl would take a viewport of no width or height for
+        the whole framebuffer, as WebGL does not)."""
+        if rect[2] <= 0 or rect[3] <= 0:
+            return
         program = self.programs[name]
         for unit, (sampler, texture) in enumerate(textures.items()):
             texture.use(location=unit)

@@ -126,7 +126,8 @@ def heights_pass(
 ) -> None:
     """Heights of every layer for every light: by the walk, or by scans along rays
     (``oversample``: ray samples per pixel, along and across; ``edges``, ``angular``: those
-    of Quality)."""
+    of Quality), each drawn where its layer can cover (``inputs.covered``; ``fbo`` is
+    cleared, and outside that the shaders write 0 too)."""
     for row, light in enumerate(lights):
         for index, (inputs, textures) in enumerate(zip(layers, uploads, strict=True)):
             origin = (index * width, row * height)
@@ -135,7 +136,8 @@ def heights_pass(
                 "u_shape": textures["shape"],
                 "u_depth": textures.get("depth", textures["shape"]),
             }
-            rect = (*origin, width, height)
+            x, y, w, h = inputs.covered
+            rect = (origin[0] + x, origin[1] + y, w, h)
             if method == "scan" and scan_heights_into(
                 frame,
                 document,

@@ -412,6 +412,22 @@ def test_frame_refuses_more_than_the_gpu_supports(gl_frame: Frame) -> None:
         render(gl_frame, rays, images)
 
 
+def test_a_draw_into_an_empty_rectangle_draws_nothing(gl_frame: Frame) -> None:
+    """A layer placed off the canvas covers an empty rectangle, and its passes draw there:
+    nothing (moderngl takes a viewport of no width for the whole framebuffer; the layer
+    loops' test above failed on it, with the other layers' heights overwritten)."""
+    ones = gl_frame.upload(np.ones((8, 8, 4), dtype=np.float32))
+    textures, fbo = gl_frame.target(8, 8)
+    try:
+        gl_frame.draw("copy", fbo, (3, 0, 0, 8), {}, {"u_source": ones})
+        gl_frame.draw("copy", fbo, (0, 3, 8, 0), {}, {"u_source": ones})
+        assert not gl_frame.read_target(fbo).any()
+        gl_frame.draw("copy", fbo, (3, 0, 1, 8), {}, {"u_source": ones})
+        assert gl_frame.read_target(fbo)[..., 3, :].all()
+    finally:
+        gl_frame.release(ones, *textures, fbo)
+
+
 def test_mip_layout_fits_every_level() -> None:
     """Odd sizes round up, so the column of levels may be taller than level 0 (5 → 3+2+1)."""
     from server.render.frame import mip_layout

@@ -138,8 +138,10 @@ export function heightsPass(frame, document, layers, uploads, lights, fbo, width
       const uniforms = { ...walkUniforms(document, inputs, light), u_origin: origin };
       const textures = uploads[index];
       const samplers = { u_shape: textures.shape, u_depth: textures.depth || textures.shape };
+      // where the layer can cover (fbo is cleared, and outside that the shaders write 0 too)
+      const [x, y, w, h] = inputs.covered;
       /** @type {import('./frame.js').Rect} */
-      const rect = [origin[0], origin[1], width, height];
+      const rect = [origin[0] + x, origin[1] + y, w, h];
       if (method === 'scan' && scanHeightsInto(frame, document, inputs, light, uniforms, samplers,
         fbo, rect, oversample, edges, angular)) {
         return;

@@ -85,7 +85,9 @@ PROGRAMS = (
     "premultiply",
     "ao_filtered",
     "ao_one",
+    "ao_two",
     "ao_filtered_one",
+    "ao_filtered_two",
 )
 
 

@@ -356,9 +356,10 @@ def ao_pass(
         samplers["u_heights_filtered"] = premultiplied[0][0]
         program = "ao_filtered"
     casters = [i for i, inputs in enumerate(layers) if inputs.layer.material.casts_shadows]
-    if settings.ao == "horizon" and len(casters) == 1:
-        program += "_one"
-        common = {**common, "u_caster": casters[0]}
+    if settings.ao == "horizon" and 1 <= len(casters) <= 2:
+        # the bands' union written out (ao.frag CASTERS)
+        program += "_one" if len(casters) == 1 else "_two"
+        common = {**common, "u_casters": (casters[0], casters[-1])}
     for index in receivers:
         rect = (index * width, 0, width, height)
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}

@@ -89,10 +89,11 @@ def _ao_both_ways(
         frame.release(heights, prepared, *textures, fbo)
 
 
-@pytest.mark.parametrize("casters", ["one", "both"])
-def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: str) -> None:
-    """Where one layer casts, the AO takes a variant without the bands' union (ao_one): the
-    numpy reference's AO within 1e-4 (measured 2.6e-6, as the generic pass's). The reduced
+@pytest.mark.parametrize("casters", [1, 2, 3])
+def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: int) -> None:
+    """Where one layer casts or two, the AO takes a variant with the bands' union written
+    out (ao_one, ao_two; three take the generic pass): the numpy reference's AO within 1e-4
+    (measured 2.6e-6, as the generic pass's). The reduced
     levels' variants (ao_filtered*) read light 0's heights premultiplied and filtered by the
     GPU, one fetch a sample, and take the receiver's slope along each direction from its
     gradient (4 samples a pixel, not 2 a direction): within 0.012 of the texel-fetch pass
@@ -100,6 +101,7 @@ def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: str) -> None:
     1e-3 on average."""
     images = {"flat": constant_shape(64, 64, (0.0, 0.0), thickness=0.0)}
     images["dome"] = dome_shape(30, 30, 12.0)
+    images["bump"] = dome_shape(20, 20, 8.0)
     document = Document(
         id="ao",
         canvas=Canvas(width=64, height=64),
@@ -109,9 +111,16 @@ def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: str) -> None:
             Layer(
                 id="ground",
                 channels={"shape": "flat"},
-                material=Material(casts_shadows=casters == "both"),
+                material=Material(casts_shadows=casters >= 2),
             ),
             Layer(id="dome", channels={"shape": "dome"}, placement=Placement(x=9.0, y=13.0)),
+            Layer(
+                id="bump",
+                channels={"shape": "bump"},
+                placement=Placement(x=36.0, y=30.0),
+                z=3.0,
+                material=Material(casts_shadows=casters == 3),
+            ),
         ],
     )
     reference = render_document(document, images)

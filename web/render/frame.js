@@ -20,7 +20,8 @@ export const PROGRAMS = [
   'paint_over_packed_plain_matte', 'paint_over_merged_lights', 'paint_over_packed_lights',
   'paint_over_packed_plain_lights', 'paint_over_packed_matte_lights',
   'paint_over_packed_plain_matte_lights', 'surface_packed', 'merge', 'ao_envelope',
-  'ao_multiscale', 'premultiply', 'ao_filtered', 'ao_one', 'ao_filtered_one'
+  'ao_multiscale', 'premultiply', 'ao_filtered', 'ao_one', 'ao_two', 'ao_filtered_one',
+  'ao_filtered_two'
 ];
 
 /**

@@ -353,9 +353,10 @@ export function aoPass(frame, document, layers, heights, prepared, fbo, width, h
     program = 'ao_filtered';
   }
   const casters = layers.flatMap((inputs, index) => (inputs.layer.material.casts_shadows ? [index] : []));
-  if (settings.ao === 'horizon' && casters.length === 1) {
-    program += '_one';
-    common.u_caster = casters[0];
+  if (settings.ao === 'horizon' && casters.length >= 1 && casters.length <= 2) {
+    // the bands' union written out (ao.frag CASTERS)
+    program += casters.length === 1 ? '_one' : '_two';
+    common.u_casters = [casters[0], casters[casters.length - 1]];
   }
   for (const index of receivers) {
     /** @type {import('./frame.js').Rect} */

@@ -5,9 +5,12 @@
 // Divergence mode: the ShapeMap prototype's filter on the prepared field.
 #include "lib/solids.glsl"
 
-// ONE_CASTER 1: the ao_one variants, for documents where one layer (u_caster) casts.
-#ifndef ONE_CASTER
-#define ONE_CASTER 0
+// CASTERS 1 and 2: the ao_one and ao_two variants, for documents where one layer or two
+// (u_casters) cast: the bands' union written out (no arrays, no sort: a CPU rasteriser pays
+// for each indexed array as memory; the demo's floor at 1024², quarter horizon AO level,
+// llvmpipe: 28 -> 17 ms with two). 0: any number, up to MAX_LAYERS.
+#ifndef CASTERS
+#define CASTERS 0
 #endif
 
 const int MAX_DIRECTIONS = 64;
@@ -21,7 +24,7 @@ uniform int u_directions;
 uniform int u_samples;
 uniform float u_strength;
 uniform float u_phase;       // direction k at 2 pi (k + u_phase) / u_directions (0.5: centred)
-uniform int u_caster;        // ONE_CASTER 1: the one casting layer
+uniform ivec2 u_casters;     // CASTERS 1, 2: the casting layers (the first, the second)
 uniform sampler2D u_prepared; // atlas: (field.xy, alpha, base) per layer at (l*W, 0)
 
 out vec4 o_color;
@@ -100,11 +103,19 @@ float horizonAo(vec2 p, float z) {
         float tangent = frontSlope(u_receiver, p, z, e);
 #endif
         float floorValue = tangent / sqrt(1.0 + tangent * tangent);
-#if ONE_CASTER == 1
-        // unionAbove of one band, written out (no arrays: a CPU rasteriser pays for each
-        // indexed one as memory)
-        vec2 band = bandAlong(u_caster, p, z, e);
+#if CASTERS == 1
+        // unionAbove of one band
+        vec2 band = bandAlong(u_casters.x, p, z, e);
         occlusion += max(min(band.y, 1.0) - max(band.x, floorValue), 0.0);
+#elif CASTERS == 2
+        // unionAbove of two bands: each one's length above the floor, less their overlap
+        vec2 a = bandAlong(u_casters.x, p, z, e);
+        vec2 b = bandAlong(u_casters.y, p, z, e);
+        float aTop = min(a.y, 1.0);
+        float bTop = min(b.y, 1.0);
+        float both = max(min(aTop, bTop) - max(max(a.x, b.x), floorValue), 0.0);
+        occlusion += max(aTop - max(a.x, floorValue), 0.0) + max(bTop - max(b.x, floorValue), 0.0)
+            - both;
 #else
         float lo[MAX_LAYERS];
         float hi[MAX_LAYERS];

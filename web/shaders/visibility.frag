@@ -179,8 +179,7 @@ float lightVisibility(int light, vec2 p, float z) {
     float lowestOffset = rays == 1 ? 0.0 : u_ray_phase / float(rays) * 2.0 - 1.0;
     float lowest = tan(clamp(beta + alpha * lowestOffset, -MAX_ELEVATION, MAX_ELEVATION));
     int steps = int(ceil(reach / u_shadow_step));
-    bool prevValid = true;  // prevIn, prevBottom, prevTop hold the solids at the piece's start
-    int s = 0;              // the piece [s, s + 1] steps from the receiver
+    int s = 0;  // the piece [s, s + 1] steps from the receiver
     for (int iteration = 0; iteration < steps; ++iteration) {
         float ta = float(s) * u_shadow_step;
         float tb = min(reach, ta + u_shadow_step);
@@ -194,27 +193,20 @@ float lightVisibility(int light, vec2 p, float z) {
         // (to the next piece where the lowest ray dips below the ceiling before the exit).
         // The pieces tested are those the plain march tests, each with the same samples.
         float ceiling = tileCeiling(light, q);
-        if (z + min(ta * lowest, tb * lowest) > ceiling) {
+        bool skip = z + min(ta * lowest, tb * lowest) > ceiling;
+        int next = s + 1;
+        if (skip) {
             float leave = tb + tileExit(q, e);
             float skipTo = z + leave * lowest > ceiling ? min(leave, reach) : tb;
-            s = max(s + 1, int(floor(skipTo / u_shadow_step)));
-            prevValid = false;
-            continue;
+            next = max(s + 1, int(floor(skipTo / u_shadow_step)));
         }
-        if (!prevValid) {
-            // the solids at ta, as the step before would have left them
-            vec2 a = p + min(reach, float(s - 1) * u_shadow_step + u_shadow_step) * e;
-            for (int k = 0; k < LAYER_LOOP; ++k) {
-                if (k >= u_layer_count) {
-                    break;
-                }
-                if (u_layer_casts[k] > 0.5) {
-                    solidAt(k, light, a, prevIn[k], prevBottom[k], prevTop[k]);
-                }
-            }
-            prevValid = true;
-        }
-        s += 1;
+        // One sampling a caster an iteration (CPU rasterisers run every branch: a refresh
+        // of its own after each skip took 40 % of the pass): the piece's far end, or, where
+        // it is skipped, the next piece's start, as the step before that would have left it
+        // (tested alone there: the piece tests it again as its start).
+        float tq = skip ? min(reach, float(next - 1) * u_shadow_step + u_shadow_step) : tb;
+        float tTest = skip ? float(next) * u_shadow_step : tb;
+        vec2 at = p + tq * e;
         for (int k = 0; k < LAYER_LOOP; ++k) {
             if (k >= u_layer_count) {
                 break;
@@ -225,15 +217,17 @@ float lightVisibility(int light, vec2 p, float z) {
             bool inside;
             float bottom;
             float top;
-            solidAt(k, light, q, inside, bottom, top);
-            if (k != u_receiver || ta >= SELF_EXCLUSION_PX) {
-                blocked |= raysHitting(prevIn[k], prevBottom[k], prevTop[k], inside, bottom,
-                    top, z, ta, tb, beta, alpha, rays, full);
+            solidAt(k, light, at, inside, bottom, top);
+            float from = skip ? tTest : ta;  // where the tested piece or point begins
+            if ((k != u_receiver || from >= SELF_EXCLUSION_PX) && !(skip && next >= steps)) {
+                blocked |= raysHitting(prevIn[k] && !skip, prevBottom[k], prevTop[k], inside,
+                    bottom, top, z, ta, tTest, beta, alpha, rays, full);
             }
             prevIn[k] = inside;
             prevBottom[k] = bottom;
             prevTop[k] = top;
         }
+        s = next;
     }
     int count = 0;
     for (int m = 0; m < MAX_RAYS; ++m) {

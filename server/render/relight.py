@@ -12,30 +12,27 @@ the frames whose paint reads the reduced passes itself (lib/upsample.glsl
 ``upsampleMergedExtra``).
 
 :func:`render` is one set-up and one frame. The viewer and the benchmark keep a
-:class:`Relighter` and call :meth:`Relighter.relight` as the light moves.
+:class:`Relighter` and call :meth:`Relighter.relight` as the light moves. Each resolution
+is a :class:`~server.render.canvas.Canvas` (``canvas.py``, its geometry passes there too);
+``reduced.py`` readies a reduced level's passes for shading, ``results.py`` holds what a
+frame gives back, and ``calibrate.py`` measures the levels.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import moderngl
 import numpy as np
 
+from server.render.canvas import Canvas, Target
 from server.render.converge import Rest, Schedule
 from server.render.frame import Frame
 from server.render.limits import check_limits
-from server.render.passes import (
-    ao_pass,
-    heights_pass,
-    prepare_pass,
-    split_atlas,
-    visibility_pass,
-)
 from server.render.quality import FULL, Quality
+from server.render.reduced import Reduced, merged, upsample
+from server.render.results import Clock, FramePasses, FrameResult, read_passes
 from server.render.shade_passes import (
     compose_pass,
     layer_order,
@@ -43,61 +40,12 @@ from server.render.shade_passes import (
     surface_pass,
     transmits,
 )
-from server.render.uniforms import LayerInputs, layer_inputs
 from server.scene.compose import background_plane, environment_pyramid, unpremultiply
 from server.scene.lights import OVERHEAD
 from server.scene.model import Document, Light
 from server.scene.resize import resized, scale_lights
 
 HEIGHTS_METHODS = ("walk", "scan")
-Target = tuple[list[moderngl.Texture], moderngl.Framebuffer]
-
-
-@dataclass(frozen=True)
-class FramePasses:
-    """Intermediate passes read back as numpy arrays (scene rows, row 0 = top)."""
-
-    prepared: np.ndarray  # (L, H, W, 4): field.x, field.y, alpha, base
-    heights: np.ndarray  # (NL, L, H, W, 4): F0, F1, alpha, domain
-    visibility: np.ndarray  # (L, H, W, 4): lights 0..3
-    ao: np.ndarray  # (L, H, W)
-    paint: np.ndarray | None  # (3, L, H, W, 4); None: layers went straight onto the composite
-
-
-@dataclass(frozen=True)
-class FrameResult:
-    rgba: np.ndarray
-    passes: FramePasses | None
-    timings_s: dict[str, float]
-
-
-class _Canvas:
-    """One resolution of a set-up document: its layers and prepared atlas, and the document
-    (with the quality level's AO settings) that its heights, shadows and AO are computed for."""
-
-    def __init__(
-        self,
-        frame: Frame,
-        document: Document,
-        images: Mapping[str, np.ndarray],
-        owned: list[Any],
-    ) -> None:
-        self.document = document
-        self.width, self.height = document.canvas.width, document.canvas.height
-        self.layers: list[LayerInputs] = [
-            layer_inputs(layer, images, self.width, self.height)
-            for layer in document.layers
-            if layer.visible
-        ]
-        self.prepared = frame.target(self.columns * self.width, self.height)
-        owned.extend([*self.prepared[0], self.prepared[1]])
-
-    def prepare(self, frame: Frame, uploads: list[dict[str, moderngl.Texture]]) -> None:
-        prepare_pass(frame, self.layers, uploads, self.prepared[1], self.width, self.height)
-
-    @property
-    def columns(self) -> int:
-        return max(1, len(self.layers))
 
 
 class Relighter:
@@ -141,7 +89,7 @@ class Relighter:
     def _set_up(self, images: Mapping[str, np.ndarray]) -> None:
         frame, document = self.frame, self.document
         geometry_doc = self.quality.apply(document)  # paint keeps the document's own settings
-        self.full = _Canvas(frame, geometry_doc, images, self._setup)
+        self.full = Canvas(frame, geometry_doc, images, self._setup)
         self.uploads = [{k: frame.upload(v) for k, v in i.images.items()} for i in self.full.layers]
         self._setup.extend(t for u in self.uploads for t in u.values())
         self.full.prepare(frame, self.uploads)
@@ -163,7 +111,7 @@ class Relighter:
         self.k = self.small.width / self.full.width
         # the lights past the first on a smaller canvas, where paint reads the merged atlases
         extra = self.quality.extra_lights_scale
-        self.extra: _Canvas | None = None
+        self.extra: Canvas | None = None
         reduced = self.small is not self.full
         if reduced and self.merged_paint and extra is not None and extra < self.quality.scale:
             self.extra = self._scaled(geometry_doc, images, extra)
@@ -183,14 +131,14 @@ class Relighter:
 
     def _scaled(
         self, geometry_doc: Document, images: Mapping[str, np.ndarray], scale: float
-    ) -> _Canvas:
+    ) -> Canvas:
         """The canvas of ``geometry_doc`` scaled by ``scale``, prepared (the full one at 1)."""
         if scale >= 1.0:
             return self.full
         width, height = self.full.width, self.full.height
         size = (max(1, round(width * scale)), max(1, round(height * scale)))
         scaled_doc, _ = resized(geometry_doc, images, None, size)
-        canvas = _Canvas(self.frame, scaled_doc, images, self._setup)
+        canvas = Canvas(self.frame, scaled_doc, images, self._setup)
         canvas.prepare(self.frame, self.uploads)
         return canvas
 
@@ -224,16 +172,6 @@ class Relighter:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _target(
-        self, canvas: _Canvas, rows: int = 1, attachments: int = 1, **options: bool
-    ) -> Target:
-        """A frame's target of ``canvas``'s atlas size (``options``: Frame.target's)."""
-        made = self.frame.target(
-            canvas.columns * canvas.width, rows * canvas.height, attachments, **options
-        )
-        self._last.extend([*made[0], made[1]])
-        return made
-
     def relight(
         self, lights: Sequence[Light] | None = None, *, full_passes: bool = False
     ) -> dict[str, float]:
@@ -247,7 +185,7 @@ class Relighter:
         check_limits(self.document, lamps, self.frame.max_texture)
         self._release_frame()
         self._lights = lamps
-        clock = _Clock(self.frame)
+        clock = Clock(self.frame)
         ray_lights = lamps or [OVERHEAD]
         # the lights past the first on the extra canvas (paint reads the merged atlases)
         split = self.extra is not None and len(lamps) > 1 and not full_passes
@@ -257,12 +195,14 @@ class Relighter:
         if split:
             assert self.extra is not None
             more = self._geometry(
-                self.extra, scale_lights(lamps[1:], self.k_extra), clock, ao=False
+                self.extra, scale_lights(lamps[1:], self.k_extra), clock, extra=True
             )
             extra = {name: target[0][0] for name, target in more.items()}
         if self.small is not self.full:
             if full_passes or not self.merged_paint:
-                geometry = self._upsample(geometry, len(ray_lights))
+                geometry = upsample(
+                    self.frame, self.full, self.small, self.k, geometry, len(ray_lights), self._last
+                )
                 clock.lap("upsample")
             else:
                 small = {name: target[0][0] for name, target in geometry.items()}
@@ -304,24 +244,10 @@ class Relighter:
 
     def _rest_sample(self, name: str, phase: float) -> Target:
         """The visibility or AO of the last frame's lights at ``phase`` (converge.py)."""
-        canvas, frame = self.full, self.frame
-        made = frame.target(canvas.columns * canvas.width, canvas.height)
         heights = self._atlases["heights"][0][0]
-        size = (canvas.width, canvas.height)
-        if name == "vis":
-            quality = self.quality
-            visibility_pass(
-                frame, canvas.document, canvas.layers, self._lights, heights, made[1], *size,
-                method=self.method, oversample=quality.oversample, angular=quality.angular,
-                ray_phase=phase,
-            )  # fmt: skip
-        else:
-            prepared = canvas.prepared[0][0]
-            ao_pass(
-                frame, canvas.document, canvas.layers, heights, prepared, made[1], *size,
-                max_samples=self.quality.ao_samples, phase=phase,
-            )  # fmt: skip
-        return made
+        return self.full.rest_sample(
+            self.frame, name, phase, self._lights, heights, method=self.method, quality=self.quality
+        )
 
     def _release_frame(self) -> None:
         if self._rest is not None:
@@ -332,110 +258,21 @@ class Relighter:
         self._shaded = []
 
     def _geometry(
-        self, canvas: _Canvas, lamps: list[Light], clock: Any, *, ao: bool = True
+        self, canvas: Canvas, lamps: list[Light], clock: Clock, *, extra: bool = False
     ) -> dict[str, Target]:
-        """Heights, visibility and (with ``ao``) AO of ``canvas`` under ``lamps``; the laps
-        of the extra lights' canvas are named "extra heights" and "extra visibility"."""
-        frame, document = self.frame, canvas.document
-        ray_lights = lamps or [OVERHEAD]
-        width, height = canvas.width, canvas.height
-        lap = "" if canvas is not self.extra else "extra "
-        out = {
-            "heights": self._target(canvas, rows=len(ray_lights)),
-            "vis": self._target(canvas),
-            **({"ao": self._target(canvas)} if ao else {}),
-        }
-        heights_pass(
-            frame,
-            document,
-            canvas.layers,
+        """:meth:`Canvas.geometry_passes` of ``canvas`` under ``lamps`` (``extra``: the
+        canvas of the lights past the first), its targets kept for the frame."""
+        return canvas.geometry_passes(
+            self.frame,
             self.uploads,
-            ray_lights,
-            out["heights"][1],
-            width,
-            height,
-            method=self.method,
-            oversample=self.quality.oversample,
-            edges=self.quality.edges,
-            angular=self.quality.angular,
-        )
-        clock.lap(lap + "heights")
-        heights = out["heights"][0][0]
-        visibility_pass(
-            frame,
-            document,
-            canvas.layers,
             lamps,
-            heights,
-            out["vis"][1],
-            width,
-            height,
+            clock.lap,
+            self._last,
             method=self.method,
-            oversample=self.quality.oversample,
-            angular=self.quality.angular,
+            quality=self.quality,
             filtered=canvas is not self.full,
+            extra=extra,
         )
-        clock.lap(lap + "visibility")
-        if not ao:
-            return out
-        ao_pass(
-            frame,
-            document,
-            canvas.layers,
-            heights,
-            canvas.prepared[0][0],
-            out["ao"][1],
-            width,
-            height,
-            max_samples=self.quality.ao_samples,
-            filtered=canvas is not self.full,
-        )
-        clock.lap("ao")
-        return out
-
-    def _upsample(self, small: dict[str, Target], light_rows: int) -> dict[str, Target]:
-        """One pass per layer and light row: heights, visibility and AO at once (three
-        targets of the heights atlas's size; vis and AO use its first light row)."""
-        full, low = self.full, self.small
-        width, height, sw, sh = full.width, full.height, low.width, low.height
-        textures, fbo = self._target(full, rows=light_rows, attachments=3)
-        for index in range(len(full.layers)):
-            for row in range(light_rows):
-                origin = (index * width, row * height)
-                uniforms = {
-                    "u_origin": origin,
-                    "u_layer": index,
-                    "u_light": row,
-                    "u_canvas": (width, height),
-                    "u_small_size": (sw, sh),
-                    "u_k": self.k,
-                }
-                samplers = {
-                    "u_small_heights": small["heights"][0][0],
-                    "u_small_vis": small["vis"][0][0],
-                    "u_small_ao": small["ao"][0][0],
-                    "u_prepared": full.prepared[0][0],
-                }
-                self.frame.draw("upsample", fbo, (*origin, width, height), uniforms, samplers)
-        return {
-            "heights": ([textures[0]], fbo),
-            "vis": ([textures[1]], fbo),
-            "ao": ([textures[2]], fbo),
-        }
-
-    def _merge(
-        self, canvas: _Canvas, small: Mapping[str, moderngl.Texture], rows: int
-    ) -> moderngl.Texture:
-        """Each light's heights, visibility and AO of ``canvas`` in one texture, a row per
-        light (merge.frag; the extra lights' canvas has no AO)."""
-        textures, fbo = self._target(canvas, rows=rows, linear=True, cleared=False)
-        with_ao = "ao" in small
-        samplers = {f"u_small_{key}": small[key] for key in ("heights", "vis")}
-        samplers["u_small_ao"] = small["ao"] if with_ao else small["vis"]  # not read
-        samplers["u_small_prepared"] = canvas.prepared[0][0]
-        rect = (0, 0, canvas.columns * canvas.width, rows * canvas.height)
-        self.frame.draw("merge", fbo, rect, {"u_with_ao": int(with_ao)}, samplers)
-        return textures[0]
 
     def _merged(
         self,
@@ -444,20 +281,13 @@ class Relighter:
         extra: Mapping[str, moderngl.Texture] | None,
     ) -> tuple[dict[str, moderngl.Texture], dict[str, Any]]:
         """The merged atlases of a frame whose paint reads them, and their uniforms
-        (lib/upsample.glsl: the extra lights' are the first's where they are not apart)."""
-        rows = max(1, len(lamps))
-        first = self._merge(self.small, small, 1 if extra is not None else rows)
-        canvas, atlas, k = self.small, first, self.k
+        (reduced.py: ``extra``, the extra lights' passes where they are apart)."""
+        apart: Reduced | None = None
         if extra is not None:
             assert self.extra is not None
-            canvas, k = self.extra, self.k_extra
-            atlas = self._merge(canvas, extra, rows - 1)
-        uniforms = {
-            "u_extra_size": (canvas.width, canvas.height),
-            "u_extra_k": k,
-            "u_extra_skip": int(extra is not None),
-        }
-        return {"u_small_merged": first, "u_extra_merged": atlas}, uniforms
+            apart = (self.extra, self.k_extra, extra)
+        first = (self.small, self.k, small)
+        return merged(self.frame, max(1, len(lamps)), first, apart, self._last)
 
     def _shade(
         self,
@@ -585,29 +415,8 @@ class Relighter:
                 "passes: this frame's heights, visibility and AO are at the reduced size "
                 "(call relight with full_passes=True)"
             )
-        full, frame = self.full, self.frame
-        count, width, height = full.columns, full.width, full.height
         rows = len(self._lights or [OVERHEAD])
-
-        def split(name: str, light_rows: int = 1, attachment: int = 0) -> np.ndarray:
-            textures, fbo = self._atlases[name]
-            # vis and AO may share a framebuffer with the heights (the upsample's outputs)
-            if attachment == 0 and len(fbo.color_attachments) > 1:
-                attachment = [id(t) for t in fbo.color_attachments].index(id(textures[0]))
-            data = frame.read_target(fbo, attachment)[: light_rows * height]
-            return split_atlas(data, count, light_rows, width, height)
-
-        return FramePasses(
-            prepared=split("prepared")[0],
-            heights=split("heights", light_rows=rows),
-            visibility=split("vis")[0],
-            ao=split("ao")[0][..., 0],
-            paint=(
-                np.stack([split("paint", attachment=k)[0] for k in range(3)])
-                if "paint" in self._atlases
-                else None
-            ),
-        )
+        return read_passes(self.frame, self._atlases, self.full, rows)
 
     def frame_result(
         self, lights: Sequence[Light] | None = None, *, passes: bool = False, rest: int = 0
@@ -620,35 +429,6 @@ class Relighter:
                 break
         rgba = self.read()
         return FrameResult(rgba=rgba, passes=self.passes() if passes else None, timings_s=timings)
-
-
-def calibrate(
-    frame: Frame,
-    document: Document,
-    images: Mapping[str, np.ndarray],
-    levels: Sequence[Quality],
-    lights: Sequence[Light] | None = None,
-    *,
-    frames: int = 3,
-) -> tuple[float, dict[str, float]]:
-    """Measure on ``frame``'s device what each quality level costs for ``document``: the
-    baseline pass B (s) and each level's relight frame time in units of B (the median of
-    ``frames`` frames after one warm-up), for :func:`server.render.quality.choose`."""
-    if frames < 1:
-        raise ValueError(f"frames: expected at least 1, got {frames}")
-    width, height = document.canvas.width, document.canvas.height
-    baseline = frame.baseline_s(width, height)
-    costs = {}
-    for level in levels:
-        with Relighter(frame, document, images, heights="scan", quality=level) as relighter:
-            relighter.relight(lights)
-            times = []
-            for _ in range(frames):
-                start = time.perf_counter()
-                relighter.relight(lights)
-                times.append(time.perf_counter() - start)
-        costs[level.name] = float(np.median(times)) / baseline
-    return baseline, costs
 
 
 def render(
@@ -672,18 +452,3 @@ def render(
     """
     with Relighter(frame, document, images, heights=heights, quality=quality) as relighter:
         return relighter.frame_result(lights, passes=passes, rest=rest)
-
-
-class _Clock:
-    """Wall time of each pass (the GL queue is drained first, so a lap is the pass's)."""
-
-    def __init__(self, frame: Frame) -> None:
-        self.frame = frame
-        self.laps: dict[str, float] = {}
-        self._last = time.perf_counter()
-
-    def lap(self, name: str) -> None:
-        self.frame.finish()
-        now = time.perf_counter()
-        self.laps[name] = now - self._last
-        self._last = now

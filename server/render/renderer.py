@@ -20,7 +20,8 @@ import numpy as np
 from server.render.context import create_context, renderer_string
 from server.render.converge import ALL_FRAMES
 from server.render.frame import Frame
-from server.render.relight import FrameResult, render
+from server.render.relight import render
+from server.render.results import FrameResult
 from server.scene.model import Document, Light
 from server.scene.resize import resized
 

@@ -19,7 +19,8 @@ import pytest
 from server.render.frame import Frame
 from server.render.limits import GPULimitError
 from server.render.passes import visibility_pass
-from server.render.relight import FrameResult, render
+from server.render.relight import render
+from server.render.results import FrameResult
 from server.render.uniforms import layer_inputs
 from server.scene.demo import build_demo
 from server.scene.fields import constant_shape, dome_shape, ring_shape, rotational_shape

@@ -14,9 +14,10 @@ from typing import Any
 import numpy as np
 import pytest
 
+from server.render.calibrate import calibrate
 from server.render.frame import Frame
 from server.render.quality import FULL, LEVELS, Quality, choose
-from server.render.relight import Relighter, calibrate, render
+from server.render.relight import Relighter, render
 from server.scene.model import DirectionalLight, Light, PointLight
 from tests.scene.scenes import dome_document, shrink
 

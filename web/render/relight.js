@@ -1,16 +1,18 @@
 // @ts-check
 // A document set up once on a frame and relit many times (mirrors server/render/relight.py,
-// whose header explains what is done once and what every frame).
+// whose header explains what is done once and what every frame, and which modules hold the
+// rest: canvas.js, reduced.js, results.js, calibrate.js).
 
+import { Canvas } from './canvas.js';
 import { Rest, Schedule } from './converge.js';
 import { checkLimits } from './limits.js';
-import { aoPass, atlasBlock, heightsPass, preparePass, visibilityPass } from './passes.js';
 import { FULL, applyQuality } from './quality.js';
+import { merged, upsample } from './reduced.js';
+import { Clock, readPasses } from './results.js';
 import { backgroundPlane, environmentPyramid, unpremultiply } from './scene/compose.js';
 import { OVERHEAD } from './scene/lights.js';
 import { resized, scaleLights } from './scene/resize.js';
 import { composePass, layerOrder, paintPass, surfacePass, transmits } from './shade_passes.js';
-import { layerInputs } from './uniforms.js';
 
 export const HEIGHTS_METHODS = ['walk', 'scan'];
 
@@ -19,64 +21,13 @@ export const HEIGHTS_METHODS = ['walk', 'scan'];
  * @typedef {import('./frame.js').Texture} Texture
  * @typedef {import('./frame.js').Framebuffer} Framebuffer
  * @typedef {import('./frame.js').Target} Target
- * @typedef {import('./frame.js').Texels} Texels
- * @typedef {import('./uniforms.js').LayerInputs} LayerInputs
  * @typedef {import('./quality.js').Quality} Quality
  * @typedef {import('./scene/model.js').Document} Document
  * @typedef {import('./scene/model.js').Light} Light
+ * @typedef {import('./results.js').FramePasses} FramePasses
+ * @typedef {import('./reduced.js').Reduced} Reduced
  * @typedef {Map<string, import('./scene/png.js').Image>} Images
- * @typedef {{prepared: Texels[], heights: Texels[][], visibility: Texels[], ao: Texels[],
- *   paint: Texels[][] | null}} FramePasses per layer (heights: per light, then layer)
  */
-
-/** Wall time of each pass (the queue is drained first, so a lap is the pass's; with
- *  `timed` false nothing waits, and a lap is only the time to issue the pass). */
-class Clock {
-  /** @param {Frame} frame @param {boolean} [timed] */
-  constructor(frame, timed = true) {
-    this.frame = frame;
-    this.timed = timed;
-    /** @type {Object<string, number>} seconds */
-    this.laps = {};
-    this.last = performance.now();
-  }
-
-  /** @param {string} name */
-  lap(name) {
-    if (this.timed) this.frame.finish();
-    const now = performance.now();
-    this.laps[name] = (now - this.last) / 1000;
-    this.last = now;
-  }
-}
-
-/**
- * One resolution of a set-up document: its layers and prepared atlas, and the document (with
- * the quality level's AO settings) its heights, shadows and AO are computed for.
- */
-class Canvas {
-  /** @param {Frame} frame @param {Document} document @param {Images} images
-   *  @param {(Texture | Framebuffer)[]} owned */
-  constructor(frame, document, images, owned) {
-    this.document = document;
-    this.width = document.canvas.width;
-    this.height = document.canvas.height;
-    /** @type {LayerInputs[]} */
-    this.layers = document.layers.filter((layer) => layer.visible)
-      .map((layer) => layerInputs(layer, images, this.width, this.height));
-    this.prepared = frame.target(this.columns * this.width, this.height);
-    owned.push(...this.prepared[0], this.prepared[1]);
-  }
-
-  /** @param {Frame} frame @param {Object<string, Texture>[]} uploads */
-  prepare(frame, uploads) {
-    preparePass(frame, this.layers, uploads, this.prepared[1], this.width, this.height);
-  }
-
-  get columns() {
-    return Math.max(1, this.layers.length);
-  }
-}
 
 /**
  * `document` set up on `frame` for frames under changing lights.
@@ -210,16 +161,6 @@ export class Relighter {
     this._shaded = [];
   }
 
-  /** A frame's target of `canvas`'s atlas size.
-   *  @param {Canvas} canvas @param {number} [rows] @param {number} [attachments]
-   *  @param {import('./frame.js').TargetOptions} [options] @returns {Target} */
-  _target(canvas, rows = 1, attachments = 1, options = {}) {
-    const made = this.frame.target(canvas.columns * canvas.width, rows * canvas.height,
-      attachments, options);
-    this._last.push(...made[0], made[1]);
-    return made;
-  }
-
   /**
    * Draw one frame under `lights` (the document's by default) and keep it for read() (and,
    * with fullPasses, passes()); the passes' wall times (s). The options are relightSteps'.
@@ -269,7 +210,7 @@ export class Relighter {
       /** @type {Object<string, Target>} */
       const more = {};
       const extraLights = scaleLights(lamps.slice(1), /** @type {number} */ (this.kExtra));
-      yield* this._geometry(/** @type {Canvas} */ (this.extra), extraLights, clock, more, false);
+      yield* this._geometry(/** @type {Canvas} */ (this.extra), extraLights, clock, more, true);
       extraTextures = Object.fromEntries(
         Object.entries(more).map(([name, target]) => [name, target[0][0]]));
     }
@@ -277,7 +218,8 @@ export class Relighter {
     let smallTextures = null;
     if (this.small !== this.full) {
       if (fullPasses || !this.mergedPaint) {
-        geometry = this._upsample(geometry, rayLights.length);
+        geometry = upsample(this.frame, /** @type {Canvas} */ (this.full), small,
+          /** @type {number} */ (this.k), geometry, rayLights.length, this._last);
         clock.lap('upsample');
         yield 'upsample';
       } else {
@@ -333,112 +275,34 @@ export class Relighter {
   /** The visibility or AO of the last frame's lights at `phase` (converge.js).
    *  @param {string} name @param {number} phase @returns {Target} */
   _restSample(name, phase) {
-    const { frame, quality } = this;
-    const canvas = /** @type {Canvas} */ (this.full);
-    const made = frame.target(canvas.columns * canvas.width, canvas.height);
     const heights = this._atlases.heights[0][0];
-    if (name === 'vis') {
-      visibilityPass(frame, canvas.document, canvas.layers, this._lights, heights, made[1],
-        canvas.width, canvas.height, { method: this.method, oversample: quality.oversample,
-          angular: quality.angular, rayPhase: phase });
-    } else {
-      aoPass(frame, canvas.document, canvas.layers, heights, canvas.prepared[0][0], made[1],
-        canvas.width, canvas.height, quality.ao_samples, phase);
-    }
-    return made;
+    return /** @type {Canvas} */ (this.full).restSample(this.frame, name, phase, this._lights,
+      heights, { method: this.method, quality: this.quality });
   }
 
-  /** Heights, visibility and (with `ao`) AO of `canvas` under `lamps`, into `out`, a slice
-   *  each; the extra lights' canvas's are named "extra heights" and "extra visibility".
+  /** Canvas.geometryPasses of `canvas` under `lamps`, into `out` (`extra`: the canvas of the
+   *  lights past the first), its targets kept for the frame.
    *  @param {Canvas} canvas @param {Light[]} lamps @param {Clock} clock
-   *  @param {Object<string, Target>} out @param {boolean} [ao]
+   *  @param {Object<string, Target>} out @param {boolean} [extra]
    *  @returns {Generator<string, void, void>} */
-  * _geometry(canvas, lamps, clock, out, ao = true) {
-    const frame = this.frame;
-    const document = canvas.document;
-    const rayLights = lamps.length ? lamps : [OVERHEAD];
-    const { width, height } = canvas;
-    const lap = canvas === this.extra ? 'extra ' : '';
-    out.heights = this._target(canvas, rayLights.length);
-    out.vis = this._target(canvas);
-    if (ao) out.ao = this._target(canvas);
+  * _geometry(canvas, lamps, clock, out, extra = false) {
     const uploads = /** @type {Object<string, Texture>[]} */ (this.uploads);
-    heightsPass(frame, document, canvas.layers, uploads, rayLights, out.heights[1], width, height,
-      { method: this.method, oversample: this.quality.oversample, edges: this.quality.edges,
-        angular: this.quality.angular });
-    clock.lap(`${lap}heights`);
-    yield `${lap}heights`;
-    const heights = out.heights[0][0];
-    visibilityPass(frame, document, canvas.layers, lamps, heights, out.vis[1], width, height,
-      { method: this.method, oversample: this.quality.oversample, angular: this.quality.angular,
-        filtered: canvas !== this.full });
-    clock.lap(`${lap}visibility`);
-    yield `${lap}visibility`;
-    if (!ao) return;
-    aoPass(frame, document, canvas.layers, heights, canvas.prepared[0][0], out.ao[1], width, height,
-      this.quality.ao_samples, 0.5, canvas !== this.full);
-    clock.lap('ao');
-    yield 'ao';
+    yield* canvas.geometryPasses(this.frame, uploads, lamps, (name) => clock.lap(name), this._last,
+      out, { method: this.method, quality: this.quality, filtered: canvas !== this.full, extra });
   }
 
-  /** One pass per layer and light row: heights, visibility and AO at once.
-   *  @param {Object<string, Target>} small @param {number} lightRows
-   *  @returns {Object<string, Target>} */
-  _upsample(small, lightRows) {
-    const full = /** @type {Canvas} */ (this.full);
-    const low = /** @type {Canvas} */ (this.small);
-    const { width, height } = full;
-    const [textures, fbo] = this._target(full, lightRows, 3);
-    for (let index = 0; index < full.layers.length; index += 1) {
-      for (let row = 0; row < lightRows; row += 1) {
-        const origin = [index * width, row * height];
-        const uniforms = {
-          u_origin: origin, u_layer: index, u_light: row, u_canvas: [width, height],
-          u_small_size: [low.width, low.height], u_k: this.k,
-        };
-        const samplers = {
-          u_small_heights: small.heights[0][0],
-          u_small_vis: small.vis[0][0],
-          u_small_ao: small.ao[0][0],
-          u_prepared: full.prepared[0][0],
-        };
-        this.frame.draw('upsample', fbo, [origin[0], origin[1], width, height], uniforms, samplers);
-      }
-    }
-    return { heights: [[textures[0]], fbo], vis: [[textures[1]], fbo], ao: [[textures[2]], fbo] };
-  }
-
-  /** Each light's heights, visibility and AO of `canvas` in one texture, a row per light
-   *  (merge.frag; the extra lights' canvas has no AO).
-   *  @param {Canvas} canvas @param {Object<string, Texture>} small @param {number} rows */
-  _merge(canvas, small, rows) {
-    const [textures, fbo] = this._target(canvas, rows, 1, { linear: true, cleared: false });
-    const withAo = 'ao' in small;
-    /** @type {Object<string, Texture>} */
-    const samplers = { u_small_heights: small.heights, u_small_vis: small.vis };
-    samplers.u_small_ao = withAo ? small.ao : small.vis; // not read
-    samplers.u_small_prepared = canvas.prepared[0][0];
-    this.frame.draw('merge', fbo, [0, 0, canvas.columns * canvas.width, rows * canvas.height],
-      { u_with_ao: withAo ? 1 : 0 }, samplers);
-    return textures[0];
-  }
-
-  /** The merged atlases of a frame whose paint reads them, and their uniforms
-   *  (lib/upsample.glsl: the extra lights' are the first's where they are not apart).
+  /** The merged atlases of a frame whose paint reads them, and their uniforms (reduced.js:
+   *  `extra`, the extra lights' passes where they are apart).
    *  @param {Light[]} lamps @param {Object<string, Texture>} small
    *  @param {Object<string, Texture> | null} extra
    *  @returns {[Object<string, Texture>, Object<string, any>]} */
   _merged(lamps, small, extra) {
-    const low = /** @type {Canvas} */ (this.small);
-    const rows = Math.max(1, lamps.length);
-    const first = this._merge(low, small, extra !== null ? 1 : rows);
-    let [canvas, atlas, k] = [low, first, /** @type {number} */ (this.k)];
-    if (extra !== null) {
-      [canvas, k] = [/** @type {Canvas} */ (this.extra), /** @type {number} */ (this.kExtra)];
-      atlas = this._merge(canvas, extra, rows - 1);
-    }
-    return [{ u_small_merged: first, u_extra_merged: atlas },
-      { u_extra_size: [canvas.width, canvas.height], u_extra_k: k, u_extra_skip: extra !== null ? 1 : 0 }];
+    /** @type {Reduced} */
+    const first = [/** @type {Canvas} */ (this.small), /** @type {number} */ (this.k), small];
+    /** @type {Reduced | null} */
+    const apart = extra === null ? null
+      : [/** @type {Canvas} */ (this.extra), /** @type {number} */ (this.kExtra), extra];
+    return merged(this.frame, Math.max(1, lamps.length), first, apart, this._last);
   }
 
   /** Shade and composite; whether the frame went to `screen` (relightSteps).
@@ -561,26 +425,8 @@ export class Relighter {
       throw new Error("passes: this frame's heights, visibility and AO are at the reduced size " +
         '(call relight with fullPasses)');
     }
-    const full = /** @type {Canvas} */ (this.full);
-    const { columns, width, height } = full;
     const rows = (this._lights.length ? this._lights : [OVERHEAD]).length;
-    /** @param {string} name @param {number} [lightRows] @param {number} [attachment] */
-    const split = (name, lightRows = 1, attachment = 0) => {
-      const [textures, fbo] = this._atlases[name];
-      // vis and AO may share a framebuffer with the heights (the upsample's outputs)
-      const which = attachment === 0 && fbo.colorAttachments.length > 1
-        ? fbo.colorAttachments.indexOf(textures[0]) : attachment;
-      const data = this.frame.readTarget(fbo, which);
-      return Array.from({ length: lightRows }, (_, row) => Array.from({ length: columns },
-        (__, column) => atlasBlock(data, column, row, width, height)));
-    };
-    return {
-      prepared: split('prepared')[0],
-      heights: split('heights', rows),
-      visibility: split('vis')[0],
-      ao: split('ao')[0],
-      paint: 'paint' in this._atlases ? [0, 1, 2].map((k) => split('paint', 1, k)[0]) : null,
-    };
+    return readPasses(this.frame, this._atlases, /** @type {Canvas} */ (this.full), rows);
   }
 }
 
@@ -602,42 +448,4 @@ export function render(frame, document, images, lights = null, options = {}) {
   } finally {
     relighter.close();
   }
-}
-
-/**
- * Measure on `frame`'s device what each quality level costs for `document`: the baseline
- * pass B (s) and each level's relight frame time in units of B (the median of `frames`
- * frames after one warm-up), for quality.js choose().
- * @param {Frame} frame @param {Document} document @param {Images} images
- * @param {readonly Quality[]} levels @param {Light[] | null} [lights] @param {number} [frames]
- * @returns {[number, Object<string, number>]}
- */
-export function calibrate(frame, document, images, levels, lights = null, frames = 3) {
-  if (frames < 1) throw new RangeError(`frames: expected at least 1, got ${frames}`);
-  const baseline = frame.baselineS(document.canvas.width, document.canvas.height);
-  /** @type {Object<string, number>} */
-  const costs = {};
-  for (const level of levels) {
-    const relighter = new Relighter(frame, document, images, { heights: 'scan', quality: level });
-    try {
-      relighter.relight(lights);
-      const times = [];
-      for (let k = 0; k < frames; k += 1) {
-        const start = performance.now();
-        relighter.relight(lights); // ends with a finish (Clock.lap)
-        times.push((performance.now() - start) / 1000);
-      }
-      costs[level.name] = median(times) / baseline;
-    } finally {
-      relighter.close();
-    }
-  }
-  return [baseline, costs];
-}
-
-/** @param {number[]} values */
-export function median(values) {
-  const sorted = [...values].sort((a, b) => a - b);
-  const mid = Math.floor(sorted.length / 2);
-  return sorted.length % 2 ? sorted[mid] : (sorted[mid - 1] + sorted[mid]) / 2;
 }

@@ -2,10 +2,11 @@
 // One document on the page's shared renderer at one working size: a Relighter per quality
 // level (made when first needed), frames drawn into a viewer's 2D canvas, the refinement of
 // a resting light as slices, and the in-page calibration of what each level costs
-// (relight.py calibrate, spread over idle animation frames).
+// (calibrate.py calibrate, spread over idle animation frames).
 
+import { median } from '../render/calibrate.js';
 import { FULL, LEVELS, choose, level } from '../render/quality.js';
-import { Relighter, median } from '../render/relight.js';
+import { Relighter } from '../render/relight.js';
 import { resized, scaleLights } from '../render/scene/resize.js';
 
 /**
@@ -207,7 +208,7 @@ export class Session {
   }
 
   /**
-   * relight.py calibrate in slices: the baseline pass B, then per real-time level one
+   * calibrate.py calibrate in slices: the baseline pass B, then per real-time level one
    * warm-up frame and three timed frames (one per slice); the result is kept.
    * @param {Light[]} lights @returns {Generator<void, void, void>}
    */

@@ -289,6 +289,41 @@ class Relighter:
         first = (self.small, self.k, small)
         return merged(self.frame, max(1, len(lamps)), first, apart, self._last)
 
+    def _shading_inputs(
+        self,
+        lamps: list[Light],
+        atlases: Mapping[str, moderngl.Texture],
+        small: Mapping[str, moderngl.Texture] | None,
+        extra: Mapping[str, moderngl.Texture] | None,
+    ) -> tuple[dict[str, moderngl.Texture], dict[str, Any]]:
+        """Paint's samplers (the frame's atlases, the surface, and where paint reads the
+        reduced passes itself, the merged atlases and the packed surface) and the reduced
+        levels' uniforms."""
+        dark, light, normal, specular = self.surface[0]
+        reduced: dict[str, Any] = {
+            "u_small_size": (self.small.width, self.small.height),
+            "u_k": self.k,
+        }
+        samplers: dict[str, moderngl.Texture] = {}
+        if small is not None:
+            samplers, extra_uniforms = self._merged(lamps, small, extra)
+            reduced.update(extra_uniforms)
+            if self.packed:
+                samplers["u_surface_packed"] = self.packed[0][0]
+        samplers.update(
+            {
+                "u_prepared": atlases["prepared"],
+                "u_heights": atlases["heights"],
+                "u_vis": atlases["vis"],
+                "u_ao": atlases["ao"],
+                "u_surface_dark": dark,
+                "u_surface_light": light,
+                "u_surface_normal": normal,
+                "u_surface_specular": specular,
+            }
+        )
+        return samplers, reduced
+
     def _shade(
         self,
         lamps: list[Light],
@@ -298,28 +333,8 @@ class Relighter:
         frame, full = self.frame, self.full
         width, height = full.width, full.height
         atlases = {name: target[0][0] for name, target in self._atlases.items()}
-        dark, light, normal, specular = self.surface[0]
-        reduced: dict[str, Any] = {
-            "u_small_size": (self.small.width, self.small.height),
-            "u_k": self.k,
-        }
         merged = small is not None
-        merged_atlases: dict[str, moderngl.Texture] = {}
-        if small is not None:
-            merged_atlases, extra_uniforms = self._merged(lamps, small, extra)
-            reduced.update(extra_uniforms)
-        shading = {
-            **merged_atlases,
-            **({"u_surface_packed": self.packed[0][0]} if merged and self.packed else {}),
-            "u_prepared": atlases["prepared"],
-            "u_heights": atlases["heights"],
-            "u_vis": atlases["vis"],
-            "u_ao": atlases["ao"],
-            "u_surface_dark": dark,
-            "u_surface_light": light,
-            "u_surface_normal": normal,
-            "u_surface_specular": specular,
-        }
+        shading, reduced = self._shading_inputs(lamps, atlases, small, extra)
         # the over path's bottom layer, and present, write every pixel
         frame.release(*self._shaded)
         self._shaded = []

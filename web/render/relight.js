@@ -305,34 +305,28 @@ export class Relighter {
     return merged(this.frame, Math.max(1, lamps.length), first, apart, this._last);
   }
 
-  /** Shade and composite; whether the frame went to `screen` (relightSteps).
-   * @param {Light[]} lamps @param {Object<string, Texture> | null} small
-   * @param {Framebuffer | null} screen
-   * @param {Object<string, Texture> | null} [extra] the extra lights' passes (relightSteps)
-   * @returns {boolean} */
-  _shade(lamps, small, screen, extra = null) {
-    const frame = this.frame;
-    const full = /** @type {Canvas} */ (this.full);
+  /**
+   * Paint's samplers (the frame's atlases, the surface, and where paint reads the reduced
+   * passes itself, the merged atlases and the packed surface) and the reduced levels'
+   * uniforms (relight.py _shading_inputs).
+   * @param {Light[]} lamps @param {Object<string, Texture>} atlases
+   * @param {Object<string, Texture> | null} small @param {Object<string, Texture> | null} extra
+   * @returns {[Object<string, Texture>, Object<string, any>]}
+   */
+  _shadingInputs(lamps, atlases, small, extra) {
     const low = /** @type {Canvas} */ (this.small);
-    const { width, height } = full;
-    /** @type {Object<string, Texture>} */
-    const atlases = Object.fromEntries(
-      Object.entries(this._atlases).map(([name, target]) => [name, target[0][0]]));
     const [dark, light, normal, specular] = /** @type {Target} */ (this.surface)[0];
     /** @type {Object<string, any>} */
     const reduced = { u_small_size: [low.width, low.height], u_k: this.k };
-    const merged = small !== null;
     /** @type {Object<string, Texture>} */
-    let mergedAtlases = {};
+    let samplers = {};
     if (small !== null) {
-      const [atlasesOf, uniforms] = this._merged(lamps, small, extra);
-      mergedAtlases = atlasesOf;
+      const [mergedAtlases, uniforms] = this._merged(lamps, small, extra);
+      samplers = { ...mergedAtlases };
       Object.assign(reduced, uniforms);
+      if (this.packed) samplers.u_surface_packed = this.packed[0][0];
     }
-    /** @type {Object<string, Texture>} */
-    const shading = {
-      ...mergedAtlases,
-      ...(merged && this.packed ? { u_surface_packed: this.packed[0][0] } : {}),
+    Object.assign(samplers, {
       u_prepared: atlases.prepared,
       u_heights: atlases.heights,
       u_vis: atlases.vis,
@@ -341,7 +335,24 @@ export class Relighter {
       u_surface_light: light,
       u_surface_normal: normal,
       u_surface_specular: specular,
-    };
+    });
+    return [samplers, reduced];
+  }
+
+  /** Shade and composite; whether the frame went to `screen` (relightSteps).
+   * @param {Light[]} lamps @param {Object<string, Texture> | null} small
+   * @param {Framebuffer | null} screen
+   * @param {Object<string, Texture> | null} [extra] the extra lights' passes (relightSteps)
+   * @returns {boolean} */
+  _shade(lamps, small, screen, extra = null) {
+    const frame = this.frame;
+    const full = /** @type {Canvas} */ (this.full);
+    const { width, height } = full;
+    /** @type {Object<string, Texture>} */
+    const atlases = Object.fromEntries(
+      Object.entries(this._atlases).map(([name, target]) => [name, target[0][0]]));
+    const merged = small !== null;
+    const [shading, reduced] = this._shadingInputs(lamps, atlases, small, extra);
     // the over path's bottom layer, and present, write every pixel; blending more layers
     // stays on a float target (the canvas's 8 bits would round each one)
     const direct = screen !== null && !(this.over && full.layers.length > 1);

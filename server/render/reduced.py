@@ -10,17 +10,17 @@ from typing import Any
 
 import moderngl
 
-from server.render.canvas import Canvas, Target
 from server.render.frame import Frame
+from server.render.resolution import Resolution, Target
 
 #: a reduced canvas, its scale k to the full one, and its passes' textures
-Reduced = tuple[Canvas, float, Mapping[str, moderngl.Texture]]
+Reduced = tuple[Resolution, float, Mapping[str, moderngl.Texture]]
 
 
 def upsample(
     frame: Frame,
-    full: Canvas,
-    low: Canvas,
+    full: Resolution,
+    low: Resolution,
     k: float,
     small: Mapping[str, Target],
     light_rows: int,
@@ -58,7 +58,7 @@ def upsample(
 
 def merge(
     frame: Frame,
-    canvas: Canvas,
+    canvas: Resolution,
     small: Mapping[str, moderngl.Texture],
     rows: int,
     owned: list[Any],

@@ -13,9 +13,9 @@ the frames whose paint reads the reduced passes itself (lib/upsample.glsl
 
 :func:`render` is one set-up and one frame. The viewer and the benchmark keep a
 :class:`Relighter` and call :meth:`Relighter.relight` as the light moves. Each resolution
-is a :class:`~server.render.canvas.Canvas` (``canvas.py``, its geometry passes there too);
-``reduced.py`` readies a reduced level's passes for shading, ``results.py`` holds what a
-frame gives back, and ``calibrate.py`` measures the levels.
+is a :class:`~server.render.resolution.Resolution` (``resolution.py``, its geometry passes
+there too); ``reduced.py`` readies a reduced level's passes for shading, ``results.py``
+holds what a frame gives back, and ``calibrate.py`` measures the levels.
 """
 
 from __future__ import annotations
@@ -26,12 +26,12 @@ from typing import Any
 import moderngl
 import numpy as np
 
-from server.render.canvas import Canvas, Target
 from server.render.converge import Rest, Schedule
 from server.render.frame import Frame
 from server.render.limits import check_limits
 from server.render.quality import FULL, Quality
 from server.render.reduced import Reduced, merged, upsample
+from server.render.resolution import Resolution, Target
 from server.render.results import Clock, FramePasses, FrameResult, read_passes
 from server.render.shade_passes import (
     compose_pass,
@@ -89,7 +89,7 @@ class Relighter:
     def _set_up(self, images: Mapping[str, np.ndarray]) -> None:
         frame, document = self.frame, self.document
         geometry_doc = self.quality.apply(document)  # paint keeps the document's own settings
-        self.full = Canvas(frame, geometry_doc, images, self._setup)
+        self.full = Resolution(frame, geometry_doc, images, self._setup)
         self.uploads = [{k: frame.upload(v) for k, v in i.images.items()} for i in self.full.layers]
         self._setup.extend(t for u in self.uploads for t in u.values())
         self.full.prepare(frame, self.uploads)
@@ -111,7 +111,7 @@ class Relighter:
         self.k = self.small.width / self.full.width
         # the lights past the first on a smaller canvas, where paint reads the merged atlases
         extra = self.quality.extra_lights_scale
-        self.extra: Canvas | None = None
+        self.extra: Resolution | None = None
         reduced = self.small is not self.full
         if reduced and self.merged_paint and extra is not None and extra < self.quality.scale:
             self.extra = self._scaled(geometry_doc, images, extra)
@@ -131,14 +131,14 @@ class Relighter:
 
     def _scaled(
         self, geometry_doc: Document, images: Mapping[str, np.ndarray], scale: float
-    ) -> Canvas:
+    ) -> Resolution:
         """The canvas of ``geometry_doc`` scaled by ``scale``, prepared (the full one at 1)."""
         if scale >= 1.0:
             return self.full
         width, height = self.full.width, self.full.height
         size = (max(1, round(width * scale)), max(1, round(height * scale)))
         scaled_doc, _ = resized(geometry_doc, images, None, size)
-        canvas = Canvas(self.frame, scaled_doc, images, self._setup)
+        canvas = Resolution(self.frame, scaled_doc, images, self._setup)
         canvas.prepare(self.frame, self.uploads)
         return canvas
 
@@ -258,9 +258,9 @@ class Relighter:
         self._shaded = []
 
     def _geometry(
-        self, canvas: Canvas, lamps: list[Light], clock: Clock, *, extra: bool = False
+        self, canvas: Resolution, lamps: list[Light], clock: Clock, *, extra: bool = False
     ) -> dict[str, Target]:
-        """:meth:`Canvas.geometry_passes` of ``canvas`` under ``lamps`` (``extra``: the
+        """:meth:`Resolution.geometry_passes` of ``canvas`` under ``lamps`` (``extra``: the
         canvas of the lights past the first), its targets kept for the frame."""
         return canvas.geometry_passes(
             self.frame,

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from server.render.canvas import Canvas, Target
 from server.render.frame import Frame
 from server.render.passes import split_atlas
+from server.render.resolution import Resolution, Target
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ class Clock:
 
 
 def read_passes(
-    frame: Frame, atlases: Mapping[str, Target], canvas: Canvas, light_rows: int
+    frame: Frame, atlases: Mapping[str, Target], canvas: Resolution, light_rows: int
 ) -> FramePasses:
     """The passes of a frame drawn at ``canvas``'s size, read back from its ``atlases``
     (``prepared``, ``heights`` with ``light_rows`` rows, ``vis``, ``ao`` and, where the

@@ -8,15 +8,15 @@
  * @typedef {import('./frame.js').Texture} Texture
  * @typedef {import('./frame.js').Framebuffer} Framebuffer
  * @typedef {import('./frame.js').Target} Target
- * @typedef {import('./canvas.js').Canvas} Canvas
- * @typedef {[Canvas, number, Object<string, Texture>]} Reduced a reduced canvas, its scale k
+ * @typedef {import('./resolution.js').Resolution} Resolution
+ * @typedef {[Resolution, number, Object<string, Texture>]} Reduced a reduced canvas, its scale k
  *   to the full one, and its passes' textures
  */
 
 /** One pass per layer and light row: heights, visibility and AO of `low` (`small`; `k`: its
  *  scale to `full`) at `full`'s size at once (three targets of the heights atlas's size,
  *  added to `owned`; vis and AO use its first light row).
- *  @param {Frame} frame @param {Canvas} full @param {Canvas} low @param {number} k
+ *  @param {Frame} frame @param {Resolution} full @param {Resolution} low @param {number} k
  *  @param {Object<string, Target>} small @param {number} lightRows
  *  @param {(Texture | Framebuffer)[]} owned @returns {Object<string, Target>} */
 export function upsample(frame, full, low, k, small, lightRows, owned) {
@@ -43,7 +43,7 @@ export function upsample(frame, full, low, k, small, lightRows, owned) {
 
 /** Each light's heights, visibility and AO of `canvas` in one texture, a row per light
  *  (merge.frag; the extra lights' canvas has no AO), its target added to `owned`.
- *  @param {Frame} frame @param {Canvas} canvas @param {Object<string, Texture>} small
+ *  @param {Frame} frame @param {Resolution} canvas @param {Object<string, Texture>} small
  *  @param {number} rows @param {(Texture | Framebuffer)[]} owned @returns {Texture} */
 export function merge(frame, canvas, small, rows, owned) {
   const [textures, fbo] = canvas.target(frame, owned, rows, 1, { linear: true, cleared: false });

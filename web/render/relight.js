@@ -1,9 +1,9 @@
 // @ts-check
 // A document set up once on a frame and relit many times (mirrors server/render/relight.py,
 // whose header explains what is done once and what every frame, and which modules hold the
-// rest: canvas.js, reduced.js, results.js, calibrate.js).
+// rest: resolution.js, reduced.js, results.js, calibrate.js).
 
-import { Canvas } from './canvas.js';
+import { Resolution } from './resolution.js';
 import { Rest, Schedule } from './converge.js';
 import { checkLimits } from './limits.js';
 import { FULL, applyQuality } from './quality.js';
@@ -77,7 +77,7 @@ export class Relighter {
   _setUp(images) {
     const { frame, document } = this;
     const geometryDoc = applyQuality(this.quality, document); // paint keeps the document's own
-    this.full = new Canvas(frame, geometryDoc, images, this._setup);
+    this.full = new Resolution(frame, geometryDoc, images, this._setup);
     this.uploads = this.full.layers.map((inputs) => Object.fromEntries(
       Object.entries(inputs.images).map(([kind, texels]) => [kind, frame.upload(texels)])));
     this._setup.push(...this.uploads.flatMap((u) => Object.values(u)));
@@ -98,7 +98,7 @@ export class Relighter {
     this.k = this.small.width / full.width;
     // the lights past the first on a smaller canvas, where paint reads the merged atlases
     const extra = this.quality.extra_lights_scale;
-    /** @type {Canvas | null} */
+    /** @type {Resolution | null} */
     this.extra = null;
     if (this.small !== full && this.mergedPaint && extra !== null && extra < this.quality.scale) {
       this.extra = this._scaled(geometryDoc, images, extra);
@@ -119,16 +119,16 @@ export class Relighter {
 
   /** The canvas of `geometryDoc` scaled by `scale`, prepared (the full one at 1).
    *  @param {Document} geometryDoc @param {Images} images @param {number} scale
-   *  @returns {Canvas} */
+   *  @returns {Resolution} */
   _scaled(geometryDoc, images, scale) {
-    const full = /** @type {Canvas} */ (this.full);
+    const full = /** @type {Resolution} */ (this.full);
     if (scale >= 1.0) return full;
     const size = /** @type {[number, number]} */ ([
       Math.max(1, Math.round(full.width * scale)),
       Math.max(1, Math.round(full.height * scale)),
     ]);
     const { document: scaledDoc } = resized(geometryDoc, images, null, size);
-    const canvas = new Canvas(this.frame, scaledDoc, images, this._setup);
+    const canvas = new Resolution(this.frame, scaledDoc, images, this._setup);
     canvas.prepare(this.frame, /** @type {Object<string, Texture>[]} */ (this.uploads));
     return canvas;
   }
@@ -136,7 +136,7 @@ export class Relighter {
   /** The set-up's surface atlas (surface.frag; packed: surface_packed).
    *  @param {number} attachments @param {boolean} packed @returns {Target} */
   _surface(attachments, packed) {
-    const full = /** @type {Canvas} */ (this.full);
+    const full = /** @type {Resolution} */ (this.full);
     const made = this.frame.target(full.columns * full.width, full.height, attachments);
     this._setup.push(...made[0], made[1]);
     surfacePass(this.frame, this.document, full.layers, /** @type {any} */ (this.uploads),
@@ -196,7 +196,7 @@ export class Relighter {
     this._lights = lamps;
     const clock = new Clock(this.frame, timed);
     const rayLights = lamps.length ? lamps : [OVERHEAD];
-    const small = /** @type {Canvas} */ (this.small);
+    const small = /** @type {Resolution} */ (this.small);
     // the lights past the first on the extra canvas (paint reads the merged atlases)
     const split = this.extra !== null && lamps.length > 1 && !fullPasses;
     const first = split ? lamps.slice(0, 1) : lamps;
@@ -210,7 +210,7 @@ export class Relighter {
       /** @type {Object<string, Target>} */
       const more = {};
       const extraLights = scaleLights(lamps.slice(1), /** @type {number} */ (this.kExtra));
-      yield* this._geometry(/** @type {Canvas} */ (this.extra), extraLights, clock, more, true);
+      yield* this._geometry(/** @type {Resolution} */ (this.extra), extraLights, clock, more, true);
       extraTextures = Object.fromEntries(
         Object.entries(more).map(([name, target]) => [name, target[0][0]]));
     }
@@ -218,7 +218,7 @@ export class Relighter {
     let smallTextures = null;
     if (this.small !== this.full) {
       if (fullPasses || !this.mergedPaint) {
-        geometry = upsample(this.frame, /** @type {Canvas} */ (this.full), small,
+        geometry = upsample(this.frame, /** @type {Resolution} */ (this.full), small,
           /** @type {number} */ (this.k), geometry, rayLights.length, this._last);
         clock.lap('upsample');
         yield 'upsample';
@@ -228,7 +228,7 @@ export class Relighter {
       }
     }
     this._fullPasses = smallTextures === null;
-    this._atlases = { prepared: /** @type {Canvas} */ (this.full).prepared, ...geometry };
+    this._atlases = { prepared: /** @type {Resolution} */ (this.full).prepared, ...geometry };
     // at a reduced level the full one replaces AO and shadows at rest: nothing to add
     const schedule = this.small === this.full ? Schedule.of(small.document, lamps)
       : new Schedule(1, 1);
@@ -276,13 +276,13 @@ export class Relighter {
    *  @param {string} name @param {number} phase @returns {Target} */
   _restSample(name, phase) {
     const heights = this._atlases.heights[0][0];
-    return /** @type {Canvas} */ (this.full).restSample(this.frame, name, phase, this._lights,
+    return /** @type {Resolution} */ (this.full).restSample(this.frame, name, phase, this._lights,
       heights, { method: this.method, quality: this.quality });
   }
 
-  /** Canvas.geometryPasses of `canvas` under `lamps`, into `out` (`extra`: the canvas of the
+  /** Resolution.geometryPasses of `canvas` under `lamps`, into `out` (`extra`: the canvas of the
    *  lights past the first), its targets kept for the frame.
-   *  @param {Canvas} canvas @param {Light[]} lamps @param {Clock} clock
+   *  @param {Resolution} canvas @param {Light[]} lamps @param {Clock} clock
    *  @param {Object<string, Target>} out @param {boolean} [extra]
    *  @returns {Generator<string, void, void>} */
   * _geometry(canvas, lamps, clock, out, extra = false) {
@@ -298,10 +298,10 @@ export class Relighter {
    *  @returns {[Object<string, Texture>, Object<string, any>]} */
   _merged(lamps, small, extra) {
     /** @type {Reduced} */
-    const first = [/** @type {Canvas} */ (this.small), /** @type {number} */ (this.k), small];
+    const first = [/** @type {Resolution} */ (this.small), /** @type {number} */ (this.k), small];
     /** @type {Reduced | null} */
     const apart = extra === null ? null
-      : [/** @type {Canvas} */ (this.extra), /** @type {number} */ (this.kExtra), extra];
+      : [/** @type {Resolution} */ (this.extra), /** @type {number} */ (this.kExtra), extra];
     return merged(this.frame, Math.max(1, lamps.length), first, apart, this._last);
   }
 
@@ -314,7 +314,7 @@ export class Relighter {
    * @returns {[Object<string, Texture>, Object<string, any>]}
    */
   _shadingInputs(lamps, atlases, small, extra) {
-    const low = /** @type {Canvas} */ (this.small);
+    const low = /** @type {Resolution} */ (this.small);
     const [dark, light, normal, specular] = /** @type {Target} */ (this.surface)[0];
     /** @type {Object<string, any>} */
     const reduced = { u_small_size: [low.width, low.height], u_k: this.k };
@@ -346,7 +346,7 @@ export class Relighter {
    * @returns {boolean} */
   _shade(lamps, small, screen, extra = null) {
     const frame = this.frame;
-    const full = /** @type {Canvas} */ (this.full);
+    const full = /** @type {Resolution} */ (this.full);
     const { width, height } = full;
     /** @type {Object<string, Texture>} */
     const atlases = Object.fromEntries(
@@ -437,7 +437,7 @@ export class Relighter {
         '(call relight with fullPasses)');
     }
     const rows = (this._lights.length ? this._lights : [OVERHEAD]).length;
-    return readPasses(this.frame, this._atlases, /** @type {Canvas} */ (this.full), rows);
+    return readPasses(this.frame, this._atlases, /** @type {Resolution} */ (this.full), rows);
   }
 }
 

@@ -9,7 +9,7 @@ import { atlasBlock } from './passes.js';
  * @typedef {import('./passes.js').Frame} Frame
  * @typedef {import('./frame.js').Target} Target
  * @typedef {import('./frame.js').Texels} Texels
- * @typedef {import('./canvas.js').Canvas} Canvas
+ * @typedef {import('./resolution.js').Resolution} Resolution
  * @typedef {{prepared: Texels[], heights: Texels[][], visibility: Texels[], ao: Texels[],
  *   paint: Texels[][] | null}} FramePasses per layer (heights: per light, then layer)
  */
@@ -37,7 +37,7 @@ export class Clock {
 
 /** The passes of a frame drawn at `canvas`'s size, read back from its `atlases` (prepared,
  *  heights with `lightRows` rows, vis, ao and, where the frame has one, paint).
- *  @param {Frame} frame @param {Object<string, Target>} atlases @param {Canvas} canvas
+ *  @param {Frame} frame @param {Object<string, Target>} atlases @param {Resolution} canvas
  *  @param {number} lightRows @returns {FramePasses} */
 export function readPasses(frame, atlases, canvas, lightRows) {
   const { columns, width, height } = canvas;

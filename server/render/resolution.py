@@ -22,7 +22,7 @@ Target = tuple[list[moderngl.Texture], moderngl.Framebuffer]
 Uploads = Sequence[Mapping[str, moderngl.Texture]]
 
 
-class Canvas:
+class Resolution:
     """One resolution of a set-up document: its layers and prepared atlas, and the document
     (with the quality level's AO settings) that its heights, shadows and AO are computed for.
     Each GL object made for it is added to the ``owned`` list given."""

@@ -1,6 +1,6 @@
 // @ts-check
 // One resolution of a document set up on a frame, and the light-dependent geometry passes
-// drawn there (mirrors server/render/canvas.py, whose header says which resolutions).
+// drawn there (mirrors server/render/resolution.py, whose header says which resolutions).
 
 import { aoPass, heightsPass, preparePass, visibilityPass } from './passes.js';
 import { OVERHEAD } from './scene/lights.js';
@@ -24,7 +24,7 @@ import { layerInputs } from './uniforms.js';
  * the quality level's AO settings) its heights, shadows and AO are computed for. Each GL
  * object made for it is added to the `owned` list given.
  */
-export class Canvas {
+export class Resolution {
   /** @param {Frame} frame @param {Document} document @param {Images} images
    *  @param {(Texture | Framebuffer)[]} owned */
   constructor(frame, document, images, owned) {

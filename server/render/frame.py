@@ -14,8 +14,8 @@ texel rows are scene rows (row 0 = top, no flips anywhere until the present pass
 * ``ao``       (L·W × H);
 * ``paint``    (3 × L·W × H): ``(FI, opacity)``, ``(EI(R), f)``, ``(T(p), LOD, coverage)``;
 * ``compose``  (W × H): L back-to-front steps over the background (in list order each over
-  its layer's covered rectangle: in place for an opaque layer, over a copy for a
-  transmitting one).
+  its layer's covered rectangle: an opaque layer painted straight onto the buffer, a
+  transmitting one composited over a copy of it).
 
 This module runs on the renderer's worker thread only (it owns no thread itself).
 """

@@ -34,6 +34,7 @@ from server.render.reduced import Reduced, merged, upsample
 from server.render.resolution import Resolution, Target
 from server.render.results import Clock, FramePasses, FrameResult, read_passes
 from server.render.shade_passes import (
+    Painter,
     compose_pass,
     layer_order,
     paint_pass,
@@ -345,39 +346,34 @@ class Relighter:
         if self.over and not full.layers:
             frame.draw("present", out[1], rect, {}, {"u_source": self.background})
             return
-        options: dict[str, Any] = {}
-        if self.over:
-            # each layer painted over the background in the rows the present pass would
-            # give (no composite target, no present of it)
-            target = out[1]
-            options = {"over": self.background, "plain_background": self.plain_background}
-        else:
-            # in list order the layers that let nothing through are painted onto the
-            # compositing buffer by compose_pass, not here. Compositing reads a layer's
-            # paint only where the layer covers, which its paint writes whole, so the atlas
-            # is cleared (about a baseline pass a column and output) only in frames whose
-            # passes may be read back
-            paint = frame.target(full.columns * width, height, 3, cleared=self._full_passes)
-            self._shaded.extend([*paint[0], paint[1]])
-            self._atlases["paint"] = paint
-            target = paint[1]
-            options = {"background": self.background, "plain_background": self.plain_background}
-        painter = paint_pass(
+        painter = Painter(
             frame,
             self.document,
             full.layers,
             lamps,
             shading,
             self.env,
-            target,
             width,
             height,
+            background=self.background,
             extra=reduced,
             merged=merged,
-            **options,
+            plain_background=self.plain_background,
         )
         if self.over:
+            # each layer painted over the background in the rows the present pass would
+            # give (no composite target, no present of it)
+            paint_pass(painter, out[1], over=True)
             return
+        # in list order the layers that let nothing through are painted onto the
+        # compositing buffer by compose_pass, not here. Compositing reads a layer's paint
+        # only where the layer covers, which its paint writes whole, so the atlas is cleared
+        # (about a baseline pass a column and output) only in frames whose passes may be
+        # read back
+        paint = frame.target(full.columns * width, height, 3, cleared=self._full_passes)
+        self._shaded.extend([*paint[0], paint[1]])
+        self._atlases["paint"] = paint
+        paint_pass(painter, paint[1])
         composed = {
             "u_prepared": atlases["prepared"],
             "u_heights": atlases["heights"],

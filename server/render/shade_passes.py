@@ -205,52 +205,20 @@ class Painter:
         self.frame.draw(program, fbo, rect, uniforms, self.samplers)
 
 
-def paint_pass(
-    frame: Frame,
-    document: Document,
-    layers: Sequence[LayerInputs],
-    lights: Sequence[Light],
-    atlases: Mapping[str, moderngl.Texture],
-    env: tuple[moderngl.Texture, int, tuple[int, int]],
-    fbo: moderngl.Framebuffer,
-    width: int,
-    height: int,
-    *,
-    over: moderngl.Texture | None = None,
-    background: moderngl.Texture | None = None,
-    extra: Mapping[str, Any] | None = None,
-    merged: bool = False,
-    plain_background: tuple[float, float, float, float] | None = None,
-) -> Painter:
-    """Shade every layer into the paint atlas, or, with ``over`` (the premultiplied
-    background: nothing transmits, list order), straight onto ``fbo`` in the rows ``present``
-    would give, back to front: the bottom layer over the background unblended, the others
-    under "over" blending. That is the whole compositing of such documents. In list order
-    where some layer transmits, only the layers that do go into the atlas: the others are
-    painted over the buffer as compositing reaches them (``compose_pass``, with the
-    :class:`Painter` returned, which paints the bottom one over ``background``). Other
-    options as :class:`Painter`'s."""
-    painter = Painter(
-        frame,
-        document,
-        layers,
-        lights,
-        atlases,
-        env,
-        width,
-        height,
-        background=over if over is not None else background,
-        extra=extra,
-        merged=merged,
-        plain_background=plain_background,
-    )
+def paint_pass(painter: Painter, fbo: moderngl.Framebuffer, *, over: bool = False) -> None:
+    """Shade every layer of ``painter`` into the paint atlas, or, with ``over`` (nothing
+    transmits, list order), straight onto ``fbo`` in the rows ``present`` would give, back
+    to front: the bottom layer over the painter's background unblended, the others under
+    "over" blending. That is the whole compositing of such documents. In list order where
+    some layer transmits, only the layers that do go into the atlas: the others are painted
+    over the buffer as compositing reaches them (``compose_pass``, with the same painter)."""
+    document, layers = painter.document, painter.layers
     listed = layer_order(document, layers) == "list"
     for index, inputs in enumerate(layers):
-        if over is not None:
+        if over:
             painter.over(index, fbo, under=index == 0, scene_rows=False)
         elif not listed or transmits([inputs]):
             painter.into_atlas(index, fbo)
-    return painter
 
 
 def _paint_rect(

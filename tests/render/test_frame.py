@@ -210,13 +210,10 @@ def test_soft_shadow_rays_taken_as_one_interval_a_piece_are_the_marchs(
     assert (delta > 1e-6).mean() <= 0.001
 
 
-def test_the_filtered_march_is_the_texel_fetch_march(gl_frame: Frame) -> None:
-    """At the reduced levels the march reads the heights premultiplied and filtered by the
-    GPU (visibility_filtered*, one fetch a solid in place of maskedHeights' four): on the
-    demo's heights, with every layer casting, under a marched soft light and a marched soft
-    directional light, its visibility is the texel-fetch march's (measured: on every pixel;
-    the bound, a ray on a pixel in a hundred, leaves room for a GPU's coarser filter
-    weights). Reading every light's solids from light 0's row fails it."""
+def _marched_demo() -> tuple[Document, dict[str, np.ndarray]]:
+    """The demo at 64² under two marched lights (a soft point light and a soft directional
+    one), every layer casting, the lens too (the demo's does not), so that each of the
+    march's loops over the casters counts."""
     document, images = build_demo(64)
     lights: list[Light] = [
         PointLight(position=(12.0, 10.0, 70.0), radius_px=5.0),
@@ -228,7 +225,17 @@ def test_the_filtered_march_is_the_texel_fetch_march(gl_frame: Frame) -> None:
         )
         for layer in document.layers
     ]
-    document = document.model_copy(update={"lights": lights, "layers": layers})
+    return document.model_copy(update={"lights": lights, "layers": layers}), images
+
+
+def test_the_filtered_march_is_the_texel_fetch_march(gl_frame: Frame) -> None:
+    """At the reduced levels the march reads the heights premultiplied and filtered by the
+    GPU (visibility_filtered*, one fetch a solid in place of maskedHeights' four): on the
+    demo's heights, with every layer casting, under a marched soft light and a marched soft
+    directional light, its visibility is the texel-fetch march's (measured: on every pixel;
+    the bound, a ray on a pixel in a hundred, leaves room for a GPU's coarser filter
+    weights). Reading every light's solids from light 0's row fails it."""
+    document, images = _marched_demo()
     drawn = render(gl_frame, document, images, passes=True, heights="walk")
     assert drawn.passes is not None
     width, height = document.canvas.width, document.canvas.height
@@ -240,7 +247,15 @@ def test_the_filtered_march_is_the_texel_fetch_march(gl_frame: Frame) -> None:
         out = []
         for filtered in (False, True):
             visibility_pass(
-                gl_frame, document, inputs, lights, heights, fbo, width, height, filtered=filtered
+                gl_frame,
+                document,
+                inputs,
+                document.lights,
+                heights,
+                fbo,
+                width,
+                height,
+                filtered=filtered,
             )
             out.append(gl_frame.read_target(fbo)[..., :2])
     finally:
@@ -338,19 +353,7 @@ def test_the_layer_loops_bound_leaves_the_shadows_as_they_are(gl_frame: Frame) -
     light and a soft directional one, with two more layers placed off the canvas (they
     cover and cast nothing), give the same visibility to the bit, and the frame with them is
     the frame without."""
-    document, images = build_demo(64)
-    lights: list[Light] = [
-        PointLight(position=(12.0, 10.0, 70.0), radius_px=5.0),
-        DirectionalLight(direction=(0.9, 0.15, 0.36), angular_radius_deg=2.0),
-    ]
-    # every layer casts, the lens too (the demo's does not), so that each loop counts
-    layers = [
-        layer.model_copy(
-            update={"material": layer.material.model_copy(update={"casts_shadows": True})}
-        )
-        for layer in document.layers
-    ]
-    document = document.model_copy(update={"lights": lights, "layers": layers})
+    document, images = _marched_demo()
     away = [
         layer.model_copy(update={"id": f"away-{k}", "placement": Placement(x=500.0 + 100 * k)})
         for k, layer in enumerate(document.layers[1:])

@@ -12,7 +12,9 @@ import { Clock, readPasses } from './results.js';
 import { backgroundPlane, environmentPyramid, unpremultiply } from './scene/compose.js';
 import { OVERHEAD } from './scene/lights.js';
 import { resized, scaleLights } from './scene/resize.js';
-import { composePass, layerOrder, paintPass, surfacePass, transmits } from './shade_passes.js';
+import {
+  Painter, composePass, layerOrder, paintPass, surfacePass, transmits,
+} from './shade_passes.js';
 
 export const HEIGHTS_METHODS = ['walk', 'scan'];
 
@@ -372,14 +374,15 @@ export class Relighter {
     const rect = [0, 0, width, height];
     const background = /** @type {Texture} */ (this.background);
     const env = /** @type {[Texture, number, [number, number]]} */ (this.env);
-    if (this.over && full.layers.length) {
-      // each layer painted over the background in the rows the present pass would give
-      paintPass(frame, this.document, full.layers, lamps, shading, env, last, width, height,
-        { over: background, extra: reduced, merged, plainBackground: this.plainBackground });
+    if (this.over && !full.layers.length) {
+      frame.draw('present', last, rect, {}, { u_source: background });
       return direct;
     }
+    const painter = new Painter(frame, this.document, full.layers, lamps, shading, env, width,
+      height, { background, extra: reduced, merged, plainBackground: this.plainBackground });
     if (this.over) {
-      frame.draw('present', last, rect, {}, { u_source: background });
+      // each layer painted over the background in the rows the present pass would give
+      paintPass(painter, last, true);
       return direct;
     }
     // in list order the layers that let nothing through are painted onto the compositing
@@ -389,8 +392,7 @@ export class Relighter {
     const paint = frame.target(full.columns * width, height, 3, { cleared: this._fullPasses });
     this._shaded.push(...paint[0], paint[1]);
     this._atlases.paint = paint;
-    const painter = paintPass(frame, this.document, full.layers, lamps, shading, env, paint[1],
-      width, height, { background, extra: reduced, merged, plainBackground: this.plainBackground });
+    paintPass(painter, paint[1]);
     const composed = {
       u_prepared: atlases.prepared,
       u_heights: atlases.heights,

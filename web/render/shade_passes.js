@@ -202,33 +202,22 @@ export class Painter {
 }
 
 /**
- * Shade every layer into the paint atlas, or, with `over` (the premultiplied background:
- * nothing transmits, list order), straight onto `fbo` in the rows present would give, back to
- * front. In list order where some layer transmits, only the layers that do go into the atlas:
- * the others are painted over the buffer as compositing reaches them (composePass, with the
- * Painter returned, which paints the bottom one over `background`) (shade_passes.py
- * paint_pass).
- * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
- * @param {Light[]} lights @param {Object<string, Texture>} atlases
- * @param {[Texture, number, [number, number]]} env @param {Framebuffer} fbo
- * @param {number} width @param {number} height
- * @param {PainterOptions & {over?: Texture | null}} [options]
- * @returns {Painter}
+ * Shade every layer of `painter` into the paint atlas, or, with `over` (nothing transmits,
+ * list order), straight onto `fbo` in the rows present would give, back to front. In list
+ * order where some layer transmits, only the layers that do go into the atlas: the others are
+ * painted over the buffer as compositing reaches them (composePass, with the same painter)
+ * (shade_passes.py paint_pass).
+ * @param {Painter} painter @param {Framebuffer} fbo @param {boolean} [over]
  */
-export function paintPass(frame, document, layers, lights, atlases, env, fbo, width, height,
-  options = {}) {
-  const { over = null, background = null, ...rest } = options;
-  const painter = new Painter(frame, document, layers, lights, atlases, env, width, height,
-    { ...rest, background: over !== null ? over : background });
-  const listed = layerOrder(document, layers) === 'list';
-  layers.forEach((inputs, index) => {
-    if (over !== null) {
+export function paintPass(painter, fbo, over = false) {
+  const listed = layerOrder(painter.document, painter.layers) === 'list';
+  painter.layers.forEach((inputs, index) => {
+    if (over) {
       painter.over(index, fbo, { under: index === 0, sceneRows: false });
     } else if (!listed || transmits([inputs])) {
       painter.intoAtlas(index, fbo);
     }
   });
-  return painter;
 }
 
 /**

@@ -334,7 +334,7 @@ def main() -> None:
     start = time.perf_counter()
     expected = render(frame, document, images)
     gl_ms = 1000 * (time.perf_counter() - start)
-    recording = RecordingFrame(live=frame)
+    recording = RecordingFrame(max_texture=frame.max_texture)
     record_baseline(recording, 48)
     for name in ("warmup", "frame"):
         recording.mark(name)

@@ -257,7 +257,7 @@ def browser_rows(
     from browser import record_baseline, renderer_word  # bench/browser.py, beside this file
 
     document, images, size, light = case
-    recording = RecordingFrame(live=frame)
+    recording = RecordingFrame(max_texture=frame.max_texture)
     record_baseline(recording, size, chain=CHAIN)
     chosen = chosen_configs(kinds, frames, only)
     laps: dict[str, list[str]] = {}

@@ -1,15 +1,14 @@
 """Plans of the Python orchestrator for the JS one to match (web/tests/lockstep.test.js).
 
 ``python -m tests.lockstep OUT`` renders a set of documents × lights × every quality level
-on a `RecordingFrame` backed by a live GL frame (which answers the mid-frame read of
-``passes.ceilings``), and writes into OUT:
+on a `RecordingFrame` (no GL context: a frame reads nothing back mid-way), and writes into
+OUT:
 
 * ``cases.json``: ``[{"name", "document", "images": {key: file}, "lights", "quality",
-  "plan": file, "answers": [file, ...]}]``; documents and lights as the API's JSON;
+  "rest", "plan": file}]``; documents and lights as the API's JSON;
 * each document's images as PNG files: what both renderers decode (Python renders from the
   PNGs decoded again, so both sides start from the same bytes);
-* per case a plan directory (``plan.json`` and its upload files, server/render/record.py)
-  and the float32 texels of each mid-frame read, in order (``answer-<i>.f32``).
+* per case a plan directory (``plan.json`` and its upload files, server/render/record.py).
 
 The JS test runs its renderer on a recording stand-in for WebGL and compares the ops.
 """
@@ -23,8 +22,6 @@ from typing import Any
 
 import numpy as np
 
-from server.render.context import create_context
-from server.render.frame import Frame
 from server.render.quality import LEVELS
 from server.render.record import RecordingFrame
 from server.render.relight import render
@@ -162,20 +159,7 @@ def lights_for(document: Document) -> dict[str, list[Light]]:
     }
 
 
-class _Answering(RecordingFrame):
-    """A recording that keeps what its live frame answered to each mid-frame read."""
-
-    def __init__(self, live: Frame) -> None:
-        super().__init__(live=live)
-        self.answers: list[np.ndarray] = []
-
-    def read_texture(self, texture: Any) -> np.ndarray:
-        data = super().read_texture(texture)
-        self.answers.append(np.ascontiguousarray(data, dtype="<f4"))
-        return data
-
-
-def write_cases(out: Path, live: Frame) -> list[dict[str, Any]]:
+def write_cases(out: Path) -> list[dict[str, Any]]:
     """Write every case into ``out``; returns the cases as written to ``cases.json``."""
     out.mkdir(parents=True, exist_ok=True)
     cases = []
@@ -198,13 +182,9 @@ def write_cases(out: Path, live: Frame) -> list[dict[str, Any]]:
             runs.append(("two", lights_for(document)["two"], LEVELS[0], REST_FRAMES))
         for light_name, lights, level, rest in runs:
             name = f"{doc_name}-{light_name}-{level.name}" + ("-rest" if rest else "")
-            recording = _Answering(live)
+            recording = RecordingFrame()
             render(recording, document, decoded, lights, quality=level, rest=rest)
             plan = recording.write_plan(out / name)
-            answers = []
-            for k, answer in enumerate(recording.answers):
-                (out / name / f"answer-{k}.f32").write_bytes(answer.tobytes())
-                answers.append(f"{name}/answer-{k}.f32")
             cases.append(
                 {
                     "name": name,
@@ -214,7 +194,6 @@ def write_cases(out: Path, live: Frame) -> list[dict[str, Any]]:
                     "quality": level.name,
                     "rest": rest,
                     "plan": plan.relative_to(out).as_posix(),
-                    "answers": answers,
                 }
             )
     (out / "cases.json").write_text(json.dumps(cases, indent=1), encoding="utf-8")
@@ -225,11 +204,7 @@ def main(argv: list[str]) -> int:
     if len(argv) != 1:
         sys.stderr.write("usage: python -m tests.lockstep OUT_DIR\n")
         return 2
-    ctx = create_context()
-    try:
-        cases = write_cases(Path(argv[0]), Frame(ctx))
-    finally:
-        ctx.release()
+    cases = write_cases(Path(argv[0]))
     sys.stdout.write(f"{len(cases)} cases written to {argv[0]}\n")
     return 0
 

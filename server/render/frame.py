@@ -83,6 +83,8 @@ PROGRAMS = (
     "ao_envelope",
     "ao_multiscale",
     "premultiply",
+    "ceilings",
+    "ceilings_top",
     "ao_filtered",
     "ao_one",
     "ao_two",
@@ -250,11 +252,6 @@ class Frame:
     def read_target(self, fbo: moderngl.Framebuffer, attachment: int = 0) -> np.ndarray:
         """A render target as stored (texel row i = scene row i; readback.read_texels)."""
         return read_texels(fbo, attachment)
-
-    def read_texture(self, texture: moderngl.Texture) -> np.ndarray:
-        """A float32 RGBA texture as stored, (rows, cols, 4): row i = texel row i."""
-        cols, rows = texture.size
-        return np.frombuffer(texture.read(), dtype=np.float32).reshape(rows, cols, 4).copy()
 
     def upload(self, array: np.ndarray) -> moderngl.Texture:
         """A float32 RGBA texture of ``array`` (rows, cols, 4): texel row i = array row i."""

@@ -160,7 +160,7 @@ def heights_pass(
 TILE_PX = 8
 
 
-def ceilings(
+def ceiling_tiles(
     frame: Frame,
     layers: Sequence[LayerInputs],
     lights: Sequence[Light],
@@ -168,51 +168,29 @@ def ceilings(
     width: int,
     height: int,
     step_px: float,
-) -> np.ndarray:
+) -> tuple[moderngl.Texture, moderngl.Texture, list[Any]]:
     """Per light and ``TILE_PX`` tile of the canvas, a height that no casting layer's solid
     exceeds within a march step of the tile (the bilinear samples there included), or -1e30
-    where no solid comes near: ``(lights · tiles_y, tiles_x)``, light i's rows at
-    ``i · tiles_y``. The visibility march skips the pieces whose lowest ray passes above
+    where no solid comes near (ceilings.frag: ``tiles_x × lights · tiles_y`` texels, light
+    i's rows from ``i · tiles_y``), and per light the highest of them (ceilings_top.frag: the
+    texel ``(0, i)``). The visibility march skips the pieces whose lowest ray passes above
     their tile's ceiling (nothing there can block any ray) and stops once it is above every
-    tile's (as shadows.Blocker.highest). One small readback."""
-    data = frame.read_texture(heights)
+    tile's (as shadows.Blocker.highest). Drawn on the GPU, so that a frame reads nothing back
+    mid-way. The tiles, the tops, and what the caller releases."""
     tiles_x, tiles_y = -(-width // TILE_PX), -(-height // TILE_PX)
-    # a piece reaches step_px from its far end, and a bilinear sample 1 px further
-    reach = math.ceil(step_px) + 1
-    x, y = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
-    out = np.full((len(lights) * tiles_y, tiles_x), -1e30)
-    for row in range(len(lights)):
-        tops = np.full((height, width), -np.inf)
-        for index, inputs in enumerate(layers):
-            if not inputs.layer.material.casts_shadows:
-                continue
-            texels = data[row * height : (row + 1) * height, index * width : (index + 1) * width]
-            tx, ty = inputs.uniforms["u_tilt"]
-            cx, cy = inputs.uniforms["u_centre"]
-            base = inputs.uniforms["u_z"] + tx * (x - cx) + ty * (y - cy)
-            # bilinear samples never exceed their corners; the tilt adds at most |t| per px
-            top = base + texels[..., 0] + (abs(tx) + abs(ty))
-            tops = np.maximum(tops, np.where(texels[..., 3] > 0.5, top, -np.inf))
-        near = _dilated(tops, reach)
-        padded_tops = np.full((tiles_y * TILE_PX, tiles_x * TILE_PX), -np.inf)
-        padded_tops[:height, :width] = near
-        best = padded_tops.reshape(tiles_y, TILE_PX, tiles_x, TILE_PX).max(axis=(1, 3))
-        out[row * tiles_y : (row + 1) * tiles_y] = np.where(best > -np.inf, best + 1e-3, -1e30)
-    return out
-
-
-def _dilated(values: np.ndarray, reach: int) -> np.ndarray:
-    """The max of ``values`` over each (2·reach + 1)² window (clipped at the edges)."""
-    out = values.copy()
-    for axis in (0, 1):
-        source = out.copy()
-        for d in range(1, reach + 1):
-            ahead = [slice(None), slice(None)]
-            behind = [slice(None), slice(None)]
-            ahead[axis], behind[axis] = slice(d, None), slice(None, -d)
-            np.maximum(out[tuple(ahead)], source[tuple(behind)], out=out[tuple(ahead)])
-            np.maximum(out[tuple(behind)], source[tuple(ahead)], out=out[tuple(behind)])
-    return out
+    rows = len(lights)
+    tiles, tiles_fbo = frame.target(tiles_x, rows * tiles_y, cleared=False)
+    tops, tops_fbo = frame.target(1, rows, cleared=False)
+    uniforms = {
+        **layer_arrays(layers, width, height),
+        # a piece reaches step_px from its far end, and a bilinear sample 1 px further
+        "u_reach": math.ceil(step_px) + 1,
+    }
+    rect = (0, 0, tiles_x, rows * tiles_y)
+    frame.draw("ceilings", tiles_fbo, rect, uniforms, {"u_heights": heights})
+    top = {"u_canvas": (width, height)}
+    frame.draw("ceilings_top", tops_fbo, (0, 0, 1, rows), top, {"u_tiles": tiles[0]})
+    return tiles[0], tops[0], [*tiles, tiles_fbo, *tops, tops_fbo]
 
 
 def premultiplied_heights(
@@ -256,27 +234,21 @@ def visibility_pass(
         for light in lights
     ]
     marched = not all(use_scan)
-    # the march skips pieces above every solid near them and stops above all; the ceilings
-    # cost a readback: only if marching
+    # the march skips pieces above every solid near them and stops above all
     step = document.render.shadow_step_px
-    tiles = ceilings(frame, layers, lights, heights, width, height, step) if marched else None
-    per_light = [] if tiles is None else np.split(tiles, len(lights))
+    ceilings = None
+    if marched:
+        ceilings = ceiling_tiles(frame, layers, lights, heights, width, height, step)
     common = {
         **layer_arrays(layers, width, height),
         **light_arrays(document, lights),
-        "u_ceilings": padded([float(rows.max()) for rows in per_light], MAX_LIGHTS, 1e30),
         "u_shadow_step": document.render.shadow_step_px,
         "u_ray_phase": ray_phase,
         "u_light_skip": padded([int(flag) for flag in use_scan], MAX_LIGHTS, 0),
     }
-    tiled = None
-    if tiles is not None:
-        texels = np.zeros((*tiles.shape, 4), dtype=np.float32)
-        texels[..., 0] = tiles
-        tiled = frame.upload(texels)
     samplers = {"u_heights": heights}
     premultiplied = None
-    if filtered and tiled is not None:
+    if filtered and ceilings is not None:
         columns = max(1, len(layers))
         premultiplied = premultiplied_heights(frame, heights, columns, width, height, len(lights))
         samplers["u_heights_filtered"] = premultiplied[0][0]
@@ -286,14 +258,15 @@ def visibility_pass(
     for index, inputs in enumerate(layers):
         rect = (index * width, 0, width, height)
         receives = lights and document.render.shadows and inputs.layer.material.receives_shadows
-        if not receives or tiled is None:
+        if not receives or ceilings is None:
             # lit; scanned lights' channels are written by the band scans below
             frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
-        frame.draw(program, fbo, rect, uniforms, {**samplers, "u_tiles": tiled})
-    if tiled is not None:
-        frame.release(tiled)
+        tiles = {"u_tiles": ceilings[0], "u_tops": ceilings[1]}
+        frame.draw(program, fbo, rect, uniforms, {**samplers, **tiles})
+    if ceilings is not None:
+        frame.release(*ceilings[2])
     if premultiplied is not None:
         frame.release(*premultiplied[0], premultiplied[1])
     for row, light in enumerate(lights):

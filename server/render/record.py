@@ -23,15 +23,13 @@ attachment count and filter like `Frame.target`),
 texel row i = array row i), ``draw`` (program, fbo, rect, uniforms by name, samplers:
 ``[[name, texture], ...]`` bound to units 0, 1, …), ``clear`` (fbo, rgba, rect or null),
 ``blend`` (mode ``max``, ``over`` or ``none``), ``color_mask`` (fbo, mask), ``finish``,
-``release`` (objects), ``read`` (read, kind ``presented`` | ``target`` | ``texture``, fbo
-and attachment or texture, size, keep). Segments are started by
-`RecordingFrame.mark`; ops before the first mark form a segment called ``main``.
+``release`` (objects), ``read`` (read, kind ``presented`` | ``target``, fbo and
+attachment, size, keep). Segments are started by `RecordingFrame.mark`; ops before the first
+mark form a segment called ``main``.
 
-A frame reads one texture back in the middle (``passes.ceilings``, which bounds the
-visibility march by the heights atlas), and a plan cannot carry data that only its replay
-computes: give the recording a ``live`` `Frame`, which runs the ops recorded so far when
-such a read comes and answers it, so that the plan carries the same uniform values the GL
-path computes. The page still performs the read, so its timing includes it.
+A plan cannot carry data that only its replay computes, so a frame reads nothing back before
+its end: what a pass needs from an earlier one stays on the GPU (the visibility march's tile
+ceilings: passes.ceiling_tiles), and neither frame has a way to read a texture back.
 """
 
 from __future__ import annotations
@@ -48,7 +46,6 @@ from typing import Any, NoReturn
 import numpy as np
 
 from server.render.frame import POOL_BYTES, PROGRAMS, Frame, rounded_up
-from server.render.registry import UniformSpec
 from server.render.shaders import program_source, registry
 
 __all__ = [
@@ -118,28 +115,22 @@ class RecordingFrame(Frame):
 
     Parameters
     ----------
-    live : Frame, optional
-        Runs the recorded ops when a texture is read back mid-frame (`read_texture`), so
-        the read gets real data; without it such a read raises `RecordingError`.
     max_texture : int, optional
-        The limit that `relight.render` plans for; ``live.max_texture`` or
-        `DEFAULT_MAX_TEXTURE` by default.
+        The limit that `relight.render` plans for (a GL frame's ``max_texture``, to plan as
+        it does); `DEFAULT_MAX_TEXTURE` by default.
     """
 
-    def __init__(self, live: Frame | None = None, *, max_texture: int | None = None) -> None:
+    def __init__(self, *, max_texture: int | None = None) -> None:
         # no Frame.__init__: it compiles programs on a context
-        fallback = live.max_texture if live is not None else DEFAULT_MAX_TEXTURE
-        self.max_texture = fallback if max_texture is None else max_texture
+        self.max_texture = DEFAULT_MAX_TEXTURE if max_texture is None else max_texture
         self.programs: dict[str, Any] = {name: registry().program(name) for name in PROGRAMS}
-        self.live = live
         self.reads: list[ReadSpec] = []
         self._segments: list[tuple[str, list[dict[str, Any]]]] = []
-        self._flat: list[dict[str, Any]] = []  # every op in order, for the live frame
+        self._flat: list[dict[str, Any]] = []  # every op in order
         self._handles: dict[int, Handle] = {}
         self._leases: dict[int, _Lease] = {}  # the target of each target part
         self._arrays: dict[int, np.ndarray] = {}
         self._programs: dict[str, dict[str, Any]] = {}  # each program drawn, as in the plan
-        self._mirror = _Mirror(live) if live is not None else None
 
     def __getattr__(self, name: str) -> NoReturn:
         # reached only for what __init__ never set: the GL state of Frame (ctx, vaos, …)
@@ -323,23 +314,6 @@ class RecordingFrame(Frame):
         ident = self._id(fbo, "framebuffer")
         return self._read("target", fbo.size, True, fbo=ident, attachment=attachment)
 
-    def read_texture(self, texture: Any) -> np.ndarray:
-        """Record a mid-frame read of ``texture``, answered by the live frame (which runs
-        every op recorded so far); without one, `RecordingError`."""
-        ident = self._id(texture, "texture")
-        if self._mirror is None:
-            raise RecordingError(
-                f"read_texture({texture!r}): the frame reads data back mid-frame (passes."
-                "ceilings reads the heights atlas) and a plan cannot carry what only its "
-                "replay computes; record with RecordingFrame(live=Frame(ctx)) so that a GL "
-                "context answers the read (replaying plans that need mid-frame data is not "
-                "supported)"
-            )
-        self._mirror.catch_up(self._flat, self._arrays)
-        data = self._mirror.read_texture(ident)
-        self._read("texture", texture.size, False, texture=ident)
-        return data
-
     def plan(self, data: Mapping[int, str]) -> dict[str, Any]:
         """The plan as a JSON object; ``data`` names the file of each upload's texture id."""
         textures, framebuffers = {}, {}
@@ -409,72 +383,3 @@ class _Lease:
 
 def _with_data(op: dict[str, Any], data: Mapping[int, str]) -> dict[str, Any]:
     return {**op, "data": data[op["texture"]]} if op["op"] == "upload" else op
-
-
-def _python(value: Any, spec: UniformSpec) -> Any:
-    """A recorded uniform value as the passes give it: vectors are tuples, arrays lists
-    (``set_uniforms`` trims lists to the elements the compiler kept)."""
-    if spec.array is not None:
-        return [tuple(v) if isinstance(v, list) else v for v in value]
-    return tuple(value) if isinstance(value, list) else value
-
-
-class _Mirror:
-    """Runs recorded ops on a live `Frame` up to a mid-frame read (reads are skipped)."""
-
-    def __init__(self, frame: Frame) -> None:
-        self.frame = frame
-        self.done = 0
-        self.objects: dict[int, Any] = {}
-        self.open: dict[object, Any] = {}  # entered blend / colour-mask contexts
-
-    def catch_up(self, ops: list[dict[str, Any]], arrays: Mapping[int, np.ndarray]) -> None:
-        for op in ops[self.done :]:
-            self._apply(op, arrays)
-        self.done = len(ops)
-
-    def read_texture(self, ident: int) -> np.ndarray:
-        return self.frame.read_texture(self.objects[ident])
-
-    def _apply(self, op: dict[str, Any], arrays: Mapping[int, np.ndarray]) -> None:
-        kind, frame, objects = op["op"], self.frame, self.objects
-        if kind == "target":
-            width, height = op["size"]
-            textures, fbo = frame.target(
-                width,
-                height,
-                len(op["textures"]),
-                linear=bool(op.get("linear", False)),
-                cleared=bool(op.get("cleared", True)),
-            )
-            objects[op["fbo"]] = fbo
-            objects.update(zip(op["textures"], textures, strict=True))
-        elif kind == "upload":
-            objects[op["texture"]] = frame.upload(arrays[op["texture"]])
-        elif kind == "draw":
-            samplers = {key: objects[ident] for key, ident in op["samplers"]}
-            table = registry().program(op["program"]).uniforms
-            uniforms = {key: _python(value, table[key]) for key, value in op["uniforms"].items()}
-            fbo = objects[op["fbo"]]
-            frame.draw(op["program"], fbo, tuple(op["rect"]), uniforms, samplers)
-        elif kind == "clear":
-            box = None if op["rect"] is None else tuple(op["rect"])
-            frame.clear(objects[op["fbo"]], tuple(op["rgba"]), box)
-        elif kind == "blend":
-            modes = {"max": frame.blend_max, "over": frame.blend_over}
-            self._context("blend", modes[op["mode"]]() if op["mode"] in modes else None)
-        elif kind == "color_mask":
-            mask = tuple(op["mask"])
-            fbo = objects[op["fbo"]]
-            self._context(("mask", op["fbo"]), None if mask == ALL else frame.color_mask(fbo, mask))
-        elif kind == "release":
-            frame.release(*(objects[ident] for ident in op["objects"]))
-
-    def _context(self, key: object, entered: Any) -> None:
-        """Leave the context open under ``key`` (if any), then enter ``entered``."""
-        previous = self.open.pop(key, None)
-        if previous is not None:
-            previous.__exit__(None, None, None)
-        if entered is not None:
-            entered.__enter__()
-            self.open[key] = entered

@@ -88,14 +88,6 @@ def test_record_read_returns_zeros() -> None:
     assert recording.reads[0].kind == "target" and recording.reads[0].keep
 
 
-def test_record_read_texture_needs_live() -> None:
-    """A mid-frame texture read without a live frame is refused, saying why."""
-    recording = RecordingFrame()
-    textures, _ = recording.target(4, 4)
-    with pytest.raises(RecordingError, match="mid-frame.*live=Frame"):
-        recording.read_texture(textures[0])
-
-
 def test_record_unknown_program() -> None:
     """Drawing a program the registry lacks names it."""
     recording = RecordingFrame()

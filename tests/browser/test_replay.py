@@ -47,7 +47,7 @@ def test_replay_frame_matches_moderngl(chromium: Chromium, gl_frame: Frame, tmp_
     """A recorded Frame.render replayed in Chromium gives moderngl's image within 2/255 mean."""
     document, images = _document()
     expected = render(gl_frame, document, images)
-    recording = RecordingFrame(live=gl_frame)
+    recording = RecordingFrame(max_texture=gl_frame.max_texture)
     recording.mark("frame")
     render(recording, document, images)
     result = chromium.replay(recording.write_plan(tmp_path), check=True)

@@ -20,7 +20,8 @@ export const PROGRAMS = [
   'paint_over_packed_plain_matte', 'paint_over_merged_lights', 'paint_over_packed_lights',
   'paint_over_packed_plain_lights', 'paint_over_packed_matte_lights',
   'paint_over_packed_plain_matte_lights', 'surface_packed', 'merge', 'ao_envelope',
-  'ao_multiscale', 'premultiply', 'ao_filtered', 'ao_one', 'ao_two', 'ao_filtered_one',
+  'ao_multiscale', 'premultiply', 'ceilings', 'ceilings_top', 'ao_filtered', 'ao_one', 'ao_two',
+  'ao_filtered_one',
   'ao_filtered_two'
 ];
 
@@ -211,7 +212,6 @@ export class Frame extends FrameBase {
     this._ids = 0;
     /** @type {Framebuffer | null} */
     this._last = null;
-    this._scratch = gl.createFramebuffer();
     this._pixel = new Float32Array(4);
     this._screenPixel = new Uint8Array(4);
     /** @type {(WebGLTexture | null)[]} the texture bound to each unit (draw() binds only changes) */
@@ -502,19 +502,6 @@ export class Frame extends FrameBase {
    *  @param {Framebuffer} fbo @param {number} [attachment] @returns {Texels} */
   readTarget(fbo, attachment = 0) {
     return this._read(fbo.handle || null, attachment, fbo.size);
-  }
-
-  /** A float RGBA texture as stored (row i = texel row i). @param {Texture} texture */
-  readTexture(texture) {
-    const gl = this.gl;
-    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, this._scratch);
-    gl.framebufferTexture2D(gl.READ_FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D,
-      /** @type {WebGLTexture} */ (texture.handle), 0);
-    const read = this._read(this._scratch, 0, texture.size);
-    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, this._scratch);
-    gl.framebufferTexture2D(gl.READ_FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, null, 0);
-    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, null);
-    return read;
   }
 
   /** A float32 RGBA texture of `array` (texel row i = array row i).

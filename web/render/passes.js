@@ -156,54 +156,31 @@ export const TILE_PX = 8;
 
 /**
  * Per light and TILE_PX tile of the canvas, a height that no casting layer's solid exceeds
- * within a march step of the tile, or -1e30 where no solid comes near (passes.py ceilings
- * says how the march uses them): light i's rows at i · tilesY. One small readback.
+ * within a march step of the tile, or -1e30 where no solid comes near (ceilings.frag: light
+ * i's rows from i · tilesY), and per light the highest of them (ceilings_top.frag, texel
+ * (0, i)); passes.py ceiling_tiles says how the march uses them. Drawn on the GPU, so that a
+ * frame reads nothing back mid-way.
  * @param {Frame} frame @param {LayerInputs[]} layers @param {Light[]} lights
  * @param {Texture} heights @param {number} width @param {number} height
  * @param {number} stepPx the march's step
- * @returns {{rows: number, cols: number, data: Float64Array}}
+ * @returns {{tiles: Texture, tops: Texture, owned: (Texture | Framebuffer)[]}}
  */
-export function ceilings(frame, layers, lights, heights, width, height, stepPx) {
-  const texels = frame.readTexture(heights);
+export function ceilingTiles(frame, layers, lights, heights, width, height, stepPx) {
   const tilesX = Math.ceil(width / TILE_PX);
   const tilesY = Math.ceil(height / TILE_PX);
-  // a piece reaches stepPx from its far end, and a bilinear sample 1 px further
-  const reach = Math.ceil(stepPx) + 1;
-  const out = new Float64Array(lights.length * tilesY * tilesX).fill(-1e30);
-  const tops = new Float64Array(width * height);
-  for (let row = 0; row < lights.length; row += 1) {
-    tops.fill(-Infinity);
-    layers.forEach((inputs, index) => {
-      if (!inputs.layer.material.casts_shadows) return;
-      const [tx, ty] = inputs.uniforms.u_tilt;
-      const [cx, cy] = inputs.uniforms.u_centre;
-      for (let i = 0; i < height; i += 1) {
-        const base = (row * height + i) * texels.cols + index * width;
-        for (let j = 0; j < width; j += 1) {
-          const at = (base + j) * 4;
-          if (!(texels.data[at + 3] > 0.5)) continue;
-          const z = inputs.uniforms.u_z + tx * (j + 0.5 - cx) + ty * (i + 0.5 - cy);
-          // bilinear samples never exceed their corners; the tilt adds at most |t| per px
-          const top = z + texels.data[at] + (Math.abs(tx) + Math.abs(ty));
-          if (top > tops[i * width + j]) tops[i * width + j] = top;
-        }
-      }
-    });
-    for (let ti = 0; ti < tilesY; ti += 1) {
-      const i1 = Math.min((ti + 1) * TILE_PX + reach, height);
-      for (let tj = 0; tj < tilesX; tj += 1) {
-        const j1 = Math.min((tj + 1) * TILE_PX + reach, width);
-        let best = -Infinity;
-        for (let i = Math.max(ti * TILE_PX - reach, 0); i < i1; i += 1) {
-          for (let j = Math.max(tj * TILE_PX - reach, 0); j < j1; j += 1) {
-            if (tops[i * width + j] > best) best = tops[i * width + j];
-          }
-        }
-        if (best > -Infinity) out[(row * tilesY + ti) * tilesX + tj] = best + 1e-3;
-      }
-    }
-  }
-  return { rows: lights.length * tilesY, cols: tilesX, data: out };
+  const rows = lights.length;
+  const [tiles, tilesFbo] = frame.target(tilesX, rows * tilesY, 1, { cleared: false });
+  const [tops, topsFbo] = frame.target(1, rows, 1, { cleared: false });
+  const uniforms = {
+    ...layerArrays(layers, width, height),
+    // a piece reaches stepPx from its far end, and a bilinear sample 1 px further
+    u_reach: Math.ceil(stepPx) + 1,
+  };
+  frame.draw('ceilings', tilesFbo, [0, 0, tilesX, rows * tilesY], uniforms,
+    { u_heights: heights });
+  frame.draw('ceilings_top', topsFbo, [0, 0, 1, rows], { u_canvas: [width, height] },
+    { u_tiles: tiles[0] });
+  return { tiles: tiles[0], tops: tops[0], owned: [...tiles, tilesFbo, ...tops, topsFbo] };
 }
 
 /**
@@ -239,39 +216,21 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
   const useScan = lights.map((light) => method === 'scan' && document.render.shadows &&
     scannable(frame, document, light, oversample, angular));
   const marched = !useScan.every(Boolean);
-  // the march skips pieces above every solid near them and stops above all; the ceilings
-  // cost a readback: only if marching
-  const tiles = marched ? ceilings(frame, layers, lights, heights, width, height,
+  // the march skips pieces above every solid near them and stops above all
+  const ceilings = marched ? ceilingTiles(frame, layers, lights, heights, width, height,
     document.render.shadow_step_px) : null;
-  /** @type {number[]} */
-  const tops = [];
-  if (tiles) {
-    const perLight = tiles.data.length / lights.length;
-    for (let row = 0; row < lights.length; row += 1) {
-      let top = -Infinity;
-      for (let k = row * perLight; k < (row + 1) * perLight; k += 1) top = Math.max(top, tiles.data[k]);
-      tops.push(top);
-    }
-  }
   const common = {
     ...layerArrays(layers, width, height),
     ...lightArrays(document, lights),
-    u_ceilings: padded(tops, MAX_LIGHTS, 1e30),
     u_shadow_step: document.render.shadow_step_px,
     u_ray_phase: rayPhase,
     u_light_skip: padded(useScan.map((flag) => (flag ? 1 : 0)), MAX_LIGHTS, 0),
   };
-  let tiled = null;
-  if (tiles) {
-    const data = new Float32Array(tiles.data.length * 4);
-    tiles.data.forEach((value, k) => { data[k * 4] = value; });
-    tiled = frame.upload({ rows: tiles.rows, cols: tiles.cols, data });
-  }
   /** @type {Object<string, Texture>} */
   const samplers = { u_heights: heights };
   /** @type {import('./frame.js').Target | null} */
   let premultiplied = null;
-  if (filtered && tiled) {
+  if (filtered && ceilings) {
     premultiplied = premultipliedHeights(frame, heights, Math.max(1, layers.length), width,
       height, lights.length);
     samplers.u_heights_filtered = premultiplied[0][0];
@@ -284,15 +243,16 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
     const rect = [index * width, 0, width, height];
     const receives = lights.length && document.render.shadows &&
       inputs.layer.material.receives_shadows;
-    if (!receives || !tiled) {
+    if (!receives || !ceilings) {
       // lit; scanned lights' channels are written by the band scans below
       frame.clear(fbo, [1.0, 1.0, 1.0, 1.0], rect);
       return;
     }
     const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-    frame.draw(program, fbo, rect, uniforms, { ...samplers, u_tiles: tiled });
+    frame.draw(program, fbo, rect, uniforms,
+      { ...samplers, u_tiles: ceilings.tiles, u_tops: ceilings.tops });
   });
-  if (tiled) frame.release(tiled);
+  if (ceilings) frame.release(...ceilings.owned);
   if (premultiplied !== null) frame.release(...premultiplied[0], premultiplied[1]);
   lights.forEach((light, row) => {
     if (useScan[row]) {

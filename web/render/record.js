@@ -3,10 +3,7 @@
 // server/render/record.py's RecordingFrame, op for op and id for id), so that a test under
 // Node can hold the JS orchestrator's passes against the Python one's: the same programs in
 // the same order, the same targets, sampler bindings and uniforms.
-//
-// A frame reads one texture back mid-frame (passes.js ceilings: the visibility march's
-// bounds from the heights atlas); a recording has no GPU, so it answers such reads from
-// `answers`, the texels the Python recording's live GL frame read at the same point.
+// A frame reads nothing back before its end (record.py says why).
 
 import { FrameBase, roundedUp } from './frame.js';
 
@@ -37,14 +34,13 @@ function plain(value, where) {
 
 export class RecordingFrame extends FrameBase {
   /**
-   * @param {{tables: UniformTables, maxTexture?: number, answers?: Texels[]}} options
-   *   tables: programs.json's uniforms (registry.js); answers: mid-frame reads, in order
+   * @param {{tables: UniformTables, maxTexture?: number}} options
+   *   tables: programs.json's uniforms (registry.js)
    */
   constructor(options) {
     super();
     this.tables = options.tables;
     this.maxTexture = options.maxTexture ?? 8192;
-    this.answers = [...(options.answers || [])];
     /** @type {{name: string, ops: Op[]}[]} */
     this.segments = [];
     /** @type {Map<number, Texels>} the data of each upload, by texture id */
@@ -214,21 +210,5 @@ export class RecordingFrame extends FrameBase {
   /** @param {Framebuffer} fbo @param {number} [attachment] */
   readTarget(fbo, attachment = 0) {
     return this._read('target', fbo.size, true, { fbo: this._id(fbo, 'framebuffer'), attachment });
-  }
-
-  /** A mid-frame read, answered from `answers` in order. @param {Texture} texture */
-  readTexture(texture) {
-    const ident = this._id(texture, 'texture');
-    const answer = this.answers.shift();
-    if (!answer) {
-      throw new Error(`readTexture(#${ident}): the frame reads data back mid-frame and this ` +
-        'recording has no answer left for it');
-    }
-    if (answer.cols !== texture.size[0] || answer.rows !== texture.size[1]) {
-      throw new Error(`readTexture(#${ident}): the answer is ${answer.cols}×${answer.rows}, ` +
-        `the texture ${texture.size[0]}×${texture.size[1]}`);
-    }
-    this._read('texture', texture.size, false, { texture: ident });
-    return answer;
   }
 }

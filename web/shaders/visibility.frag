@@ -33,8 +33,8 @@ uniform float u_light_radii[MAX_LIGHTS];   // point: radius (px); directional: a
 uniform int u_light_rays[MAX_LIGHTS];      // 1 = hard shadow
 uniform float u_shadow_step;
 uniform float u_ray_phase;                 // soft ray m at (m + u_ray_phase) / rays across the light (0.5: centred)
-uniform float u_ceilings[MAX_LIGHTS];      // highest point of any casting solid, per light
-uniform sampler2D u_tiles;                 // per light and tile, the highest any solid reaches near it (passes.ceilings)
+uniform sampler2D u_tiles;                 // per light and tile, the highest any solid reaches near it (ceilings.frag)
+uniform sampler2D u_tops;                  // at (0, light): the highest any casting solid reaches (ceilings_top.frag)
 uniform int u_light_skip[MAX_LIGHTS];      // 1: this light's shadows come from the band scan
 
 out vec4 o_color;
@@ -179,12 +179,13 @@ float lightVisibility(int light, vec2 p, float z) {
     float lowestOffset = rays == 1 ? 0.0 : u_ray_phase / float(rays) * 2.0 - 1.0;
     float lowest = tan(clamp(beta + alpha * lowestOffset, -MAX_ELEVATION, MAX_ELEVATION));
     int steps = int(ceil(reach / u_shadow_step));
+    float highest = texelFetch(u_tops, ivec2(0, light), 0).x;
     int s = 0;  // the piece [s, s + 1] steps from the receiver
     for (int iteration = 0; iteration < steps; ++iteration) {
         float ta = float(s) * u_shadow_step;
         float tb = min(reach, ta + u_shadow_step);
         // once the lowest ray has risen above every solid nothing can block it any more
-        if (s >= steps || tb <= ta || blocked == full || z + ta * lowest > u_ceilings[light]) {
+        if (s >= steps || tb <= ta || blocked == full || z + ta * lowest > highest) {
             break;
         }
         vec2 q = p + tb * e;

@@ -115,14 +115,7 @@ test('the JS orchestrator records the Python plan for every case', () => {
     for (const [key, file] of Object.entries(item.images)) {
       images.set(key, decodePng(readFileSync(join(out, /** @type {string} */ (file))), key));
     }
-    const answers = item.answers.map((/** @type {string} */ file) => {
-      const data = float32(file);
-      const read = plan.segments.flatMap((/** @type {any} */ s) => s.ops)
-        .filter((/** @type {any} */ o) => o.op === 'read' && o.kind === 'texture');
-      const [cols, rows] = read[item.answers.indexOf(file)].size;
-      return { rows, cols, data };
-    });
-    const recording = new RecordingFrame({ tables, maxTexture: plan.max_texture, answers });
+    const recording = new RecordingFrame({ tables, maxTexture: plan.max_texture });
     render(recording, item.document, images, item.lights,
       { quality: level(item.quality), rest: item.rest });
     const theirs = plan.segments.flatMap((/** @type {any} */ s) => s.ops);
@@ -136,9 +129,9 @@ test('the JS orchestrator records the Python plan for every case', () => {
       `${theirs.length} in Python`);
   }
   // the set exercises the scan, band, walk, compose and real-time paint variants
-  for (const name of ['scan_warp', 'band_query', 'heights', 'visibility_layers4', 'compose',
-    'compose_opaque', 'paint_over_packed_matte',
-    'paint_over_merged', 'ao_multiscale', 'upsample', 'accumulate']) {
+  for (const name of ['scan_warp', 'band_query', 'heights', 'visibility_layers4', 'ceilings',
+    'ceilings_top', 'compose', 'compose_opaque', 'paint_over_packed_matte', 'paint_over_merged',
+    'ao_multiscale', 'upsample', 'accumulate']) {
     assert.ok(programs.has(name), `no case draws ${name}`);
   }
 });

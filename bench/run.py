@@ -252,7 +252,7 @@ def browser_rows(
     only: set[str] | None = None,
 ) -> list[dict[str, Any]]:
     """The rows of ``gl_rows`` (``only`` as there) recorded in one plan with the baseline
-    chain (``frame`` answers a mid-frame read) and replayed in ``chromium`` (a
+    chain (planned for ``frame``'s texture limit) and replayed in ``chromium`` (a
     bench/browser.py ``Chromium``), timed in the page."""
     from browser import record_baseline, renderer_word  # bench/browser.py, beside this file
 

@@ -319,18 +319,25 @@ def _compose_step(
     size: tuple[int, int],
     *,
     listed: bool = False,
+    into: moderngl.Framebuffer | None = None,
 ) -> tuple[moderngl.Texture, moderngl.Framebuffer]:
     """compose.frag's step ``step`` of ``count`` over ``current`` into a new buffer (its
     textures added to ``made``), drawn over ``rect``: where that is not the whole canvas the
     rest of the buffer is a copy of ``current`` (``size``: the canvas's). ``listed``: list
-    order. The buffer and its framebuffer."""
+    order. ``into``: ``current``'s own framebuffer, drawn in place, the buffer as it stood
+    read from its mip atlas's level 0 (a copy of it: no feedback loop, and nothing else to
+    copy). The buffer and its framebuffer."""
     width, height = size
     behind, levels = frame.mip_atlas(current)
     made.append(behind)
-    textures, fbo = frame.target(width, height, cleared=False)
-    made.extend(textures)
-    if rect != (0, 0, width, height):
-        frame.draw("copy", fbo, (0, 0, width, height), {}, {"u_source": current})
+    previous = behind if into is not None else current
+    if into is not None:
+        textures, fbo = [current], into
+    else:
+        textures, fbo = frame.target(width, height, cleared=False)
+        made.extend(textures)
+        if rect != (0, 0, width, height):
+            frame.draw("copy", fbo, (0, 0, width, height), {}, {"u_source": current})
     uniforms = {
         "u_canvas": (width, height),
         "u_step": step,
@@ -338,7 +345,7 @@ def _compose_step(
         "u_depth_order": int(not listed),
         "u_behind_levels": levels,
     }
-    samplers = {**atlases, "u_previous": current, "u_behind": behind}
+    samplers = {**atlases, "u_previous": previous, "u_behind": behind}
     frame.draw("compose", fbo, rect, uniforms, samplers)
     return textures[0], fbo
 
@@ -356,9 +363,10 @@ def _compose_listed(
     changes only the pixels its layer covers (``inputs.covered``). A layer that lets
     nothing through is painted straight over the buffer (``painter.over``: its compositing
     step is ``CI = coverage·(FI, 1) + (1 − coverage)·CI``, the bottom one over the
-    background into the buffer); one that transmits reads what is behind it, so the buffer
-    is copied and compose.frag draws its step over the copy (where it does not cover the
-    whole canvas)."""
+    background into the buffer); compose.frag draws the step of one that transmits, which
+    reads what is behind it from the buffer's mip atlas, in place over its covered rectangle
+    (the bottom one into a new buffer, over a copy of the background where it does not
+    cover the whole canvas)."""
     made: list[moderngl.Texture] = []
     current, current_fbo = background, None
     for step, inputs in enumerate(layers):
@@ -371,13 +379,18 @@ def _compose_listed(
             else:
                 painter.over(step, current_fbo, under=False, scene_rows=True)
             continue
-        covered = inputs.covered
-        composed, fbo = _compose_step(
-            frame, len(layers), atlases, current, step, covered, made, (width, height), listed=True
+        current, current_fbo = _compose_step(
+            frame,
+            len(layers),
+            atlases,
+            current,
+            step,
+            inputs.covered,
+            made,
+            (width, height),
+            listed=True,
+            into=current_fbo,
         )
-        if current_fbo is not None:
-            frame.release(current_fbo)
-        current, current_fbo = composed, fbo
     if current_fbo is not None:
         frame.release(current_fbo)
     return current, made

@@ -307,35 +307,48 @@ export function composePass(frame, document, layers, background, atlases, width,
 /**
  * compose.frag's step `step` of `count` over `current` into a new buffer (its textures added
  * to `made`), drawn over `rect`: where that is not the whole canvas the rest of the buffer is
- * a copy of `current` (`size`: the canvas's). `listed`: list order. The buffer and its
- * framebuffer (shade_passes.py _compose_step).
+ * a copy of `current` (`size`: the canvas's). `listed`: list order. `into`: `current`'s own
+ * framebuffer, drawn in place, the buffer as it stood read from its mip atlas's level 0. The
+ * buffer and its framebuffer (shade_passes.py _compose_step).
  * @param {Frame} frame @param {number} count @param {Object<string, Texture>} atlases
  * @param {Texture} current @param {number} step @param {import('./frame.js').Rect} rect
  * @param {Texture[]} made @param {[number, number]} size @param {boolean} listed
+ * @param {Framebuffer | null} [into]
  * @returns {[Texture, Framebuffer]}
  */
-function composeStep(frame, count, atlases, current, step, rect, made, size, listed) {
+function composeStep(frame, count, atlases, current, step, rect, made, size, listed,
+  into = null) {
   const [width, height] = size;
   const [behind, levels] = frame.mipAtlas(current);
   made.push(behind);
-  const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
-  made.push(...textures);
-  if (rect[0] !== 0 || rect[1] !== 0 || rect[2] !== width || rect[3] !== height) {
-    frame.draw('copy', fbo, [0, 0, width, height], {}, { u_source: current });
+  const previous = into !== null ? behind : current;
+  /** @type {[Texture, Framebuffer]} */
+  let out;
+  if (into !== null) {
+    out = [current, into];
+  } else {
+    const [textures, fbo] = frame.target(width, height, 1, { cleared: false });
+    made.push(...textures);
+    if (rect[0] !== 0 || rect[1] !== 0 || rect[2] !== width || rect[3] !== height) {
+      frame.draw('copy', fbo, [0, 0, width, height], {}, { u_source: current });
+    }
+    out = [textures[0], fbo];
   }
   const uniforms = { u_canvas: [width, height], u_step: step, u_layer_count: count,
     u_depth_order: listed ? 0 : 1, u_behind_levels: levels };
-  frame.draw('compose', fbo, rect, uniforms, { ...atlases, u_previous: current, u_behind: behind });
-  return [textures[0], fbo];
+  frame.draw('compose', out[1], rect, uniforms,
+    { ...atlases, u_previous: previous, u_behind: behind });
+  return out;
 }
 
 /**
  * composePass in list order, where step k is layer k at every pixel, so that a step changes
  * only the pixels its layer covers (inputs.covered). A layer that lets nothing through is
  * painted straight over the buffer (painter.over; the bottom one over the background into the
- * buffer); one that transmits reads what is behind it, so the buffer is copied and
- * compose.frag draws its step over the copy, where it does not cover the whole canvas
- * (shade_passes.py _compose_listed).
+ * buffer); compose.frag draws the step of one that transmits, which reads what is behind it
+ * from the buffer's mip atlas, in place over its covered rectangle (the bottom one into a
+ * new buffer, over a copy of the background where it does not cover the whole canvas;
+ * shade_passes.py _compose_listed).
  * @param {Frame} frame @param {LayerInputs[]} layers @param {Texture} background
  * @param {Object<string, Texture>} atlases @param {Painter} painter @param {number} width
  * @param {number} height @returns {[Texture, Texture[]]}
@@ -358,10 +371,8 @@ function composeListed(frame, layers, background, atlases, painter, width, heigh
       }
       return;
     }
-    const [composed, fbo] = composeStep(frame, layers.length, atlases, current, step,
-      inputs.covered, made, [width, height], true);
-    if (currentFbo !== null) frame.release(currentFbo);
-    [current, currentFbo] = [composed, fbo];
+    [current, currentFbo] = composeStep(frame, layers.length, atlases, current, step,
+      inputs.covered, made, [width, height], true, currentFbo);
   });
   if (currentFbo !== null) frame.release(currentFbo);
   return [current, made];

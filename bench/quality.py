@@ -10,28 +10,28 @@ the refined level, on llvmpipe and SwiftShader, against the exact reference.
                             [--against REV]
 
 Rows: ``interactive`` is the real-time level the viewer shows while a light moves (the best
-of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``),
-``interactive-ao`` the next level up (``quarter-horizon-ao``: the horizon AO, capped, in
-place of the multi-scale one), and ``refined`` what it shows at rest (``full``: the scans at
-full quality). Per row: B, T and ρ = T/B as bench/run.py takes them (T the median of
-``--frames`` frames with the light moving), and the error of the frame at the document's
-lights against the exact reference (the GL per-pixel walk, which the tests hold to the numpy
-oracle): the mean and the 99th percentile of |Δ| over every channel of every pixel, in 8-bit
-steps, and where the error sits: the 64 px window with the largest mean error (its place,
-and its share of the whole frame's error). ``floor`` is the error of the reference's own
-low-pass at the level's scale (box-averaged to the level's size, bilinear back up): what the
-reference holds finer than the level's pixels, about the least error a level can reach
-where that detail comes from what it computes at its scale (a level beats it where the
-detail is in the paint, shaded at full resolution; docs/conventions.md, "What a reduced
-level can reach"). ``--crops`` writes, per row, that window of ours | the reference | |Δ|×8
-as a PNG. ``relight-4`` is the relight scene under four lights; its interactive row also
-reports its T over the one-light frame's (the directional light's). ``--before`` prints a
-saved run's figures (``--json`` of an earlier run) beside this one's:
+of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``, its
+horizon AO at 4 directions of 4 samples), ``interactive-ao`` the next level up
+(``quarter-horizon-ao``: 8 directions of 4 samples), and ``refined`` what it shows at rest
+(``full``: the scans at full quality). Per row: B, T and ρ = T/B as bench/run.py takes them
+(T the median of ``--frames`` frames with the light moving), and the error of the frame at
+the document's lights against the exact reference (the GL per-pixel walk, which the tests
+hold to the numpy oracle): the mean and the 99th percentile of |Δ| over every channel of
+every pixel, in 8-bit steps, and where the error sits: the 64 px window with the largest
+mean error (its place, and its share of the whole frame's error). ``floor`` is the error of
+the reference's own low-pass at the level's scale (box-averaged to the level's size,
+bilinear back up): what the reference holds finer than the level's pixels, about the least
+error a level can reach where that detail comes from what it computes at its scale (a level
+beats it where the detail is in the paint, shaded at full resolution; docs/conventions.md,
+"What a reduced level can reach"). ``--crops`` writes, per row, that window of ours | the
+reference | |Δ|×8 as a PNG. ``relight-4`` is the relight scene under four lights; its
+interactive row also reports its T over the one-light frame's (the directional light's).
+``--before`` prints a saved run's figures (``--json`` of an earlier run) beside this one's:
 ``bench/quality-before-512.json`` is the table at 512² before the issue's changes and
 ``bench/quality-512.json`` the latest whole run, with the convergence at rest, and
-``bench/quality-1024.json`` the interactive rows at 1024² (issue 15's size; the exact
-walk's reference costs about an hour for the five scenes at 1024² on 2 cores: ``--references
-DIR`` keeps it between runs).
+``bench/quality-1024.json`` the interactive rows at 1024² (issue 15's size; the exact walk's
+reference costs about an hour for the five scenes at 1024² on 2 cores: ``--references DIR``
+keeps it between runs).
 
 ``--against REV`` runs commit REV's own table first, in the same run (its bench/quality.py
 from a temporary git worktree, on the GL back end, at the same size, scenes and frames) and

@@ -172,23 +172,31 @@ def write_cases(out: Path) -> list[dict[str, Any]]:
             files[key] = name
             decoded[key] = decode_png(png)
         runs = [
-            (light_name, lights, level, 0)
+            (light_name, lights, level, 0, document, "")
             for light_name, lights in lights_for(document).items()
             for level in LEVELS
         ]
         if doc_name == "demo":
             # two frames at rest: the first only adds to the means, the second makes the grid
             # of 3 phases whole and shades them
-            runs.append(("two", lights_for(document)["two"], LEVELS[0], REST_FRAMES))
-        for light_name, lights, level, rest in runs:
-            name = f"{doc_name}-{light_name}-{level.name}" + ("-rest" if rest else "")
+            runs.append(
+                ("two", lights_for(document)["two"], LEVELS[0], REST_FRAMES, document, "-rest")
+            )
+        if doc_name == "opaque":
+            # the document's own multi-scale AO (no level draws it)
+            settings = document.render.model_copy(update={"ao": "multiscale"})
+            multiscale = document.model_copy(update={"render": settings})
+            lights = lights_for(document)["over"]
+            runs.append(("over", lights, LEVELS[-1], 0, multiscale, "-multiscale"))
+        for light_name, lights, level, rest, drawn, suffix in runs:
+            name = f"{doc_name}-{light_name}-{level.name}{suffix}"
             recording = RecordingFrame()
-            render(recording, document, decoded, lights, quality=level, rest=rest)
+            render(recording, drawn, decoded, lights, quality=level, rest=rest)
             plan = recording.write_plan(out / name)
             cases.append(
                 {
                     "name": name,
-                    "document": json.loads(document.model_dump_json()),
+                    "document": json.loads(drawn.model_dump_json()),
                     "images": files,
                     "lights": [json.loads(light.model_dump_json()) for light in lights],
                     "quality": level.name,

@@ -130,7 +130,8 @@ LEVELS: tuple[Quality, ...] = (
     Quality(
         scale=0.25,
         oversample=1.0,
-        ao="multiscale",
+        ao_directions=4,
+        ao_samples=4,
         shadow_step=1.0,
         angular=0.5,
         edges="blend",

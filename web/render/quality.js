@@ -77,8 +77,8 @@ export const LEVELS = Object.freeze([
     name: 'half' }),
   quality({ scale: 0.25, oversample: 1.0, ao_directions: 8, ao_samples: 4, shadow_step: 1.0,
     angular: 0.5, edges: 'blend', extra_lights_scale: 0.125, name: 'quarter-horizon-ao' }),
-  quality({ scale: 0.25, oversample: 1.0, ao: 'multiscale', shadow_step: 1.0, angular: 0.5,
-    edges: 'blend', extra_lights_scale: 0.0625, name: 'quarter' }),
+  quality({ scale: 0.25, oversample: 1.0, ao_directions: 4, ao_samples: 4, shadow_step: 1.0,
+    angular: 0.5, edges: 'blend', extra_lights_scale: 0.0625, name: 'quarter' }),
 ]);
 
 /**

@@ -29,7 +29,7 @@ test('a level applies its AO and shadow step only where they are coarser', () =>
   /** @type {any} */
   const document = { render: { ao: 'horizon', ao_directions: 16, shadow_step_px: 0.5 } };
   const out = applyQuality(level('quarter'), document);
-  assert.deepEqual(out.render, { ao: 'multiscale', ao_directions: 16, shadow_step_px: 1.0 });
+  assert.deepEqual(out.render, { ao: 'horizon', ao_directions: 4, shadow_step_px: 1.0 });
   assert.equal(applyQuality(FULL, document), document);
   assert.deepEqual(applyQuality(level('half'), document).render.ao_directions, 8);
 });

@@ -5,8 +5,7 @@ they bound against the plain march (issue 15)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import moderngl
@@ -14,11 +13,11 @@ import numpy as np
 import pytest
 
 from server.render.frame import Frame
-from server.render.passes import TILE_PX, ceiling_tiles, visibility_pass
+from server.render.passes import TILE_PX, ceiling_tiles
 from server.render.relight import render
 from server.render.uniforms import LayerInputs, layer_inputs
 from server.scene.model import Document
-from tests.render.test_frame import _marched_demo
+from tests.render.test_frame import _marched_demo, marched_visibility
 
 pytestmark = pytest.mark.gl
 
@@ -131,15 +130,6 @@ class _Unbounded(Frame):
         super().draw(name, fbo, rect, uniforms, textures)
 
 
-@contextmanager
-def _target(frame: Frame, width: int, height: int) -> Iterator[moderngl.Framebuffer]:
-    textures, fbo = frame.target(width, height)
-    try:
-        yield fbo
-    finally:
-        frame.release(*textures, fbo)
-
-
 @pytest.mark.parametrize("filtered", [False, True])
 def test_the_march_bounded_by_the_ceilings_is_the_plain_march(
     gl_frame: Frame, filtered: bool
@@ -149,27 +139,7 @@ def test_the_march_bounded_by_the_ceilings_is_the_plain_march(
     marched soft lights, every layer casting), on both marches. Ceilings 2 px too low fail
     it."""
     document, images = _tilted_demo()
-    width, height = document.canvas.width, document.canvas.height
-    inputs = [layer_inputs(layer, images, width, height) for layer in document.layers]
-    heights = gl_frame.upload(_heights(gl_frame, document, images))
-    out = []
-    try:
-        for frame in (gl_frame, _Unbounded(gl_frame)):
-            with _target(frame, len(inputs) * width, height) as fbo:
-                visibility_pass(
-                    frame,
-                    document,
-                    inputs,
-                    document.lights,
-                    heights,
-                    fbo,
-                    width,
-                    height,
-                    filtered=filtered,
-                )
-                out.append(frame.read_target(fbo)[..., :2])
-    finally:
-        gl_frame.release(heights)
-    bounded, plain = out
+    bounded = marched_visibility(gl_frame, document, images, filtered=filtered)
+    plain = marched_visibility(_Unbounded(gl_frame), document, images, filtered=filtered)
     assert ((plain > 0.0) & (plain < 1.0)).mean() > 0.02  # penumbrae to compare
     assert np.array_equal(bounded, plain)

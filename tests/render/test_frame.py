@@ -228,6 +228,35 @@ def _marched_demo() -> tuple[Document, dict[str, np.ndarray]]:
     return document.model_copy(update={"lights": lights, "layers": layers}), images
 
 
+def marched_visibility(
+    frame: Frame, document: Document, images: Mapping[str, np.ndarray], *, filtered: bool
+) -> np.ndarray:
+    """visibility_pass of ``document``'s layers under its first two lights (channels 0 and
+    1), over the heights of its frame under the walk, drawn on ``frame``."""
+    drawn = render(frame, document, images, passes=True, heights="walk")
+    assert drawn.passes is not None
+    width, height = document.canvas.width, document.canvas.height
+    inputs = [layer_inputs(layer, images, width, height) for layer in document.layers]
+    rows = [np.concatenate(list(per_light), axis=1) for per_light in drawn.passes.heights]
+    heights = frame.upload(np.concatenate(rows, axis=0))
+    textures, fbo = frame.target(len(inputs) * width, height)
+    try:
+        visibility_pass(
+            frame,
+            document,
+            inputs,
+            document.lights,
+            heights,
+            fbo,
+            width,
+            height,
+            filtered=filtered,
+        )
+        return frame.read_target(fbo)[..., :2]
+    finally:
+        frame.release(heights, *textures, fbo)
+
+
 def test_the_filtered_march_is_the_texel_fetch_march(gl_frame: Frame) -> None:
     """At the reduced levels the march reads the heights premultiplied and filtered by the
     GPU (visibility_filtered*, one fetch a solid in place of maskedHeights' four): on the
@@ -236,31 +265,8 @@ def test_the_filtered_march_is_the_texel_fetch_march(gl_frame: Frame) -> None:
     the bound, a ray on a pixel in a hundred, leaves room for a GPU's coarser filter
     weights). Reading every light's solids from light 0's row fails it."""
     document, images = _marched_demo()
-    drawn = render(gl_frame, document, images, passes=True, heights="walk")
-    assert drawn.passes is not None
-    width, height = document.canvas.width, document.canvas.height
-    inputs = [layer_inputs(layer, images, width, height) for layer in document.layers]
-    rows = [np.concatenate(list(per_light), axis=1) for per_light in drawn.passes.heights]
-    heights = gl_frame.upload(np.concatenate(rows, axis=0))
-    textures, fbo = gl_frame.target(len(inputs) * width, height)
-    try:
-        out = []
-        for filtered in (False, True):
-            visibility_pass(
-                gl_frame,
-                document,
-                inputs,
-                document.lights,
-                heights,
-                fbo,
-                width,
-                height,
-                filtered=filtered,
-            )
-            out.append(gl_frame.read_target(fbo)[..., :2])
-    finally:
-        gl_frame.release(heights, *textures, fbo)
-    plain, filtered_vis = out
+    plain = marched_visibility(gl_frame, document, images, filtered=False)
+    filtered_vis = marched_visibility(gl_frame, document, images, filtered=True)
     assert ((plain > 0.0) & (plain < 1.0)).mean() > 0.02  # penumbrae to compare
     delta = np.abs(filtered_vis - plain)
     assert delta.max() <= 1.0 / 16.0 + 1e-6

@@ -157,22 +157,18 @@ export class Session {
     const names = fixed ? [from] : order.slice(order.indexOf(from) + 1);
     for (const name of names) {
       const relighter = this.relighter(name);
-      let ms = 0;
-      let waited = 0;
+      let js = 0; // issuing the passes (nothing in them waits for the GPU: timed is off)
       const steps = relighter.relightSteps(this.scaled(lights), { timed: false });
       const begun = performance.now();
       for (;;) {
-        const before = this.frame.waitedMs;
         const start = performance.now();
         const step = steps.next();
-        ms += performance.now() - start;
-        waited += this.frame.waitedMs - before; // mid-frame reads still wait
+        js += performance.now() - start;
         if (step.done) break;
         const done = this.renderer.fence();
         while (!done()) yield null;
       }
-      const js = ms - waited;
-      ms = performance.now() - begun; // issue to done, across animation frames
+      const ms = performance.now() - begun; // issue to done, across animation frames
       const shown = performance.now();
       this.renderer.show(relighter.presented(), this.size[0], this.size[1], target);
       const showMs = performance.now() - shown;

@@ -76,7 +76,6 @@ export function createReplayer(gl, plan, data, maxTexture) {
   let pooledBytes = 0;
   /** @type {Target | null} */
   let lastTarget = null;
-  const scratch = gl.createFramebuffer();
   const pixel = new Float32Array(4);
   /** @type {Map<number, {width: number, height: number, pixels: Float32Array}>} */
   const reads = new Map();
@@ -234,21 +233,10 @@ export function createReplayer(gl, plan, data, maxTexture) {
   /** @param {Op} op */
   function read(op) {
     const [width, height] = op.size;
-    let attachment = op.attachment || 0;
-    if (op.kind === 'texture') {
-      gl.bindFramebuffer(gl.READ_FRAMEBUFFER, scratch);
-      const texture = textureOf(op.texture, 'read');
-      gl.framebufferTexture2D(gl.READ_FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, texture, 0);
-      attachment = 0;
-    } else {
-      gl.bindFramebuffer(gl.READ_FRAMEBUFFER, targetOf(op.fbo, 'read').fbo);
-    }
-    gl.readBuffer(gl.COLOR_ATTACHMENT0 + attachment);
+    gl.bindFramebuffer(gl.READ_FRAMEBUFFER, targetOf(op.fbo, 'read').fbo);
+    gl.readBuffer(gl.COLOR_ATTACHMENT0 + (op.attachment || 0));
     const pixels = new Float32Array(width * height * 4);
     gl.readPixels(0, 0, width, height, gl.RGBA, gl.FLOAT, pixels);
-    if (op.kind === 'texture') {
-      gl.framebufferTexture2D(gl.READ_FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, null, 0);
-    }
     gl.bindFramebuffer(gl.READ_FRAMEBUFFER, null);
     if (op.keep) reads.set(op.read, { width, height, pixels });
   }

@@ -184,6 +184,77 @@ float scannedHeight(vec2 p, out bool exact, out vec2 shortFrom, out int shortSte
     return height;
 }
 
+// The walks a pixel may take, as one loop (the rasterisers run a loop's body, and its exit's
+// bisection, at least once for every pixel: two walks cost every pixel two of each): first,
+// where shortSteps > 0, the short walk from the pixel's own ray at the corners' last start
+// (scannedHeight; `from`, its field `fromField`, `fromInside` whether it is in the domain),
+// whose height is added to the lookup's `f0`; then, where that walk does not exit within its
+// steps or where the lookup is not `exact`ly served, the whole walk from p in at most
+// u_max_steps. Each walk is walkHeight's arithmetic, step for step. Returns the height.
+float walked(vec2 p, vec2 field, float f0, bool exact, vec2 from, vec2 fromField,
+             bool fromInside, int shortSteps) {
+    bool second = shortSteps <= 0;  // the walk under way is the whole one
+    vec2 start = second ? p : from;
+    int steps = second ? (exact ? u_max_steps : 0) : (fromInside ? shortSteps : 0);
+    // the short walk's steps, then (at most) the whole one's; 0 where no walk is taken
+    int bound = second ? steps : steps + 1 + u_max_steps;
+    vec2 d = rayDirection(u_light_kind, u_light, start, u_default_dir);
+    float g0 = 0.0;
+    float g1 = 0.0;
+    vec2 pos = start;
+    float fPrev = dot(second ? field : fromField, d);
+    float zPrev = depthAt(start);
+    int i = 0;
+    bool exited = false;
+    for (int k = 0; k < bound; ++k) {
+        if (i >= steps) {
+            if (second) {
+                break;
+            }
+            // the short walk did not exit: the whole walk from p
+            second = true;
+            start = p;
+            steps = u_max_steps;
+            d = rayDirection(u_light_kind, u_light, p, u_default_dir);
+            g0 = 0.0;
+            g1 = 0.0;
+            pos = p;
+            fPrev = dot(field, d);
+            zPrev = depthAt(p);
+            i = 0;
+            continue;
+        }
+        vec2 q = start - float(i + 1) * u_step * d;
+        float a;
+        float f = along(q, d, a);
+        if (a < INSIDE) {
+            float h = exitFraction(pos, d) * u_step;
+            vec2 b = pos - h * d;
+            float ab;
+            g0 += h * 0.5 * (fPrev + along(b, d, ab));
+            if (u_has_depth == 1) {
+                g1 += depthStep(zPrev, depthAt(b), h);
+            }
+            exited = true;
+            break;
+        }
+        g0 += u_step * 0.5 * (fPrev + f);
+        if (u_has_depth == 1) {
+            float z = depthAt(q);
+            g1 += depthStep(zPrev, z, u_step);
+            zPrev = z;
+        }
+        pos = q;
+        fPrev = f;
+        i += 1;
+    }
+    float height = -u_s0 * g0 + u_s1 * g1;
+    if (second) {
+        return exact || shortSteps > 0 ? height : f0;
+    }
+    return exited ? f0 + height : f0;
+}
+
 void main() {
     vec2 p = gl_FragCoord.xy - u_origin;
     ShapeSample here = sampleShape(p);
@@ -191,18 +262,9 @@ void main() {
     vec2 shortFrom = p;
     int shortSteps = 0;
     float f0 = here.alpha >= INSIDE ? scannedHeight(p, exact, shortFrom, shortSteps) : 0.0;
-    // the short walk from the pixel's own ray at the corners' last start (scannedHeight)
     ShapeSample from = sampleShape(shortFrom);
-    bool exited = false;
-    float near = walkHeight(shortFrom, from.field, from.alpha >= INSIDE ? shortSteps : 0, exited);
-    if (shortSteps > 0) {
-        f0 += near;
-        exact = !exited;
-    }
-    // the walk where the lookup cannot serve: its steps run only while some pixel of a block
-    // walks (a bound of 0 for the others)
-    float walked = walkHeight(p, here.field, exact ? u_max_steps : 0);
-    f0 = exact ? walked : f0;
+    f0 = walked(p, here.field, f0, exact, shortFrom, from.field, from.alpha >= INSIDE,
+        shortSteps);
     if (here.alpha <= 0.0) {
         o_color = vec4(0.0);
         return;

@@ -7,7 +7,7 @@ the refined level, on llvmpipe and SwiftShader, against the exact reference.
                                       relight-4 demo] [--json OUT.json] [--crops DIR]
                             [--before bench/quality-before-512.json]
                             [--references DIR] [--rest-size 256] [--passes]
-                            [--against REV]
+                            [--against REV [--rounds N]]
 
 Rows: ``interactive`` is the real-time level the viewer shows while a light moves (the best
 of server/render/quality.py's reduced levels that meets ρ ≤ 20 here today: ``quarter``, its
@@ -38,7 +38,10 @@ from a temporary git worktree, on the GL back end, at the same size, scenes and 
 prints its T, ρ, err and p99 beside each row in place of ``--before``'s: ρ from another run
 is no comparison on a shared machine, where B moves by 2× within minutes
 (docs/conventions.md, "What a reduced level can reach"); ``--against 3b2d3e1`` is the table
-before the issue's changes.
+before the issue's changes. ``--rounds N`` runs REV's table and this one's GL rows N times,
+in turn (REV's first, this one's last, with the browser rows), and reports each row's median
+B, T and ρ over them: a host whose speed drifts by ±15 % over the minutes between two tables
+makes one pair of them no comparison.
 
 ``--passes`` splits each reduced level's error by pass: its frame at the document's lights
 (drawn with canvas-size passes) shaded again with its heights, its visibility, its AO, and
@@ -59,6 +62,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -424,6 +428,23 @@ def against_rows(
     return [row for row in rows if "scene" in row]
 
 
+def medians(runs: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """The rows of the last of ``runs`` (tables of the same rows), each with the median of
+    its B, T and ρ over the runs where it appears (its errors do not change between runs)."""
+    seen: dict[tuple[str, str, str, int], list[dict[str, Any]]] = {}
+    for run in runs:
+        for row in run:
+            seen.setdefault(_key(row), []).append(row)
+    out = []
+    for row in runs[-1]:
+        same = seen[_key(row)]
+        middle = {
+            name: statistics.median(r[name] for r in same) for name in ("B_ms", "T_ms", "rho")
+        }
+        out.append({**row, **middle, "rounds": len(same)})
+    return out
+
+
 def _key(row: dict[str, Any]) -> tuple[str, str, str, int]:
     word = row["backend"].rsplit("-", 1)[-1]
     return row["scene"], row["level"], word, row["size"]
@@ -483,18 +504,45 @@ def main() -> None:
     parser.add_argument("--passes", action="store_true", help="each reduced level's error by pass")
     parser.add_argument("--against", metavar="REV", help="commit REV's table, run first")
     parser.add_argument(
+        "--rounds",
+        type=int,
+        default=1,
+        help="with --against: REV's table and this one's GL rows this many times, in turn, "
+        "each row's median B, T and rho (the host's speed drifts between runs)",
+    )
+    parser.add_argument(
         "--references",
         type=Path,
         help="a folder keeping the exact walk's frames between runs (see reference_walk)",
     )
     args = parser.parse_args()
+    if args.rounds < 1:
+        parser.error(f"--rounds: expected at least 1, got {args.rounds}")
     saved = json.loads(args.before.read_text(encoding="utf-8")) if args.before else []
     before = [row for row in saved if "scene" in row]
-    if args.against:
-        before = against_rows(
-            args.against, args.size, args.scenes, args.frames, args.references, args.levels
-        )
     frame = Frame(create_context())
+    earlier: list[list[dict[str, Any]]] = []  # this table's GL rows of the rounds before the last
+    if args.against:
+        befores = []
+        for round_ in range(args.rounds):
+            befores.append(
+                against_rows(
+                    args.against, args.size, args.scenes, args.frames, args.references, args.levels
+                )
+            )
+            if round_ < args.rounds - 1:
+                print(f"this table's GL rows, round {round_ + 1} of {args.rounds}:", flush=True)
+                earlier.append(
+                    [
+                        row
+                        for name in args.scenes
+                        for row in table_rows(
+                            frame, None, name, args.size, ["gl"], args.frames, None,
+                            args.references, tuple(args.levels),
+                        )
+                    ]
+                )  # fmt: skip
+        before = medians(befores)
     print(f"GL: {renderer_string(frame.ctx)}")
     rows: list[dict[str, Any]] = []
     with ExitStack() as stack:
@@ -518,6 +566,11 @@ def main() -> None:
             )
             shown = len(args.levels) * (2 if "browser" in args.backends else 1)
             print_table(rows[-shown:], before)
+    if earlier:
+        gl = [row for row in rows if row["backend"].startswith("gl-")]
+        middle = {_key(row): row for row in medians([*earlier, gl])}
+        rows = [middle.get(_key(row), row) for row in rows]
+        print(f"\nmedians of {args.rounds} rounds (B, T and rho; the browser rows: the last)")
     print()
     print_table(rows, before)
     print_passes(rows)

@@ -260,6 +260,51 @@ def test_a_moving_frame_drawn_on_the_canvas_equals_the_kept_frame(
         page.close()
 
 
+def test_a_refinement_given_up_mid_pass_hands_back_its_targets(
+    chromium: Chromium, served: Served
+) -> None:
+    """A light that moves while the frame at rest is refined gives up the refinement between
+    two draws of one pass (passes.js *Steps), which holds targets of its own (the march's
+    tile ceilings, the filtered heights): return() hands them back. Moved away and back at
+    twelve points of the refinement, the frame at rest holds the targets it held before.
+    Dropping Session.refine's return() fails it (tried: 38 and 60 targets more)."""
+    page = chromium.new_page(viewport=(300, 300))
+    try:
+        problems = open_viewer(page, served, width=VIEWER_PX)
+        held = page.evaluate(
+            """async () => {
+          const viewer = document.querySelector('mock3d-viewer');
+          const lent = () => viewer._session.frame._owners.size;
+          const frame = () => new Promise((resolve) => requestAnimationFrame(resolve));
+          const home = viewer.lights;
+          const away = home.map((light) => (light.kind === 'point'
+            ? { ...light, position: [light.position[0] + 9, light.position[1], light.position[2]] }
+            : light));
+          // once away and back whole: every level's relighter then holds a frame
+          viewer.lights = away;
+          await viewer.renderConverged();
+          viewer.lights = home;
+          await viewer.renderConverged();
+          const before = lent();
+          const rested = () => new Promise((resolve) => setTimeout(resolve, 170));  // REST_MS
+          for (let k = 1; k <= 12; k += 1) {
+            viewer.lights = away;
+            await rested();
+            for (let i = 0; i < k; i += 1) await frame();  // k slices into the refinement
+            viewer.lights = home;
+            await rested();
+            for (let i = 0; i < k; i += 1) await frame();
+          }
+          await viewer.renderConverged();
+          return [before, lent()];
+        }"""
+        )
+        assert held[0] > 0 and held[1] == held[0], held
+        problems.check()
+    finally:
+        page.close()
+
+
 def test_context_loss_recovers_and_renders_the_same_frame(
     chromium: Chromium, served: Served
 ) -> None:

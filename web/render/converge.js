@@ -104,18 +104,20 @@ export class Rest {
     this._owned = new Set();
   }
 
-  /** Frame step + 1: each pass not yet converged drawn at its next phase by
-   *  `sample(name, phase)` and taken into its mean; false once every pass has.
-   *  @param {Frame} frame @param {(name: string, phase: number) => Target} sample
-   *  @returns {boolean} */
-  advance(frame, sample) {
+  /** Frame step + 1: each pass not yet converged drawn at its next phase by the steps of
+   *  `sample(name, phase)` (their value: the target drawn) and taken into its mean; the
+   *  generator's value is false once every pass has.
+   *  @param {Frame} frame
+   *  @param {(name: string, phase: number) => Generator<string, Target, void>} sample
+   *  @returns {Generator<string, boolean, void>} */
+  * advance(frame, sample) {
     const step = this.step + 1;
     if (step >= this.schedule.frames) return false;
     for (const [name, frames] of /** @type {[string, number][]} */ ([
       ['vis', this.schedule.rayFrames], ['ao', this.schedule.aoFrames]])) {
       const phase = this.schedule.phase(frames, step);
       if (phase === null) continue;
-      const drawn = sample(name, phase);
+      const drawn = yield* sample(name, phase);
       const mean = accumulate(frame, this.means[name], drawn, step);
       frame.release(...drawn[0], drawn[1]);
       this._drop(frame, name);

@@ -123,17 +123,31 @@ export function walkUniforms(document, inputs, light) {
 }
 
 /**
- * Heights of every layer for every light: by the walk, or by scans along rays.
+ * The value of a generator of steps once every step is taken (the passes' `*Steps` taken
+ * whole: Relighter.converge).
+ * @template T @param {Generator<string, T, void>} steps @returns {T}
+ */
+export function drained(steps) {
+  let step = steps.next();
+  while (!step.done) step = steps.next();
+  return step.value;
+}
+
+/**
+ * Heights of every layer for every light: by the walk, or by scans along rays (passes.py
+ * heights_pass), a step a layer and light (a page that waits for the GPU between steps
+ * waits for one layer's scan at a time: Session.refine).
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Object<string, Texture>[]} uploads @param {Light[]} lights @param {Framebuffer} fbo
  * @param {number} width @param {number} height
  * @param {{method?: string, oversample?: number, edges?: string, angular?: number}} [options]
+ * @returns {Generator<string, void, void>}
  */
-export function heightsPass(frame, document, layers, uploads, lights, fbo, width, height,
+export function* heightsSteps(frame, document, layers, uploads, lights, fbo, width, height,
   options = {}) {
   const { method = 'walk', oversample = SCAN_OVERSAMPLE, edges = 'walk', angular = 1.0 } = options;
-  lights.forEach((light, row) => {
-    layers.forEach((inputs, index) => {
+  for (const [row, light] of lights.entries()) {
+    for (const [index, inputs] of layers.entries()) {
       const origin = [index * width, row * height];
       const uniforms = { ...walkUniforms(document, inputs, light), u_origin: origin };
       const textures = uploads[index];
@@ -142,13 +156,13 @@ export function heightsPass(frame, document, layers, uploads, lights, fbo, width
       const [x, y, w, h] = inputs.covered;
       /** @type {import('./frame.js').Rect} */
       const rect = [origin[0] + x, origin[1] + y, w, h];
-      if (method === 'scan' && scanHeightsInto(frame, document, inputs, light, uniforms, samplers,
-        fbo, rect, oversample, edges, angular)) {
-        return;
+      if (!(method === 'scan' && scanHeightsInto(frame, document, inputs, light, uniforms,
+        samplers, fbo, rect, oversample, edges, angular))) {
+        frame.draw('heights', fbo, rect, uniforms, samplers);
       }
-      frame.draw('heights', fbo, rect, uniforms, samplers);
-    });
-  });
+      yield 'heights';
+    }
+  }
 }
 
 /** The side (px) of the march's tiles (passes.py TILE_PX). */
@@ -199,7 +213,8 @@ export function premultipliedHeights(frame, heights, columns, width, height, row
 
 /**
  * Visibility of every light on every layer: marched, or (scan) hard shadows by band scans
- * along rays (shadow_passes.js) and the rest marched.
+ * along rays (shadow_passes.js) and the rest marched; a step a receiving layer and a
+ * band-scanned light (passes.py visibility_pass).
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Light[]} lights @param {Texture} heights @param {Framebuffer} fbo
  * @param {number} width @param {number} height
@@ -208,8 +223,9 @@ export function premultipliedHeights(frame, heights, columns, width, height, row
  * heights premultiplied and filtered (premultipliedHeights: the reduced levels).
  * @param {{method?: string, oversample?: number, angular?: number, rayPhase?: number,
  *   filtered?: boolean}} [options]
+ * @returns {Generator<string, void, void>}
  */
-export function visibilityPass(frame, document, layers, lights, heights, fbo, width, height,
+export function* visibilitySteps(frame, document, layers, lights, heights, fbo, width, height,
   options = {}) {
   const { method = 'walk', oversample = SCAN_OVERSAMPLE, angular = 1.0, rayPhase = 0.5,
     filtered = false } = options;
@@ -238,28 +254,34 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
   // constant layer loops where there are at most four layers (visibility.frag LAYER_LOOP)
   const program = `visibility${premultiplied !== null ? '_filtered' : ''}` +
     `${layers.length <= 4 ? '_layers4' : ''}`;
-  layers.forEach((inputs, index) => {
-    /** @type {import('./frame.js').Rect} */
-    const rect = [index * width, 0, width, height];
-    const receives = lights.length && document.render.shadows &&
-      inputs.layer.material.receives_shadows;
-    if (!receives || !ceilings) {
-      // lit; scanned lights' channels are written by the band scans below
-      frame.clear(fbo, [1.0, 1.0, 1.0, 1.0], rect);
-      return;
+  try {
+    for (const [index, inputs] of layers.entries()) {
+      /** @type {import('./frame.js').Rect} */
+      const rect = [index * width, 0, width, height];
+      const receives = lights.length && document.render.shadows &&
+        inputs.layer.material.receives_shadows;
+      if (!receives || !ceilings) {
+        // lit; scanned lights' channels are written by the band scans below
+        frame.clear(fbo, [1.0, 1.0, 1.0, 1.0], rect);
+        continue;
+      }
+      const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
+      frame.draw(program, fbo, rect, uniforms,
+        { ...samplers, u_tiles: ceilings.tiles, u_tops: ceilings.tops });
+      yield 'visibility';
     }
-    const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-    frame.draw(program, fbo, rect, uniforms,
-      { ...samplers, u_tiles: ceilings.tiles, u_tops: ceilings.tops });
-  });
-  if (ceilings) frame.release(...ceilings.owned);
-  if (premultiplied !== null) frame.release(...premultiplied[0], premultiplied[1]);
-  lights.forEach((light, row) => {
+  } finally {
+    // also where the steps are given up (return()) between receivers
+    if (ceilings) frame.release(...ceilings.owned);
+    if (premultiplied !== null) frame.release(...premultiplied[0], premultiplied[1]);
+  }
+  for (const [row, light] of lights.entries()) {
     if (useScan[row]) {
       scanLightInto(frame, layers, light, row, common, heights, fbo, width, height, oversample,
         angular);
+      yield 'visibility';
     }
-  });
+  }
 }
 
 /**
@@ -267,13 +289,14 @@ export function visibilityPass(frame, document, layers, lights, heights, fbo, wi
  * places the horizon directions in their share of the circle (0.5: the middle; the frames
  * at rest step it, Relighter.converge). `filtered`: the horizon AO reads light 0's heights
  * premultiplied and bilinearly filtered by the GPU (one fetch per sample in place of four:
- * the reduced levels).
+ * the reduced levels); a step a receiving layer (passes.py ao_pass).
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Texture} heights @param {Texture} prepared @param {Framebuffer} fbo
  * @param {number} width @param {number} height @param {number | null} [maxSamples]
  * @param {number} [phase] @param {boolean} [filtered]
+ * @returns {Generator<string, void, void>}
  */
-export function aoPass(frame, document, layers, heights, prepared, fbo, width, height,
+export function* aoSteps(frame, document, layers, heights, prepared, fbo, width, height,
   maxSamples = null, phase = 0.5, filtered = false) {
   const settings = document.render;
   const radius = settings.ao_radius * width;
@@ -299,6 +322,7 @@ export function aoPass(frame, document, layers, heights, prepared, fbo, width, h
   }
   if (settings.ao === 'multiscale' && receivers.length) {
     multiscaleAo(frame, common, receivers, heights, fbo, width, height);
+    yield 'ao';
     return;
   }
   /** @type {Object<string, Texture>} */
@@ -318,13 +342,18 @@ export function aoPass(frame, document, layers, heights, prepared, fbo, width, h
     program += casters.length === 1 ? '_one' : '_two';
     common.u_casters = [casters[0], casters[casters.length - 1]];
   }
-  for (const index of receivers) {
-    /** @type {import('./frame.js').Rect} */
-    const rect = [index * width, 0, width, height];
-    const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-    frame.draw(program, fbo, rect, uniforms, samplers);
+  try {
+    for (const index of receivers) {
+      /** @type {import('./frame.js').Rect} */
+      const rect = [index * width, 0, width, height];
+      const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
+      frame.draw(program, fbo, rect, uniforms, samplers);
+      yield 'ao';
+    }
+  } finally {
+    // also where the steps are given up (return()) between receivers
+    if (premultiplied !== null) frame.release(...premultiplied[0], premultiplied[1]);
   }
-  if (premultiplied !== null) frame.release(...premultiplied[0], premultiplied[1]);
 }
 
 /**

@@ -6,6 +6,7 @@
 import { Resolution } from './resolution.js';
 import { Rest, Schedule } from './converge.js';
 import { checkLimits } from './limits.js';
+import { drained } from './passes.js';
 import { FULL, applyQuality } from './quality.js';
 import { merged, upsample } from './reduced.js';
 import { Clock, readPasses } from './results.js';
@@ -251,10 +252,19 @@ export class Relighter {
    * @returns {boolean}
    */
   converge() {
+    return drained(this.convergeSteps());
+  }
+
+  /**
+   * converge() a step a receiver's march or AO (passes.js *Steps), so that a page can wait
+   * for the GPU between them (Session.converge); the generator's value is converge()'s.
+   * @returns {Generator<string, boolean, void>}
+   */
+  * convergeSteps() {
     if (this._rest === null) {
       throw new Error('converge: no frame has been drawn yet (call relight first)');
     }
-    if (!this._rest.advance(this.frame, (name, phase) => this._restSample(name, phase))) {
+    if (!(yield* this._rest.advance(this.frame, (name, phase) => this._restSample(name, phase)))) {
       return false;
     }
     if (this._rest.complete) {
@@ -274,12 +284,13 @@ export class Relighter {
     return this._rest === null ? 1 : this._rest.schedule.frames;
   }
 
-  /** The visibility or AO of the last frame's lights at `phase` (converge.js).
-   *  @param {string} name @param {number} phase @returns {Target} */
+  /** The visibility or AO of the last frame's lights at `phase` (converge.js), a step a
+   *  receiver. @param {string} name @param {number} phase
+   *  @returns {Generator<string, Target, void>} */
   _restSample(name, phase) {
     const heights = this._atlases.heights[0][0];
-    return /** @type {Resolution} */ (this.full).restSample(this.frame, name, phase, this._lights,
-      heights, { method: this.method, quality: this.quality });
+    return /** @type {Resolution} */ (this.full).restSampleSteps(this.frame, name, phase,
+      this._lights, heights, { method: this.method, quality: this.quality });
   }
 
   /** Resolution.geometryPasses of `canvas` under `lamps`, into `out` (`extra`: the canvas of the

@@ -2,7 +2,7 @@
 // One resolution of a document set up on a frame, and the light-dependent geometry passes
 // drawn there (mirrors server/render/resolution.py, whose header says which resolutions).
 
-import { aoPass, heightsPass, preparePass, visibilityPass } from './passes.js';
+import { aoSteps, heightsSteps, preparePass, visibilitySteps } from './passes.js';
 import { OVERHEAD } from './scene/lights.js';
 import { layerInputs } from './uniforms.js';
 
@@ -76,38 +76,48 @@ export class Resolution {
     out.heights = this.target(frame, owned, rayLights.length);
     out.vis = this.target(frame, owned);
     if (!extra) out.ao = this.target(frame, owned);
-    heightsPass(frame, document, this.layers, uploads, rayLights, out.heights[1], width, height,
-      { method, oversample: quality.oversample, edges: quality.edges, angular: quality.angular });
+    // a step a layer's scan, receiver's march and receiver's AO (passes.js *Steps): a page
+    // that waits for the GPU between steps then waits for one draw's worth at a time
+    yield* heightsSteps(frame, document, this.layers, uploads, rayLights, out.heights[1], width,
+      height, { method, oversample: quality.oversample, edges: quality.edges,
+        angular: quality.angular });
     lap(`${prefix}heights`);
     yield `${prefix}heights`;
     const heights = out.heights[0][0];
-    visibilityPass(frame, document, this.layers, lamps, heights, out.vis[1], width, height,
-      { method, oversample: quality.oversample, angular: quality.angular, filtered });
+    yield* visibilitySteps(frame, document, this.layers, lamps, heights, out.vis[1], width,
+      height, { method, oversample: quality.oversample, angular: quality.angular, filtered });
     lap(`${prefix}visibility`);
     yield `${prefix}visibility`;
     if (extra) return;
-    aoPass(frame, document, this.layers, heights, this.prepared[0][0], out.ao[1], width, height,
-      quality.ao_samples, 0.5, filtered);
+    yield* aoSteps(frame, document, this.layers, heights, this.prepared[0][0], out.ao[1], width,
+      height, quality.ao_samples, 0.5, filtered);
     lap('ao');
     yield 'ao';
   }
 
   /** The visibility (`name` vis) or AO of this canvas under `lamps` at `phase` (converge.js),
-   *  from its `heights`, in a new target the caller owns.
+   *  from its `heights`, in a new target the caller owns (the generator's value), a step a
+   *  receiver (passes.js *Steps; given up, the target is handed back).
    *  @param {Frame} frame @param {string} name @param {number} phase @param {Light[]} lamps
    *  @param {Texture} heights @param {{method: string, quality: Quality}} options
-   *  @returns {Target} */
-  restSample(frame, name, phase, lamps, heights, options) {
+   *  @returns {Generator<string, Target, void>} */
+  * restSampleSteps(frame, name, phase, lamps, heights, options) {
     const { method, quality } = options;
     const made = frame.target(this.columns * this.width, this.height);
-    if (name === 'vis') {
-      visibilityPass(frame, this.document, this.layers, lamps, heights, made[1],
-        this.width, this.height, { method, oversample: quality.oversample,
-          angular: quality.angular, rayPhase: phase });
-    } else {
-      aoPass(frame, this.document, this.layers, heights, this.prepared[0][0], made[1],
-        this.width, this.height, quality.ao_samples, phase);
+    let drawn = false;
+    try {
+      if (name === 'vis') {
+        yield* visibilitySteps(frame, this.document, this.layers, lamps, heights, made[1],
+          this.width, this.height, { method, oversample: quality.oversample,
+            angular: quality.angular, rayPhase: phase });
+      } else {
+        yield* aoSteps(frame, this.document, this.layers, heights, this.prepared[0][0], made[1],
+          this.width, this.height, quality.ao_samples, phase);
+      }
+      drawn = true;
+      return made;
+    } finally {
+      if (!drawn) frame.release(...made[0], made[1]);
     }
-    return made;
   }
 }

@@ -332,10 +332,9 @@ export class Mock3dViewer extends HTMLElement {
 
   _rebuild() {
     if (!this._document || !this._renderer || this._renderer.lost || !this._effects) return;
+    this._dropSlices();
     this._session?.close();
-    this._refining = null;
     this._calibrating = null;
-    this._resting = null;
     this._rested = -1; // a new session has shown nothing at rest
     const size = this._workingSize();
     this._canvas.width = size[0];
@@ -389,9 +388,17 @@ export class Mock3dViewer extends HTMLElement {
 
   _invalidate() {
     this._moved = true;
+    this._dropSlices();
+    this._schedule();
+  }
+
+  /** Give up the refinement and the frames at rest under way: return() lets their passes
+   *  hand back the targets they hold between slices (passes.js *Steps). */
+  _dropSlices() {
+    this._refining?.return();
+    this._resting?.return();
     this._refining = null;
     this._resting = null;
-    this._schedule();
   }
 
   _schedule() {

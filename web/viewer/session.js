@@ -160,13 +160,17 @@ export class Session {
       let js = 0; // issuing the passes (nothing in them waits for the GPU: timed is off)
       const steps = relighter.relightSteps(this.scaled(lights), { timed: false });
       const begun = performance.now();
-      for (;;) {
-        const start = performance.now();
-        const step = steps.next();
-        js += performance.now() - start;
-        if (step.done) break;
-        const done = this.renderer.fence();
-        while (!done()) yield null;
+      try {
+        for (;;) {
+          const start = performance.now();
+          const step = steps.next();
+          js += performance.now() - start;
+          if (step.done) break;
+          const done = this.renderer.fence();
+          while (!done()) yield null;
+        }
+      } finally {
+        steps.return(); // given up (a moved light): its passes hand back what they hold
       }
       const ms = performance.now() - begun; // issue to done, across animation frames
       const shown = performance.now();
@@ -178,10 +182,10 @@ export class Session {
 
   /**
    * The full level's frames at rest (Relighter.converge: more AO directions and soft-shadow
-   * rays) as slices, one frame each: its passes issued without waiting, then yields until a
-   * fence says the GPU is done; each image a whole grid of phases completes is shown (its
-   * Drawn, with `rest`, is the generator's value). The full level's last frame must be of
-   * the lights shown (refine() drew it).
+   * rays) as slices, a receiver's march or AO each (Relighter.convergeSteps): issued without
+   * waiting, then yields until a fence says the GPU is done; each image a whole grid of
+   * phases completes is shown (its Drawn, with `rest`, is the generator's value). The full
+   * level's last frame must be of the lights shown (refine() drew it).
    * @param {ImageBitmapRenderingContext | CanvasRenderingContext2D} target
    * @returns {Generator<Drawn | null, void, void>}
    */
@@ -189,11 +193,25 @@ export class Session {
     const relighter = this.relighter('full');
     let begun = performance.now();
     for (let rest = 1; ; rest += 1) {
-      const start = performance.now();
-      if (!relighter.converge()) return;
-      const js = performance.now() - start;
-      const done = this.renderer.fence();
-      while (!done()) yield null;
+      const steps = relighter.convergeSteps();
+      let js = 0;
+      let more = false;
+      try {
+        for (;;) {
+          const start = performance.now();
+          const step = steps.next();
+          js += performance.now() - start;
+          const done = this.renderer.fence();
+          while (!done()) yield null;
+          if (step.done) {
+            more = step.value;
+            break;
+          }
+        }
+      } finally {
+        steps.return(false); // given up (a moved light): its passes hand back what they hold
+      }
+      if (!more) return;
       if (!relighter.restComplete) continue;
       const shown = performance.now();
       this.renderer.show(relighter.presented(), this.size[0], this.size[1], target);

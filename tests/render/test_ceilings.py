@@ -14,10 +14,9 @@ import pytest
 
 from server.render.frame import Frame
 from server.render.passes import TILE_PX, ceiling_tiles
-from server.render.relight import render
 from server.render.uniforms import LayerInputs, layer_inputs
 from server.scene.model import Document
-from tests.render.test_frame import _marched_demo, marched_visibility
+from tests.render.test_frame import _marched_demo, heights_atlas, marched_visibility
 
 pytestmark = pytest.mark.gl
 
@@ -71,14 +70,6 @@ def _tilted_demo() -> tuple[Document, dict[str, np.ndarray]]:
     return document.model_copy(update={"layers": layers}), images
 
 
-def _heights(frame: Frame, document: Document, images: Mapping[str, np.ndarray]) -> np.ndarray:
-    """The heights atlas of a frame (light rows, layer columns) as an array."""
-    drawn = render(frame, document, images, passes=True, heights="walk")
-    assert drawn.passes is not None
-    rows = [np.concatenate(list(per_light), axis=1) for per_light in drawn.passes.heights]
-    return np.concatenate(rows, axis=0).astype(np.float32)
-
-
 @pytest.mark.parametrize("step", [1.0, 2.5])
 def test_the_gpu_tile_ceilings_are_the_readbacks(gl_frame: Frame, step: float) -> None:
     """ceilings.frag's tiles are the numpy oracle's within float32 rounding, on the demo
@@ -88,7 +79,7 @@ def test_the_gpu_tile_ceilings_are_the_readbacks(gl_frame: Frame, step: float) -
     document, images = _tilted_demo()
     width, height = document.canvas.width, document.canvas.height
     inputs = [layer_inputs(layer, images, width, height) for layer in document.layers]
-    atlas = _heights(gl_frame, document, images)
+    atlas = heights_atlas(gl_frame, document, images)
     lights = len(document.lights)
     expected = numpy_ceilings(inputs, lights, atlas, width, height, step)
     heights = gl_frame.upload(atlas)

@@ -228,17 +228,22 @@ def _marched_demo() -> tuple[Document, dict[str, np.ndarray]]:
     return document.model_copy(update={"lights": lights, "layers": layers}), images
 
 
+def heights_atlas(frame: Frame, document: Document, images: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The heights atlas (light rows, layer columns) of ``document``'s frame under the walk."""
+    drawn = render(frame, document, images, passes=True, heights="walk")
+    assert drawn.passes is not None
+    rows = [np.concatenate(list(per_light), axis=1) for per_light in drawn.passes.heights]
+    return np.concatenate(rows, axis=0).astype(np.float32)
+
+
 def marched_visibility(
     frame: Frame, document: Document, images: Mapping[str, np.ndarray], *, filtered: bool
 ) -> np.ndarray:
     """visibility_pass of ``document``'s layers under its first two lights (channels 0 and
     1), over the heights of its frame under the walk, drawn on ``frame``."""
-    drawn = render(frame, document, images, passes=True, heights="walk")
-    assert drawn.passes is not None
     width, height = document.canvas.width, document.canvas.height
     inputs = [layer_inputs(layer, images, width, height) for layer in document.layers]
-    rows = [np.concatenate(list(per_light), axis=1) for per_light in drawn.passes.heights]
-    heights = frame.upload(np.concatenate(rows, axis=0))
+    heights = frame.upload(heights_atlas(frame, document, images))
     textures, fbo = frame.target(len(inputs) * width, height)
     try:
         visibility_pass(

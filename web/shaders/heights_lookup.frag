@@ -194,65 +194,31 @@ float scannedHeight(vec2 p, out bool exact, out vec2 shortFrom, out int shortSte
 float walked(vec2 p, vec2 field, float f0, bool exact, vec2 from, vec2 fromField,
              bool fromInside, int shortSteps) {
     bool second = shortSteps <= 0;  // the walk under way is the whole one
-    vec2 start = second ? p : from;
+    Walk w = walkFrom(second ? p : from, second ? field : fromField);
     int steps = second ? (exact ? u_max_steps : 0) : (fromInside ? shortSteps : 0);
     // the short walk's steps, then (at most) the whole one's; 0 where no walk is taken
     int bound = second ? steps : steps + 1 + u_max_steps;
-    vec2 d = rayDirection(u_light_kind, u_light, start, u_default_dir);
-    float g0 = 0.0;
-    float g1 = 0.0;
-    vec2 pos = start;
-    float fPrev = dot(second ? field : fromField, d);
-    float zPrev = depthAt(start);
-    int i = 0;
-    bool exited = false;
     for (int k = 0; k < bound; ++k) {
-        if (i >= steps) {
+        if (w.i >= steps) {
             if (second) {
                 break;
             }
             // the short walk did not exit: the whole walk from p
             second = true;
-            start = p;
             steps = u_max_steps;
-            d = rayDirection(u_light_kind, u_light, p, u_default_dir);
-            g0 = 0.0;
-            g1 = 0.0;
-            pos = p;
-            fPrev = dot(field, d);
-            zPrev = depthAt(p);
-            i = 0;
+            w = walkFrom(p, field);
             continue;
         }
-        vec2 q = start - float(i + 1) * u_step * d;
-        float a;
-        float f = along(q, d, a);
-        if (a < INSIDE) {
-            float h = exitFraction(pos, d) * u_step;
-            vec2 b = pos - h * d;
-            float ab;
-            g0 += h * 0.5 * (fPrev + along(b, d, ab));
-            if (u_has_depth == 1) {
-                g1 += depthStep(zPrev, depthAt(b), h);
-            }
-            exited = true;
+        walkStep(w);
+        if (w.exited) {
             break;
         }
-        g0 += u_step * 0.5 * (fPrev + f);
-        if (u_has_depth == 1) {
-            float z = depthAt(q);
-            g1 += depthStep(zPrev, z, u_step);
-            zPrev = z;
-        }
-        pos = q;
-        fPrev = f;
-        i += 1;
     }
-    float height = -u_s0 * g0 + u_s1 * g1;
+    float height = walkValue(w);
     if (second) {
         return exact || shortSteps > 0 ? height : f0;
     }
-    return exited ? f0 + height : f0;
+    return w.exited ? f0 + height : f0;
 }
 
 void main() {

@@ -70,50 +70,73 @@ float exitFraction(vec2 pos, vec2 d) {
     return 0.5 * (lo + hi);
 }
 
-// -s0*G0 + s1*G1 at a pixel inside the domain whose field there is `field`, in at most
-// `steps` steps (u_max_steps; 0 for pixels a caller does not walk, so that they do not keep
-// a block in the loop where the rasteriser runs masked-out pixels along); `exited`: whether
-// the walk left the domain within them (a walk cut short is not the pixel's height).
-float walkHeight(vec2 p, vec2 field, int steps, out bool exited) {
-    exited = false;
-    vec2 d = rayDirection(u_light_kind, u_light, p, u_default_dir);
-    float g0 = 0.0;
-    float g1 = 0.0;
-    vec2 pos = p;
-    float fPrev = dot(field, d);
-    float zPrev = depthAt(p);
-    for (int i = 0; i < steps; ++i) {
-        // each step from p itself, not from the last one: float32 sums of 0.25 px steps
-        // drift by ~1e-4 px over a long walk, enough to flip a step that grazes an edge
-        vec2 q = p - float(i + 1) * u_step * d;
-        float a;
-        float f = along(q, d, a);
-        if (a < INSIDE) {
-            float h = exitFraction(pos, d) * u_step;
-            vec2 b = pos - h * d;
-            float ab;
-            g0 += h * 0.5 * (fPrev + along(b, d, ab));
-            if (u_has_depth == 1) {
-                g1 += depthStep(zPrev, depthAt(b), h);
-            }
-            exited = true;
-            break;
-        }
-        g0 += u_step * 0.5 * (fPrev + f);
-        if (u_has_depth == 1) {
-            float z = depthAt(q);
-            g1 += depthStep(zPrev, z, u_step);
-            zPrev = z;
-        }
-        pos = q;
-        fPrev = f;
-    }
-    return -u_s0 * g0 + u_s1 * g1;
+// A walk under way from `start` toward the light: its sums, where it stands, its steps so
+// far, and whether it has left the domain.
+struct Walk {
+    vec2 start;
+    vec2 d;
+    vec2 pos;
+    float g0;
+    float g1;
+    float fPrev;
+    float zPrev;
+    int i;
+    bool exited;
+};
+
+// A walk from `start` (inside the domain, where the field is `field`), no step taken.
+Walk walkFrom(vec2 start, vec2 field) {
+    vec2 d = rayDirection(u_light_kind, u_light, start, u_default_dir);
+    return Walk(start, d, start, 0.0, 0.0, dot(field, d), depthAt(start), 0, false);
 }
 
+// One step of `w`: the trapezoid of N·d to the next sample, or, where that sample is out
+// of the domain, the piece to the exit (bisection), and `exited`.
+void walkStep(inout Walk w) {
+    // each step from the start itself, not from the last one: float32 sums of 0.25 px steps
+    // drift by ~1e-4 px over a long walk, enough to flip a step that grazes an edge
+    vec2 q = w.start - float(w.i + 1) * u_step * w.d;
+    float a;
+    float f = along(q, w.d, a);
+    if (a < INSIDE) {
+        float h = exitFraction(w.pos, w.d) * u_step;
+        vec2 b = w.pos - h * w.d;
+        float ab;
+        w.g0 += h * 0.5 * (w.fPrev + along(b, w.d, ab));
+        if (u_has_depth == 1) {
+            w.g1 += depthStep(w.zPrev, depthAt(b), h);
+        }
+        w.exited = true;
+        return;
+    }
+    w.g0 += u_step * 0.5 * (w.fPrev + f);
+    if (u_has_depth == 1) {
+        float z = depthAt(q);
+        w.g1 += depthStep(w.zPrev, z, u_step);
+        w.zPrev = z;
+    }
+    w.pos = q;
+    w.fPrev = f;
+    w.i += 1;
+}
+
+// -s0*G0 + s1*G1 so far.
+float walkValue(Walk w) {
+    return -u_s0 * w.g0 + u_s1 * w.g1;
+}
+
+// -s0*G0 + s1*G1 at a pixel inside the domain whose field there is `field`, in at most
+// `steps` steps (u_max_steps; 0 for pixels a caller does not walk, so that they do not keep
+// a block in the loop where the rasteriser runs masked-out pixels along).
 float walkHeight(vec2 p, vec2 field, int steps) {
-    bool exited;
-    return walkHeight(p, field, steps, exited);
+    Walk w = walkFrom(p, field);
+    for (int i = 0; i < steps; ++i) {
+        walkStep(w);
+        if (w.exited) {
+            break;
+        }
+    }
+    return walkValue(w);
 }
 
 #endif

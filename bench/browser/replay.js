@@ -227,7 +227,7 @@ export function createReplayer(gl, plan, data, maxTexture) {
     }
     bindTarget(targetOf(op.fbo, `draw ${op.program}`));
     gl.viewport(op.rect[0], op.rect[1], op.rect[2], op.rect[3]);
-    gl.drawArrays(gl.TRIANGLES, 0, 3);
+    gl.drawArrays(gl.TRIANGLES, 0, program.vertices);
   }
 
   /** @param {Op} op */

@@ -32,6 +32,7 @@ import numpy as np
 
 from server.render.context import compile_program
 from server.render.readback import read_rgba, read_texels
+from server.render.shaders import registry
 from server.render.uniforms import set_uniforms
 
 POOL_BYTES = 768 * 2**20  # render targets kept for reuse
@@ -116,6 +117,7 @@ class Frame:
         self.ctx = ctx
         self.programs = {name: compile_program(ctx, name) for name in PROGRAMS}
         self.vaos = {name: ctx.vertex_array(program, []) for name, program in self.programs.items()}
+        self.vertices = {name: registry().program(name).vertices for name in self.programs}
         self.max_texture = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
         # bound while others are released: releasing the bound framebuffer makes moderngl
         # rebind a dead one on its next call (GL_INVALID_OPERATION)
@@ -270,9 +272,10 @@ class Frame:
         uniforms: Mapping[str, Any],
         textures: Mapping[str, moderngl.Texture],
     ) -> None:
-        """One full-screen triangle of program ``name`` into ``rect`` of ``fbo`` (nothing
-        where ``rect`` is empty: moderngl would take a viewport of no width or height for
-        the whole framebuffer, as WebGL does not)."""
+        """Program ``name`` into ``rect`` of ``fbo``: one full-screen triangle, or (rows.vert)
+        the drawn part of a ray grid, as ``uniforms`` say (lib/rows.glsl). Nothing where
+        ``rect`` is empty (moderngl would take a viewport of no width or height for the
+        whole framebuffer, as WebGL does not)."""
         if rect[2] <= 0 or rect[3] <= 0:
             return
         program = self.programs[name]
@@ -282,7 +285,7 @@ class Frame:
         set_uniforms(program, uniforms)
         fbo.viewport = rect
         fbo.use()
-        self.vaos[name].render(moderngl.TRIANGLES, vertices=3)
+        self.vaos[name].render(moderngl.TRIANGLES, vertices=self.vertices[name])
 
     def mip_atlas(
         self, source: moderngl.Texture, max_levels: int | None = None

@@ -362,9 +362,11 @@ _STAGES: tuple[Any, ...] = ("vertex", "fragment")
 def _program(name: str) -> dict[str, Any]:
     """A program of the plan: both stages assembled for webgl2, and its registry uniforms."""
     sources = {stage: program_source(name, stage, "webgl2") for stage in _STAGES}
-    table = registry().program(name).uniforms
+    spec = registry().program(name)
+    table = spec.uniforms
     return {
         **{stage: sources[stage].text for stage in _STAGES},
+        "vertices": spec.vertices,
         "files": {stage: sources[stage].table for stage in _STAGES},
         "uniforms": {u: {"type": s.type, "array": s.array} for u, s in table.items()},
     }

@@ -12,7 +12,15 @@ from dataclasses import dataclass, field
 
 from server.render.glsl import ShaderSourceError
 
-__all__ = ["UNIFORM_TYPES", "ProgramSpec", "Registry", "UniformSpec", "load_registry"]
+__all__ = [
+    "ROW_BANDS",
+    "UNIFORM_TYPES",
+    "VERTICES",
+    "ProgramSpec",
+    "Registry",
+    "UniformSpec",
+    "load_registry",
+]
 
 UNIFORM_TYPES = frozenset(
     "float int bool vec2 vec3 vec4 ivec2 ivec3 ivec4 mat2 mat3 mat4 sampler2D".split()
@@ -24,6 +32,11 @@ _STAGE_FILE = {
     "fragment": re.compile(r"^[a-z][a-z0-9_]*\.frag$"),
 }
 _UNIFORM_NAME = re.compile(r"^u_[A-Za-z0-9_]+$")
+#: bands of rays a ray grid's draws are cut into (web/shaders/lib/rows.glsl: ROW_BANDS)
+ROW_BANDS = 64
+#: vertices a draw of each vertex file takes (no buffers: both make them from gl_VertexID):
+#: fullscreen.vert one triangle over the viewport, rows.vert two per band of a ray grid
+VERTICES = {"fullscreen.vert": 3, "rows.vert": 6 * ROW_BANDS}
 
 
 @dataclass(frozen=True)
@@ -49,6 +62,18 @@ class ProgramSpec:
     uniforms: Mapping[str, UniformSpec]
     description: str = ""
     defines: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def vertices(self) -> int:
+        """Vertices a draw of this program takes (`VERTICES` of its vertex file); a
+        ShaderSourceError for a vertex file `VERTICES` does not know."""
+        if self.vertex not in VERTICES:
+            known = ", ".join(sorted(VERTICES))
+            raise ShaderSourceError(
+                f"program {self.name!r}: its vertex file {self.vertex!r} draws no known number "
+                f"of vertices (server/render/registry.py VERTICES: {known})"
+            )
+        return VERTICES[self.vertex]
 
     def file(self, stage: str) -> str:
         """The file of ``stage`` ("vertex" or "fragment")."""

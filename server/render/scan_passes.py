@@ -11,16 +11,19 @@ starts, plus the pixel's own ``Z``; quantised depth (n > 0) takes the walk.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import moderngl
 import numpy as np
 
 from server.render.quality import SCAN_OVERSAMPLE
+from server.render.registry import ROW_BANDS
 from server.render.uniforms import LayerInputs
 from server.scene.lights import parallel_direction
 from server.scene.model import DirectionalLight, Document, Light
+from server.scene.rayscan import layer_corners
 from server.scene.scan import (
     DEPTH_SPREAD_PX,
     START_SPREAD_PX,
@@ -53,6 +56,108 @@ GRID_FLOOR_PX = 64 * 64
 #: Bytes of one grid target at most: llvmpipe refuses a float32 RGBA texture of 2 GiB or
 #: more (INCOMPLETE_ATTACHMENT, which was a 500), so such a grid takes the walk too.
 MAX_GRID_TARGET_BYTES = (1 << 31) - 1
+#: Samples a ray grid's draws take past the farthest point of the region a band of its rays
+#: serves (lib/rows.glsl): a lookup reads the corner one sample past a point's own, and
+#: scan_corners the warp one sample past that; the GPU's float32 rays differ from these
+#: float64 reaches by far less than a sample.
+ROW_END_MARGIN = 3
+
+Point = tuple[float, float]
+
+
+def _clip(polygon: Sequence[Point], n: Point, c: float) -> list[Point]:
+    """The part of the convex ``polygon`` where ``n · q >= c`` (Sutherland–Hodgman, one
+    half-plane)."""
+    kept: list[Point] = []
+    for i, p in enumerate(polygon):
+        q = polygon[(i + 1) % len(polygon)]
+        dp = n[0] * p[0] + n[1] * p[1] - c
+        dq = n[0] * q[0] + n[1] * q[1] - c
+        if dp >= 0.0:
+            kept.append(p)
+        if (dp >= 0.0) != (dq >= 0.0):
+            t = dp / (dp - dq)
+            kept.append((p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])))
+    return kept
+
+
+def _row_ends(
+    count: int, samples: int, h: float, reach: Callable[[int, int], float | None]
+) -> dict[str, Any]:
+    """lib/rows.glsl's uniforms for a grid of ``count`` rays of ``samples`` samples ``h``
+    apart, where ``reach(first, last)`` is how far past sample 0 (px) the region reaches
+    that rays ``first - 1`` to ``last + 1`` cross (None where they miss it)."""
+    rows = max(1, -(-count // ROW_BANDS))
+    ends = []
+    for band in range(ROW_BANDS):
+        first = band * rows
+        far = reach(first, min(count, first + rows) - 1) if first < count else None
+        drawn = 0 if far is None else math.ceil(far / h) + ROW_END_MARGIN
+        ends.append(min(samples, max(0, drawn)))
+    return {"u_grid": (samples, count), "u_band_rows": rows, "u_band_ends": ends}
+
+
+def polar_row_ends(
+    polygon: Sequence[Point],
+    foot: Point,
+    theta0: float,
+    dtheta: float,
+    s0: float,
+    h: float,
+    count: int,
+    samples: int,
+) -> dict[str, Any]:
+    """lib/rows.glsl's uniforms for polar rays about ``foot`` (ray a at angle
+    ``theta0 + a·dtheta``, sample j at radius ``s0 + j·h``) serving the convex ``polygon``:
+    each band reaches the polygon's farthest point within the wedge of its rays and their
+    neighbours (the farthest point of a convex polygon cut by a wedge is one of the cut
+    polygon's corners)."""
+    fx, fy = foot
+
+    def reach(first: int, last: int) -> float | None:
+        part = list(polygon)
+        if (last - first + 2) * dtheta < math.pi:  # a wider wedge is not the two half-planes
+            a = theta0 + (first - 1) * dtheta
+            b = theta0 + (last + 1) * dtheta
+            ca, sa, cb, sb = math.cos(a), math.sin(a), math.cos(b), math.sin(b)
+            part = _clip(part, (-sa, ca), -sa * fx + ca * fy)  # left of direction a
+            part = _clip(part, (sb, -cb), sb * fx - cb * fy)  # right of direction b
+        if not part:
+            return None
+        return max(math.hypot(x - fx, y - fy) for x, y in part) - s0
+
+    return _row_ends(count, samples, h, reach)
+
+
+def parallel_row_ends(
+    polygon: Sequence[Point],
+    normal: Point,
+    d: Point,
+    u0: float,
+    v0: float,
+    h: float,
+    count: int,
+    samples: int,
+) -> dict[str, Any]:
+    """lib/rows.glsl's uniforms for parallel lines along ``d`` (line a at ``u0 + a·h``
+    across, along ``normal``; sample j at ``v0 + j·h`` along) serving the convex
+    ``polygon``: each band reaches the polygon's farthest point within the strip of its
+    lines and their neighbours."""
+
+    def reach(first: int, last: int) -> float | None:
+        part = _clip(polygon, normal, u0 + (first - 1) * h)
+        part = _clip(part, (-normal[0], -normal[1]), -(u0 + (last + 1) * h))
+        if not part:
+            return None
+        return max(x * d[0] + y * d[1] for x, y in part) - v0
+
+    return _row_ends(count, samples, h, reach)
+
+
+def _layer_polygon(inputs: LayerInputs) -> list[Point]:
+    """The layer's rectangle grown by 1 px (layer_corners), corners in order round it."""
+    corners = layer_corners(inputs.geometry)
+    return [(float(corners[i][0]), float(corners[i][1])) for i in (0, 1, 3, 2)]
 
 
 def _layout(
@@ -117,9 +222,20 @@ def scan_heights_into(
     polar = isinstance(lay, PolarLayout)
     if max(lay.count, lay.samples) > frame.max_texture or not grid_fits(document, lay):
         return False
+    region = _layer_polygon(inputs)
+    if isinstance(lay, PolarLayout):
+        rows = polar_row_ends(
+            region, family["u_foot"], lay.theta0, lay.dtheta, lay.s0, lay.h, lay.count, lay.samples
+        )
+    else:
+        d = family["u_ray_dir"]
+        rows = parallel_row_ends(
+            region, lay.normal, d, lay.u0, lay.v0, lay.h, lay.count, lay.samples
+        )
     common = {
         **uniforms,
         **family,
+        **rows,
         # the start spread limit (scan.py: scan_heights), wider with wider polar rays
         "u_oversample": oversample * START_SPREAD_PX / (angular if polar else 1.0),
         "u_depth_spread": DEPTH_SPREAD_PX,
@@ -147,7 +263,7 @@ def scan_heights_into(
                 "scan_step",
                 target,
                 (0, 0, lay.samples, lay.count),
-                {"u_offset": offset},
+                {"u_offset": offset, **rows},
                 {"u_source": source},
             )
             source, turn, offset = textures[0], 1 - turn, offset * 4

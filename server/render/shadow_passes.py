@@ -11,13 +11,13 @@ light straight overhead keep the march.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import moderngl
 
 from server.render.quality import SCAN_OVERSAMPLE
-from server.render.scan_passes import GRID_ROUND
+from server.render.scan_passes import GRID_ROUND, parallel_row_ends, polar_row_ends
 from server.render.uniforms import LayerInputs
 from server.scene.model import Document, Light, PointLight
 from server.scene.shadow_scan import ray_family
@@ -74,14 +74,34 @@ def _family_uniforms(
         "u_rays": family.origins.shape[0],
         "u_samples": family.samples,
     }
-    return uniforms, family.origins.shape[0], family.samples
+    # the draws of the family's grid reach as far as the canvas does (lib/rows.glsl)
+    canvas = [(-1.0, -1.0), (width + 1.0, -1.0), (width + 1.0, height + 1.0), (-1.0, height + 1.0)]
+    count = family.origins.shape[0]
+    if family.kind == "parallel":
+        normal = (float(family.normal[0]), float(family.normal[1]))
+        d = (float(family.d[0]), float(family.d[1]))
+        rows = parallel_row_ends(
+            canvas, normal, d, family.u0, family.v0, family.h, count, family.samples
+        )
+    else:
+        foot = (float(family.foot[0]), float(family.foot[1]))
+        rows = polar_row_ends(
+            canvas, foot, family.theta0, family.dtheta, family.s0, family.h, count, family.samples
+        )
+    uniforms.update(rows)
+    return uniforms, count, family.samples
 
 
 def _scan(
-    frame: Frame, warp: moderngl.Texture, rect: tuple[int, int, int, int], owned: list[Any]
+    frame: Frame,
+    warp: moderngl.Texture,
+    rect: tuple[int, int, int, int],
+    rows: Mapping[str, Any],
+    owned: list[Any],
 ) -> moderngl.Texture:
-    """The segmented band scan (``band_step``) over the rows of band_warp's ``warp``: Hillis–
-    Steele steps ping-ponging between two targets made once (the first step reads ``warp``)."""
+    """The segmented band scan (``band_step``) over the rows of band_warp's ``warp`` (as far
+    along as ``rows``, lib/rows.glsl, draws them): Hillis–Steele steps ping-ponging between
+    two targets made once (the first step reads ``warp``)."""
     samples, rays = rect[2], rect[3]
     pair = [frame.target(samples, rays, round_to=GRID_ROUND, cleared=False) for _ in range(2)]
     owned += [obj for textures, fbo in pair for obj in (*textures, fbo)]
@@ -89,7 +109,7 @@ def _scan(
     while True:
         textures, fbo = pair[turn]
         step = "band_first" if source is warp else "band_step"
-        frame.draw(step, fbo, rect, {"u_offset": offset}, {"u_source": source})
+        frame.draw(step, fbo, rect, {"u_offset": offset, **rows}, {"u_source": source})
         source, offset, turn = textures[0], offset * 4, 1 - turn
         if offset >= samples:
             return source
@@ -129,7 +149,8 @@ def scan_light_into(
             frame.draw(
                 "band_warp", warp_fbo, rect, {**uniforms, "u_layer": k}, {"u_heights": heights}
             )
-            bands = _scan(frame, warp[0], rect, owned)
+            rows = {key: uniforms[key] for key in ("u_grid", "u_band_rows", "u_band_ends")}
+            bands = _scan(frame, warp[0], rect, rows, owned)
             with frame.blend_max():
                 for r, (_, fbo) in blocked.items():
                     query = {**uniforms, "u_layer": k, "u_receiver": r}

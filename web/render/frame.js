@@ -520,7 +520,8 @@ export class Frame extends FrameBase {
   }
 
   /**
-   * One full-screen triangle of program `name` into `rect` of `fbo`.
+   * Program `name` into `rect` of `fbo`: one full-screen triangle, or (rows.vert) the drawn
+   * part of a ray grid, as `uniforms` say (lib/rows.glsl).
    * @param {string} name @param {Framebuffer} fbo @param {Rect} rect
    * @param {Object<string, any>} uniforms @param {Object<string, Texture>} textures
    */
@@ -572,7 +573,7 @@ export class Frame extends FrameBase {
       gl.viewport(rect[0], rect[1], rect[2], rect[3]);
       this._viewport = viewport;
     }
-    gl.drawArrays(gl.TRIANGLES, 0, 3);
+    gl.drawArrays(gl.TRIANGLES, 0, compiled.vertices);
   }
 
   /**

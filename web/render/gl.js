@@ -7,8 +7,10 @@
 /**
  * @typedef {{type: string, array: number | null}} UniformSpec
  * @typedef {{vertex: string, fragment: string, uniforms: Object<string, UniformSpec>,
- *   files?: {vertex: string[], fragment: string[]}}} ProgramSpec
+ *   files?: {vertex: string[], fragment: string[]}, vertices?: number}} ProgramSpec
+ *   (vertices: what a draw takes, registry.py VERTICES; 3, one full-screen triangle, if absent)
  * @typedef {{name: string, program: WebGLProgram, uniforms: Object<string, UniformSpec>,
+ *   vertices: number,
  *   sizes: Map<string, number>, locations: Map<string, WebGLUniformLocation | null>,
  *   last: Map<string, Float32Array | Int32Array>, units: Map<string, number>}} Compiled
  *   (last, units: the values and texture units set, per uniform)
@@ -115,8 +117,8 @@ export function compilePrograms(gl, specs, names = Object.keys(specs)) {
       const active = /** @type {WebGLActiveInfo} */ (gl.getActiveUniform(program, i));
       sizes.set(active.name.replace(/\[0\]$/, ''), active.size);
     }
-    programs.set(name, { name, program, uniforms: spec.uniforms, sizes, locations: new Map(),
-      last: new Map(), units: new Map() });
+    programs.set(name, { name, program, uniforms: spec.uniforms, vertices: spec.vertices ?? 3,
+      sizes, locations: new Map(), last: new Map(), units: new Map() });
   }
   return programs;
 }

@@ -4,6 +4,7 @@
 
 import { SCAN_OVERSAMPLE } from './quality.js';
 import { parallelDirection } from './scene/lights.js';
+import { layerCorners } from './scene/rayscan.js';
 import { DEPTH_SPREAD_PX, START_SPREAD_PX, parallelLayout, polarLayout } from './scene/scan.js';
 
 /**
@@ -20,6 +21,97 @@ export const MAX_PARALLEL_TEXELS_PER_PX = 10;
 export const MAX_POLAR_TEXELS_PER_PX = 48;
 export const GRID_FLOOR_PX = 64 * 64;
 export const MAX_GRID_TARGET_BYTES = 2 ** 31 - 1;
+/** Bands of rays a ray grid's draws are cut into (lib/rows.glsl, registry.py ROW_BANDS). */
+export const ROW_BANDS = 64;
+/**
+ * Samples a ray grid's draws take past the farthest point of the region a band of its rays
+ * serves (scan_passes.py: ROW_END_MARGIN says why three).
+ */
+export const ROW_END_MARGIN = 3;
+
+/**
+ * @typedef {[number, number]} Point
+ * @typedef {{u_grid: [number, number], u_band_rows: number, u_band_ends: number[]}} RowEnds
+ *   lib/rows.glsl's uniforms
+ */
+
+/**
+ * The part of the convex `polygon` where n · q >= c (Sutherland–Hodgman, one half-plane).
+ * @param {Point[]} polygon @param {Point} n @param {number} c @returns {Point[]}
+ */
+function clip(polygon, n, c) {
+  /** @type {Point[]} */
+  const kept = [];
+  polygon.forEach((p, i) => {
+    const q = polygon[(i + 1) % polygon.length];
+    const dp = n[0] * p[0] + n[1] * p[1] - c;
+    const dq = n[0] * q[0] + n[1] * q[1] - c;
+    if (dp >= 0.0) kept.push(p);
+    if ((dp >= 0.0) !== (dq >= 0.0)) {
+      const t = dp / (dp - dq);
+      kept.push([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]);
+    }
+  });
+  return kept;
+}
+
+/**
+ * lib/rows.glsl's uniforms for a grid of `count` rays of `samples` samples `h` apart, where
+ * `reach(first, last)` is how far past sample 0 (px) the region reaches that rays
+ * first − 1 to last + 1 cross (null where they miss it).
+ * @param {number} count @param {number} samples @param {number} h
+ * @param {(first: number, last: number) => number | null} reach @returns {RowEnds}
+ */
+function rowEnds(count, samples, h, reach) {
+  const rows = Math.max(1, Math.ceil(count / ROW_BANDS));
+  const ends = [];
+  for (let band = 0; band < ROW_BANDS; band += 1) {
+    const first = band * rows;
+    const far = first < count ? reach(first, Math.min(count, first + rows) - 1) : null;
+    const drawn = far === null ? 0 : Math.ceil(far / h) + ROW_END_MARGIN;
+    ends.push(Math.min(samples, Math.max(0, drawn)));
+  }
+  return { u_grid: [samples, count], u_band_rows: rows, u_band_ends: ends };
+}
+
+/**
+ * lib/rows.glsl's uniforms for polar rays about `foot` serving the convex `polygon`
+ * (scan_passes.py: polar_row_ends).
+ * @param {Point[]} polygon @param {Point} foot @param {number} theta0 @param {number} dtheta
+ * @param {number} s0 @param {number} h @param {number} count @param {number} samples
+ * @returns {RowEnds}
+ */
+export function polarRowEnds(polygon, foot, theta0, dtheta, s0, h, count, samples) {
+  const [fx, fy] = foot;
+  return rowEnds(count, samples, h, (first, last) => {
+    let part = polygon;
+    if ((last - first + 2) * dtheta < Math.PI) { // a wider wedge is not the two half-planes
+      const a = theta0 + (first - 1) * dtheta;
+      const b = theta0 + (last + 1) * dtheta;
+      const [ca, sa, cb, sb] = [Math.cos(a), Math.sin(a), Math.cos(b), Math.sin(b)];
+      part = clip(part, [-sa, ca], -sa * fx + ca * fy); // left of direction a
+      part = clip(part, [sb, -cb], sb * fx - cb * fy); // right of direction b
+    }
+    if (part.length === 0) return null;
+    return Math.max(...part.map(([x, y]) => Math.sqrt((x - fx) * (x - fx) + (y - fy) * (y - fy)))) - s0;
+  });
+}
+
+/**
+ * lib/rows.glsl's uniforms for parallel lines along `d` serving the convex `polygon`
+ * (scan_passes.py: parallel_row_ends).
+ * @param {Point[]} polygon @param {Point} normal @param {Point} d @param {number} u0
+ * @param {number} v0 @param {number} h @param {number} count @param {number} samples
+ * @returns {RowEnds}
+ */
+export function parallelRowEnds(polygon, normal, d, u0, v0, h, count, samples) {
+  return rowEnds(count, samples, h, (first, last) => {
+    let part = clip(polygon, normal, u0 + (first - 1) * h);
+    part = clip(part, [-normal[0], -normal[1]], -(u0 + (last + 1) * h));
+    if (part.length === 0) return null;
+    return Math.max(...part.map(([x, y]) => x * d[0] + y * d[1])) - v0;
+  });
+}
 
 /**
  * Whether the layout's ray grid is small enough to scan (scan_passes.py: grid_fits).
@@ -96,10 +188,18 @@ export function scanHeightsInto(frame, document, inputs, light, uniforms, sample
   if (Math.max(lay.count, lay.samples) > frame.maxTexture || !gridFits(document, lay, polar)) {
     return false;
   }
+  const corners = layerCorners(inputs.geometry);
+  const region = [corners[0], corners[1], corners[3], corners[2]];
+  const rows = polar
+    ? polarRowEnds(region, family.u_foot, family.u_theta0, family.u_dtheta, family.u_r0,
+      family.u_h, lay.count, lay.samples)
+    : parallelRowEnds(region, family.u_ray_normal, family.u_ray_dir, family.u_u0, family.u_v0,
+      family.u_h, lay.count, lay.samples);
   /** @type {Object<string, any>} */
   const common = {
     ...uniforms,
     ...family,
+    ...rows,
     // the start spread limit (scan.py: scan_heights), wider with wider polar rays
     u_oversample: (oversample * START_SPREAD_PX) / (polar ? angular : 1.0),
     u_depth_spread: DEPTH_SPREAD_PX,
@@ -124,7 +224,7 @@ export function scanHeightsInto(frame, document, inputs, light, uniforms, sample
     let turn = 0;
     for (let offset = 1; offset < lay.samples; offset *= 4) {
       const [textures, target] = pair[turn];
-      frame.draw('scan_step', target, grid, { u_offset: offset }, { u_source: source });
+      frame.draw('scan_step', target, grid, { u_offset: offset, ...rows }, { u_source: source });
       source = textures[0];
       turn = 1 - turn;
     }

@@ -3,7 +3,7 @@
 // server/render/shadow_passes.py, whose header explains the method.
 
 import { SCAN_OVERSAMPLE } from './quality.js';
-import { GRID_ROUND } from './scan_passes.js';
+import { GRID_ROUND, parallelRowEnds, polarRowEnds } from './scan_passes.js';
 import { rayFamily } from './scene/shadow_scan.js';
 
 /**
@@ -60,16 +60,26 @@ function familyUniforms(light, width, height, oversample, angular) {
     u_rays: family.rays,
     u_samples: family.samples,
   };
+  // the draws of the family's grid reach as far as the canvas does (lib/rows.glsl)
+  /** @type {[number, number][]} */
+  const canvas = [[-1.0, -1.0], [width + 1.0, -1.0], [width + 1.0, height + 1.0], [-1.0, height + 1.0]];
+  const rows = family.kind === 'parallel'
+    ? parallelRowEnds(canvas, family.normal, family.d, family.u0, family.v0, family.h,
+      family.rays, family.samples)
+    : polarRowEnds(canvas, family.foot, family.theta0, family.dtheta, family.s0, family.h,
+      family.rays, family.samples);
+  Object.assign(uniforms, rows);
   return [uniforms, family.rays, family.samples];
 }
 
 /**
- * The segmented band scan (band_step) over the rows of band_warp's `warp`: Hillis–Steele
- * steps ping-ponging between two targets made once (the first step reads `warp`).
+ * The segmented band scan (band_step) over the rows of band_warp's `warp` (as far along as
+ * `rows`, lib/rows.glsl, draws them): Hillis–Steele steps ping-ponging between two targets
+ * made once (the first step reads `warp`).
  * @param {Frame} frame @param {Texture} warp @param {import('./frame.js').Rect} rect
- * @param {(Texture | Framebuffer)[]} owned
+ * @param {import('./scan_passes.js').RowEnds} rows @param {(Texture | Framebuffer)[]} owned
  */
-function scan(frame, warp, rect, owned) {
+function scan(frame, warp, rect, rows, owned) {
   const [, , samples, rays] = rect;
   const options = { roundTo: GRID_ROUND, cleared: false };
   const pair = [frame.target(samples, rays, 1, options), frame.target(samples, rays, 1, options)];
@@ -80,7 +90,7 @@ function scan(frame, warp, rect, owned) {
   for (;;) {
     const [textures, fbo] = pair[turn];
     const step = source === warp ? 'band_first' : 'band_step';
-    frame.draw(step, fbo, rect, { u_offset: offset }, { u_source: source });
+    frame.draw(step, fbo, rect, { u_offset: offset, ...rows }, { u_source: source });
     source = textures[0];
     offset *= 4;
     turn = 1 - turn;
@@ -98,6 +108,7 @@ function scan(frame, warp, rect, owned) {
 export function scanLightInto(frame, layers, light, row, common, heights, visFbo, width, height,
   oversample = SCAN_OVERSAMPLE, angular = 1.0) {
   const [family, rays, samples] = familyUniforms(light, width, height, oversample, angular);
+  /** @type {Object<string, any>} */
   const uniforms = { ...common, ...family, u_light_row: row };
   /** @type {import('./frame.js').Rect} */
   const rect = [0, 0, samples, rays];
@@ -121,7 +132,9 @@ export function scanLightInto(frame, layers, light, row, common, heights, visFbo
       const [warp, warpFbo] = frame.target(samples, rays, 1, { roundTo: GRID_ROUND, cleared: false });
       owned.push(...warp, warpFbo);
       frame.draw('band_warp', warpFbo, rect, { ...uniforms, u_layer: k }, { u_heights: heights });
-      const bands = scan(frame, warp[0], rect, owned);
+      const rows = { u_grid: uniforms.u_grid, u_band_rows: uniforms.u_band_rows,
+        u_band_ends: uniforms.u_band_ends };
+      const bands = scan(frame, warp[0], rect, rows, owned);
       frame.blendMax(() => {
         for (const [r, [, fbo]] of blocked) {
           const query = { ...uniforms, u_layer: k, u_receiver: r };

@@ -4,6 +4,7 @@
 // along the ray, so the last such sample is found by bisection.
 #include "lib/shape.glsl"
 #include "lib/rays.glsl"
+#include "lib/rows.glsl"
 
 const float INSIDE = 0.5;
 const int BISECTIONS = 16;
@@ -17,7 +18,7 @@ out vec4 o_color;
 
 void main() {
     int a = int(gl_FragCoord.y);
-    int samples = u_samples;
+    int samples = min(u_samples, rowEnd(a));  // the ray's samples past its end are not drawn
     if (texelFetch(u_scanned, ivec2(0, a), 0).w < 0.5) {
         o_color = vec4(0.0);
         return;

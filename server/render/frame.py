@@ -91,6 +91,9 @@ PROGRAMS = (
     "ao_two",
     "ao_filtered_one",
     "ao_filtered_two",
+    "ao_gradient",
+    "ao_gradient_one",
+    "ao_gradient_two",
 )
 
 

@@ -197,9 +197,9 @@ def premultiplied_heights(
     frame: Frame, heights: moderngl.Texture, columns: int, width: int, height: int, rows: int
 ) -> tuple[list[moderngl.Texture], moderngl.Framebuffer]:
     """The first ``rows`` light rows of the heights atlas premultiplied by their domain
-    (premultiply.frag) in a bilinearly filtered target, for the *_filtered variants' one
-    fetch a sample (the reduced levels; the filter's weights may be coarser than float).
-    The caller releases it."""
+    (premultiply.frag) in a bilinearly filtered target, for the *_filtered and *_gradient
+    variants' one fetch a sample (the filter's weights may be coarser than float). The
+    caller releases it."""
     made = frame.target(columns * width, rows * height, linear=True, cleared=False)
     rect = (0, 0, columns * width, rows * height)
     frame.draw("premultiply", made[1], rect, {}, {"u_heights": heights})
@@ -226,7 +226,7 @@ def visibility_pass(
     band scans along rays (``shadow_passes``) and the rest marched. ``ray_phase``: where in
     its share of the light's diameter each soft ray lies (0.5: the middle; the frames at
     rest step it, Relighter.converge). ``filtered``: the march reads the heights
-    premultiplied and filtered (:func:`premultiplied_heights`: the reduced levels)."""
+    premultiplied and filtered (:func:`premultiplied_heights`: every level's frames)."""
     use_scan = [
         method == "scan"
         and document.render.shadows
@@ -289,12 +289,15 @@ def ao_pass(
     max_samples: int | None = None,
     phase: float = 0.5,
     filtered: bool = False,
+    gradient: bool = False,
 ) -> None:
     """AO of every receiving layer; ``max_samples`` caps the samples per direction, and
     ``phase`` places the horizon directions in their share of the circle (0.5: the middle;
     the frames at rest step it, Relighter.converge). ``filtered``: the horizon AO reads
     light 0's heights premultiplied and bilinearly filtered by the GPU (one fetch per sample
-    in place of four: the reduced levels; the filter's weights may be coarser than float)."""
+    in place of four: every level's frames; the filter's weights may be coarser than
+    float), and with ``gradient`` takes the receiver's slope along each direction from its
+    gradient (the reduced levels)."""
     settings = document.render
     radius = settings.ao_radius * width
     samples = max(2, min(16, int(math.ceil(radius))))
@@ -327,7 +330,7 @@ def ao_pass(
         # light 0's row (receivers: at least one layer)
         premultiplied = premultiplied_heights(frame, heights, len(layers), width, height, 1)
         samplers["u_heights_filtered"] = premultiplied[0][0]
-        program = "ao_filtered"
+        program = "ao_gradient" if gradient else "ao_filtered"
     casters = [i for i, inputs in enumerate(layers) if inputs.layer.material.casts_shadows]
     if settings.ao == "horizon" and 1 <= len(casters) <= 2:
         # the bands' union written out (ao.frag CASTERS)

@@ -271,7 +271,7 @@ class Relighter:
             self._last,
             method=self.method,
             quality=self.quality,
-            filtered=canvas is not self.full,
+            reduced=canvas is not self.full,
             extra=extra,
         )
 

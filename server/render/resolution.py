@@ -75,12 +75,13 @@ class Resolution:
         *,
         method: str,
         quality: Quality,
-        filtered: bool,
+        reduced: bool,
         extra: bool = False,
     ) -> dict[str, Target]:
         """Heights, visibility and AO of this canvas under ``lamps``, in targets added to
         ``owned``, each pass timed by ``lap`` (its name); ``method``: ``walk`` or ``scan``;
-        ``filtered``: a reduced canvas's (the passes read the heights filtered). ``extra``:
+        the march and the AO read the heights filtered; ``reduced``: a reduced canvas's (the
+        AO takes each receiver's slopes from its gradient). ``extra``:
         the canvas of the lights past the first: no AO (the first light's serves), and laps
         named "extra heights" and "extra visibility"."""
         document = self.document
@@ -120,7 +121,7 @@ class Resolution:
             method=method,
             oversample=quality.oversample,
             angular=quality.angular,
-            filtered=filtered,
+            filtered=True,
         )
         lap(prefix + "visibility")
         if extra:
@@ -135,7 +136,8 @@ class Resolution:
             width,
             height,
             max_samples=quality.ao_samples,
-            filtered=filtered,
+            filtered=True,
+            gradient=reduced,
         )
         lap("ao")
         return out
@@ -159,12 +161,12 @@ class Resolution:
             visibility_pass(
                 frame, self.document, self.layers, lamps, heights, made[1], *size,
                 method=method, oversample=quality.oversample, angular=quality.angular,
-                ray_phase=phase,
+                ray_phase=phase, filtered=True,
             )  # fmt: skip
         else:
             prepared = self.prepared[0][0]
             ao_pass(
                 frame, self.document, self.layers, heights, prepared, made[1], *size,
-                max_samples=quality.ao_samples, phase=phase,
+                max_samples=quality.ao_samples, phase=phase, filtered=True,
             )  # fmt: skip
         return made

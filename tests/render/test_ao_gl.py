@@ -65,11 +65,12 @@ def test_multiscale_ao_matches_the_reference(gl_frame: Frame) -> None:
     assert reference.ao[1][inner].min() > 0.95
 
 
-def _ao_both_ways(
+def _ao_three_ways(
     frame: Frame, document: Document, images: dict[str, np.ndarray]
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The horizon AO pass alone on the walk's heights of ``document`` (its layers side by
-    side), read back: with texel fetches, and ``filtered`` (the reduced levels')."""
+    side), read back: with texel fetches, ``filtered`` (every level's frames) and with the
+    ``gradient`` too (the reduced levels')."""
     drawn = render(frame, document, images, passes=True, heights="walk")
     assert drawn.passes is not None
     width, height = document.canvas.width, document.canvas.height
@@ -79,12 +80,13 @@ def _ao_both_ways(
     textures, fbo = frame.target(len(layers) * width, height)
     try:
         out = []
-        for filtered in (False, True):
+        for filtered, gradient in ((False, False), (True, False), (True, True)):
             ao_pass(
-                frame, document, layers, heights, prepared, fbo, width, height, filtered=filtered
-            )
+                frame, document, layers, heights, prepared, fbo, width, height,
+                filtered=filtered, gradient=gradient,
+            )  # fmt: skip
             out.append(frame.read_target(fbo)[..., 0])
-        return out[0], out[1]
+        return out[0], out[1], out[2]
     finally:
         frame.release(heights, prepared, *textures, fbo)
 
@@ -93,12 +95,13 @@ def _ao_both_ways(
 def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: int) -> None:
     """Where one layer casts or two, the AO takes a variant with the bands' union written
     out (ao_one, ao_two; three take the generic pass): the numpy reference's AO within 1e-4
-    (measured 2.6e-6, as the generic pass's). The reduced
-    levels' variants (ao_filtered*) read light 0's heights premultiplied and filtered by the
-    GPU, one fetch a sample, and take the receiver's slope along each direction from its
-    gradient (4 samples a pixel, not 2 a direction): within 0.012 of the texel-fetch pass
-    2 px inside each domain (the dome's curvature: measured 0.011), 0.1 at its rim, and
-    1e-3 on average."""
+    (measured 2.6e-6, as the generic pass's). The frames' variants (ao_filtered*) read light
+    0's heights premultiplied and filtered by the GPU, one fetch a sample: within 1e-5 of the
+    texel-fetch pass (llvmpipe filters in float; measured 6e-7). The reduced levels'
+    (ao_gradient*) also take the receiver's slope along each direction from its gradient
+    (4 samples a pixel, not 2 a direction): within 0.012 of the texel-fetch pass 2 px inside
+    each domain (the dome's curvature: measured 0.011), 0.1 at its rim, and 1e-3 on
+    average."""
     images = {"flat": constant_shape(64, 64, (0.0, 0.0), thickness=0.0)}
     images["dome"] = dome_shape(30, 30, 12.0)
     images["bump"] = dome_shape(20, 20, 8.0)
@@ -124,11 +127,12 @@ def test_the_horizon_ao_variants_agree(gl_frame: Frame, casters: int) -> None:
         ],
     )
     reference = render_document(document, images)
-    exact, filtered = _ao_both_ways(gl_frame, document, images)
+    exact, filtered, gradient = _ao_three_ways(gl_frame, document, images)
     for layer, ao in enumerate(reference.ao):
         np.testing.assert_allclose(exact[:, layer * 64 : (layer + 1) * 64], ao, atol=1e-4)
     assert reference.ao[0].min() < 0.9  # the ground next to the dome is occluded
-    delta = np.abs(filtered - exact)
+    np.testing.assert_allclose(filtered, exact, atol=1e-5)
+    delta = np.abs(gradient - exact)
     assert delta.mean() <= 1e-3 and delta.max() <= 0.1
     for layer, heights in enumerate(reference.heights[0]):
         inner = shrink(heights.domain, 2)

@@ -263,8 +263,8 @@ def marched_visibility(
 
 
 def test_the_filtered_march_is_the_texel_fetch_march(gl_frame: Frame) -> None:
-    """At the reduced levels the march reads the heights premultiplied and filtered by the
-    GPU (visibility_filtered*, one fetch a solid in place of maskedHeights' four): on the
+    """Every level's frames march over the heights premultiplied and filtered by the GPU
+    (visibility_filtered*, one fetch a solid in place of maskedHeights' four): on the
     demo's heights, with every layer casting, under a marched soft light and a marched soft
     directional light, its visibility is the texel-fetch march's (measured: on every pixel;
     the bound, a ray on a pixel in a hundred, leaves room for a GPU's coarser filter
@@ -363,7 +363,7 @@ def test_the_layer_loops_bound_leaves_the_shadows_as_they_are(gl_frame: Frame) -
     differ only in their loops' bound: the demo's layers, all casting, under a marched soft
     light and a soft directional one, with two more layers placed off the canvas (they
     cover and cast nothing), give the same visibility to the bit, and the frame with them is
-    the frame without."""
+    the frame without (within the filtered AO's rounding)."""
     document, images = _marched_demo()
     away = [
         layer.model_copy(update={"id": f"away-{k}", "placement": Placement(x=500.0 + 100 * k)})
@@ -377,7 +377,9 @@ def test_the_layer_loops_bound_leaves_the_shadows_as_they_are(gl_frame: Frame) -
     count = len(document.layers)
     assert np.array_equal(few.passes.visibility, many.passes.visibility[:count])
     assert few.passes.visibility[..., :2].min() < 0.5  # the lights cast shadows here
-    assert np.abs(few.rgba - many.rgba).max() <= 1e-6
+    # the AO reads a filtered heights atlas two layers wider, whose coordinates round apart
+    # (measured 2.1e-6)
+    assert np.abs(few.rgba - many.rgba).max() <= 1e-5
 
 
 def test_frame_demo_document(gl_frame: Frame, heights: str) -> None:

@@ -199,8 +199,8 @@ export function ceilingTiles(frame, layers, lights, heights, width, height, step
 
 /**
  * The first `rows` light rows of the heights atlas premultiplied by their domain
- * (premultiply.frag) in a bilinearly filtered target, for the *_filtered variants' one fetch a
- * sample (the reduced levels). The caller releases it (passes.py premultiplied_heights).
+ * (premultiply.frag) in a bilinearly filtered target, for the *_filtered and *_gradient
+ * variants' one fetch a sample. The caller releases it (passes.py premultiplied_heights).
  * @param {Frame} frame @param {Texture} heights @param {number} columns @param {number} width
  * @param {number} height @param {number} rows @returns {import('./frame.js').Target}
  */
@@ -220,7 +220,7 @@ export function premultipliedHeights(frame, heights, columns, width, height, row
  * @param {number} width @param {number} height
  * `rayPhase`: where in its share of the light's diameter each soft ray lies (0.5: the
  * middle; the frames at rest step it, Relighter.converge). `filtered`: the march reads the
- * heights premultiplied and filtered (premultipliedHeights: the reduced levels).
+ * heights premultiplied and filtered (premultipliedHeights: every level's frames).
  * @param {{method?: string, oversample?: number, angular?: number, rayPhase?: number,
  *   filtered?: boolean}} [options]
  * @returns {Generator<string, void, void>}
@@ -289,15 +289,17 @@ export function* visibilitySteps(frame, document, layers, lights, heights, fbo, 
  * places the horizon directions in their share of the circle (0.5: the middle; the frames
  * at rest step it, Relighter.converge). `filtered`: the horizon AO reads light 0's heights
  * premultiplied and bilinearly filtered by the GPU (one fetch per sample in place of four:
- * the reduced levels); a step a receiving layer (passes.py ao_pass).
+ * every level's frames), and with `gradient` takes the receiver's slope along each
+ * direction from its gradient (the reduced levels); a step a receiving layer (passes.py
+ * ao_pass).
  * @param {Frame} frame @param {Document} document @param {LayerInputs[]} layers
  * @param {Texture} heights @param {Texture} prepared @param {Framebuffer} fbo
  * @param {number} width @param {number} height @param {number | null} [maxSamples]
- * @param {number} [phase] @param {boolean} [filtered]
+ * @param {number} [phase] @param {boolean} [filtered] @param {boolean} [gradient]
  * @returns {Generator<string, void, void>}
  */
 export function* aoSteps(frame, document, layers, heights, prepared, fbo, width, height,
-  maxSamples = null, phase = 0.5, filtered = false) {
+  maxSamples = null, phase = 0.5, filtered = false, gradient = false) {
   const settings = document.render;
   const radius = settings.ao_radius * width;
   let samples = Math.max(2, Math.min(16, Math.ceil(radius)));
@@ -334,7 +336,7 @@ export function* aoSteps(frame, document, layers, heights, prepared, fbo, width,
     // light 0's row (receivers: at least one layer)
     premultiplied = premultipliedHeights(frame, heights, layers.length, width, height, 1);
     samplers.u_heights_filtered = premultiplied[0][0];
-    program = 'ao_filtered';
+    program = gradient ? 'ao_gradient' : 'ao_filtered';
   }
   const casters = layers.flatMap((inputs, index) => (inputs.layer.material.casts_shadows ? [index] : []));
   if (settings.ao === 'horizon' && casters.length >= 1 && casters.length <= 2) {

@@ -301,7 +301,7 @@ export class Relighter {
   * _geometry(canvas, lamps, clock, out, extra = false) {
     const uploads = /** @type {Object<string, Texture>[]} */ (this.uploads);
     yield* canvas.geometryPasses(this.frame, uploads, lamps, (name) => clock.lap(name), this._last,
-      out, { method: this.method, quality: this.quality, filtered: canvas !== this.full, extra });
+      out, { method: this.method, quality: this.quality, reduced: canvas !== this.full, extra });
   }
 
   /** The merged atlases of a frame whose paint reads them, and their uniforms (reduced.js:

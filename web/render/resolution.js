@@ -16,7 +16,7 @@ import { layerInputs } from './uniforms.js';
  * @typedef {import('./scene/model.js').Document} Document
  * @typedef {import('./scene/model.js').Light} Light
  * @typedef {Map<string, import('./scene/png.js').Image>} Images
- * @typedef {{method: string, quality: Quality, filtered: boolean, extra?: boolean}} GeometryOptions
+ * @typedef {{method: string, quality: Quality, reduced: boolean, extra?: boolean}} GeometryOptions
  */
 
 /**
@@ -60,7 +60,8 @@ export class Resolution {
 
   /** Heights, visibility and AO of this canvas under `lamps`, into `out` (targets added to
    *  `owned`), a slice each, each timed by `lap` (its name). `method`: walk or scan;
-   *  `filtered`: a reduced canvas's (the passes read the heights filtered). `extra`: the
+   *  the march and the AO read the heights filtered; `reduced`: a reduced canvas's (the AO
+   *  takes each receiver's slopes from its gradient). `extra`: the
    *  canvas of the lights past the first: no AO (the first light's serves), and slices named
    *  "extra heights" and "extra visibility".
    *  @param {Frame} frame @param {Object<string, Texture>[]} uploads @param {Light[]} lamps
@@ -68,7 +69,7 @@ export class Resolution {
    *  @param {Object<string, Target>} out @param {GeometryOptions} options
    *  @returns {Generator<string, void, void>} */
   * geometryPasses(frame, uploads, lamps, lap, owned, out, options) {
-    const { method, quality, filtered, extra = false } = options;
+    const { method, quality, reduced, extra = false } = options;
     const document = this.document;
     const rayLights = lamps.length ? lamps : [OVERHEAD];
     const { width, height } = this;
@@ -85,12 +86,13 @@ export class Resolution {
     yield `${prefix}heights`;
     const heights = out.heights[0][0];
     yield* visibilitySteps(frame, document, this.layers, lamps, heights, out.vis[1], width,
-      height, { method, oversample: quality.oversample, angular: quality.angular, filtered });
+      height, { method, oversample: quality.oversample, angular: quality.angular,
+        filtered: true });
     lap(`${prefix}visibility`);
     yield `${prefix}visibility`;
     if (extra) return;
     yield* aoSteps(frame, document, this.layers, heights, this.prepared[0][0], out.ao[1], width,
-      height, quality.ao_samples, 0.5, filtered);
+      height, quality.ao_samples, 0.5, true, reduced);
     lap('ao');
     yield 'ao';
   }
@@ -109,10 +111,10 @@ export class Resolution {
       if (name === 'vis') {
         yield* visibilitySteps(frame, this.document, this.layers, lamps, heights, made[1],
           this.width, this.height, { method, oversample: quality.oversample,
-            angular: quality.angular, rayPhase: phase });
+            angular: quality.angular, rayPhase: phase, filtered: true });
       } else {
         yield* aoSteps(frame, this.document, this.layers, heights, this.prepared[0][0], made[1],
-          this.width, this.height, quality.ao_samples, phase);
+          this.width, this.height, quality.ao_samples, phase, true);
       }
       drawn = true;
       return made;

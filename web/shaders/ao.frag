@@ -12,6 +12,13 @@
 #ifndef CASTERS
 #define CASTERS 0
 #endif
+// SLOPE_GRADIENT 1 (ao_gradient*, the reduced levels): the receiver's slope along each
+// direction from its gradient (frontGradient: 4 samples a pixel in place of 2 a direction).
+// FILTERED_HEIGHTS 1 (ao_filtered*, ao_gradient*; lib/solids.glsl): one filtered fetch a
+// sample.
+#ifndef SLOPE_GRADIENT
+#define SLOPE_GRADIENT 0
+#endif
 
 const int MAX_DIRECTIONS = 64;
 const float PI = 3.14159265358979;
@@ -88,7 +95,7 @@ vec2 bandAlong(int l, vec2 p, float z, vec2 e) {
 
 float horizonAo(vec2 p, float z) {
     float occlusion = 0.0;
-#if FILTERED_HEIGHTS == 1
+#if SLOPE_GRADIENT == 1
     vec2 gradient = frontGradient(u_receiver, p, z);
 #endif
     for (int k = 0; k < MAX_DIRECTIONS; ++k) {
@@ -97,7 +104,7 @@ float horizonAo(vec2 p, float z) {
         }
         float theta = 2.0 * PI * (float(k) + u_phase) / float(u_directions);
         vec2 e = vec2(cos(theta), sin(theta));
-#if FILTERED_HEIGHTS == 1
+#if SLOPE_GRADIENT == 1
         float tangent = dot(gradient, e);
 #else
         float tangent = frontSlope(u_receiver, p, z, e);

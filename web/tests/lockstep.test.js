@@ -129,9 +129,10 @@ test('the JS orchestrator records the Python plan for every case', () => {
       `${theirs.length} in Python`);
   }
   // the set exercises the scan, band, walk, compose and real-time paint variants
-  for (const name of ['scan_warp', 'band_query', 'heights', 'visibility_layers4', 'ceilings',
-    'ceilings_top', 'compose', 'compose_opaque', 'paint_over_packed_matte', 'paint_over_merged',
-    'ao_multiscale', 'upsample', 'accumulate']) {
+  for (const name of ['scan_warp', 'band_query', 'heights', 'visibility_filtered_layers4',
+    'ceilings', 'ceilings_top', 'compose', 'compose_opaque', 'paint_over_packed_matte',
+    'paint_over_merged', 'ao_multiscale', 'ao_filtered_one', 'ao_gradient_one', 'upsample',
+    'accumulate']) {
     assert.ok(programs.has(name), `no case draws ${name}`);
   }
 });

@@ -62,6 +62,13 @@ MAX_GRID_TARGET_BYTES = (1 << 31) - 1
 #: float64 reaches by far less than a sample.
 ROW_END_MARGIN = 3
 
+#: The two-level scan's block, in samples (``scan_rows``): its first steps fold within
+#: aligned blocks of this many (offsets 1 and 4), scan_blocks takes each block's total onto
+#: a grid this many times shorter, which is scanned the same way, and a join folds each
+#: sample's in-block value onto the totals of the blocks before its own: three passes over
+#: the whole grid in place of one per power of 4 of its length.
+SCAN_BLOCK = 16
+
 Point = tuple[float, float]
 
 
@@ -152,6 +159,60 @@ def parallel_row_ends(
         return max(x * d[0] + y * d[1] for x, y in part) - v0
 
     return _row_ends(count, samples, h, reach)
+
+
+def scan_rows(
+    frame: Frame,
+    programs: tuple[str, str, str],
+    source: moderngl.Texture,
+    samples: int,
+    count: int,
+    rows: Mapping[str, Any],
+    owned: list[Any],
+) -> moderngl.Texture:
+    """The segmented scan along the rows of ``source`` (``count`` rays of ``samples``
+    samples, drawn as far along as ``rows``, lib/rows.glsl, says); its targets go to
+    ``owned``. ``programs``: the first step, the others and the join (``scan_step`` ×2 and
+    ``scan_join``; ``band_first``, ``band_step``, ``band_join``: the first step runs even on a
+    ray of one sample). Hillis–Steele steps of radix 4 on rays of at most 4 · SCAN_BLOCK
+    samples; the two-level scan on longer ones."""
+    first, step, join = programs
+    rect = (0, 0, samples, count)
+    pair = [frame.target(samples, count, round_to=GRID_ROUND, cleared=False) for _ in range(2)]
+    owned += [t for textures, f in pair for t in (*textures, f)]
+    two_level = samples > 4 * SCAN_BLOCK
+    block = SCAN_BLOCK if two_level else 0
+    reach = SCAN_BLOCK if two_level else samples
+    turn, offset, name = 0, 1, first
+    while offset < reach or name != step:
+        textures, fbo = pair[turn]
+        uniforms = {"u_offset": offset, "u_block": block, **rows}
+        frame.draw(name, fbo, rect, uniforms, {"u_source": source})
+        source, turn, offset, name = textures[0], 1 - turn, offset * 4, step
+    if not two_level:
+        return source
+    blocks = -(-samples // SCAN_BLOCK)
+    totals, totals_fbo = frame.target(blocks, count, round_to=GRID_ROUND, cleared=False)
+    owned += [*totals, totals_fbo]
+    frame.draw(
+        "scan_blocks",
+        totals_fbo,
+        (0, 0, blocks, count),
+        {"u_block": SCAN_BLOCK},
+        {"u_source": source},
+    )
+    ends = [-(-end // SCAN_BLOCK) for end in rows["u_band_ends"]]
+    small = {"u_grid": (blocks, count), "u_band_rows": rows["u_band_rows"], "u_band_ends": ends}
+    scanned = scan_rows(frame, (step, step, join), totals[0], blocks, count, small, owned)
+    textures, fbo = pair[turn]
+    frame.draw(
+        join,
+        fbo,
+        rect,
+        {"u_block": SCAN_BLOCK, **rows},
+        {"u_source": source, "u_blocks": scanned},
+    )
+    return textures[0]
 
 
 def _layer_polygon(inputs: LayerInputs) -> list[Point]:
@@ -251,22 +312,8 @@ def scan_heights_into(
         )
         owned += [*warp, warp_fbo]
         frame.draw("scan_warp", warp_fbo, (0, 0, lay.samples, lay.count), common, shape)
-        pair = [
-            frame.target(lay.samples, lay.count, round_to=GRID_ROUND, cleared=False)
-            for _ in range(2)
-        ]
-        owned += [t for textures, f in pair for t in (*textures, f)]
-        source, turn, offset = warp[0], 0, 1
-        while offset < lay.samples:
-            textures, target = pair[turn]
-            frame.draw(
-                "scan_step",
-                target,
-                (0, 0, lay.samples, lay.count),
-                {"u_offset": offset, **rows},
-                {"u_source": source},
-            )
-            source, turn, offset = textures[0], 1 - turn, offset * 4
+        programs = ("scan_step", "scan_step", "scan_join")
+        source = scan_rows(frame, programs, warp[0], lay.samples, lay.count, rows, owned)
         carry, carry_fbo = frame.target(1, lay.count, round_to=GRID_ROUND)
         owned += [*carry, carry_fbo]
         if common["u_full"]:

@@ -11,13 +11,13 @@ light straight overhead keep the march.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import moderngl
 
 from server.render.quality import SCAN_OVERSAMPLE
-from server.render.scan_passes import GRID_ROUND, parallel_row_ends, polar_row_ends
+from server.render.scan_passes import GRID_ROUND, parallel_row_ends, polar_row_ends, scan_rows
 from server.render.uniforms import LayerInputs
 from server.scene.model import Document, Light, PointLight
 from server.scene.shadow_scan import ray_family
@@ -92,29 +92,6 @@ def _family_uniforms(
     return uniforms, count, family.samples
 
 
-def _scan(
-    frame: Frame,
-    warp: moderngl.Texture,
-    rect: tuple[int, int, int, int],
-    rows: Mapping[str, Any],
-    owned: list[Any],
-) -> moderngl.Texture:
-    """The segmented band scan (``band_step``) over the rows of band_warp's ``warp`` (as far
-    along as ``rows``, lib/rows.glsl, draws them): Hillis–Steele steps ping-ponging between
-    two targets made once (the first step reads ``warp``)."""
-    samples, rays = rect[2], rect[3]
-    pair = [frame.target(samples, rays, round_to=GRID_ROUND, cleared=False) for _ in range(2)]
-    owned += [obj for textures, fbo in pair for obj in (*textures, fbo)]
-    source, offset, turn = warp, 1, 0
-    while True:
-        textures, fbo = pair[turn]
-        step = "band_first" if source is warp else "band_step"
-        frame.draw(step, fbo, rect, {"u_offset": offset, **rows}, {"u_source": source})
-        source, offset, turn = textures[0], offset * 4, 1 - turn
-        if offset >= samples:
-            return source
-
-
 def scan_light_into(
     frame: Frame,
     layers: Sequence[LayerInputs],
@@ -150,7 +127,8 @@ def scan_light_into(
                 "band_warp", warp_fbo, rect, {**uniforms, "u_layer": k}, {"u_heights": heights}
             )
             rows = {key: uniforms[key] for key in ("u_grid", "u_band_rows", "u_band_ends")}
-            bands = _scan(frame, warp[0], rect, rows, owned)
+            programs = ("band_first", "band_step", "band_join")
+            bands = scan_rows(frame, programs, warp[0], samples, rays, rows, owned)
             with frame.blend_max():
                 for r, (_, fbo) in blocked.items():
                     query = {**uniforms, "u_layer": k, "u_receiver": r}

@@ -59,7 +59,16 @@ def test_the_band_count_is_the_shaders() -> None:
 def test_every_program_draws_a_known_number_of_vertices() -> None:
     programs = registry().programs.values()
     assert {spec.name: spec.vertices for spec in programs if spec.vertices != 3} == dict.fromkeys(
-        ("scan_warp", "scan_step", "scan_corners", "band_warp", "band_step", "band_first"),
+        (
+            "scan_warp",
+            "scan_step",
+            "scan_join",
+            "scan_corners",
+            "band_warp",
+            "band_step",
+            "band_first",
+            "band_join",
+        ),
         6 * ROW_BANDS,
     )
     text = '{"programs": {"p": {"vertex": "p.vert", "fragment": "p.frag", "uniforms": {}}}}'
@@ -331,3 +340,105 @@ def test_no_pass_reads_a_grid_past_its_ends(
         assert np.isfinite(ours).all(), f"{name}: a texel past a grid's end was read"
         np.testing.assert_array_equal(ours, theirs, err_msg=name)
     np.testing.assert_array_equal(dirty.rgba, clean.rgba)
+
+
+def _fold(states: np.ndarray, combine: Callable[[np.ndarray, np.ndarray], np.ndarray]):
+    """The inclusive scan of each row of ``states`` (rays, samples, 4), one sample at a time."""
+    out = states.copy()
+    for j in range(1, states.shape[1]):
+        out[:, j] = combine(out[:, j - 1], states[:, j])
+    return out
+
+
+def _scan_combine(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """scan_step.frag's operator."""
+    restart = right[:, 1] > 1.5
+    return np.stack(
+        [
+            np.where(restart, right[:, 0], left[:, 0] + right[:, 0]),
+            np.maximum(left[:, 1], right[:, 1]),
+            np.where(right[:, 1] > 0.5, right[:, 2], left[:, 2]),
+            np.minimum(left[:, 3], right[:, 3]),
+        ],
+        axis=1,
+    )
+
+
+def _band_combine(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """band_step.frag's operator."""
+    restart = right[:, 2] >= 0.0
+    return np.stack(
+        [
+            np.where(restart, right[:, 0], np.minimum(left[:, 0], right[:, 0])),
+            np.where(restart, right[:, 1], np.maximum(left[:, 1], right[:, 1])),
+            np.where(restart, right[:, 2], left[:, 2]),
+            np.maximum(left[:, 3], right[:, 3]),
+        ],
+        axis=1,
+    )
+
+
+def _band_states(warp: np.ndarray) -> np.ndarray:
+    """band_first's states of band_warp's (low, high, inside, 0)."""
+    inside = warp[..., 2] > 0.5
+    before = np.concatenate([np.zeros_like(inside[:, :1]), inside[:, :-1]], axis=1)
+    starts = inside & ~before
+    j = np.broadcast_to(np.arange(warp.shape[1], dtype=np.float32), inside.shape)
+    big = np.float32(1e30)
+    return np.stack(
+        [
+            np.where(inside, warp[..., 0], big),
+            np.where(inside, warp[..., 1], -big),
+            np.where(inside & starts, j, -1.0),
+            np.where(inside, warp[..., 1], -big),
+        ],
+        axis=-1,
+    ).astype(np.float32)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("samples", [50, 700, 1500])
+@pytest.mark.parametrize("kind", ["scan", "band"])
+def test_the_scans_are_the_sequential_fold(gl_frame: Frame, kind: str, samples: int) -> None:
+    """scan_rows (Hillis–Steele steps up to 64 samples, the two-level scan past that, which
+    past 1024 scans its block totals two-level too) is the one-sample-at-a-time fold of each
+    scan's operator, on every sample a band of rays draws (ends cut short of the grid for
+    some): the events, positions and flags exactly, the sums within float32 rounding."""
+    from server.render.scan_passes import scan_rows
+
+    rng = np.random.default_rng(samples)
+    count = 70  # two rays a band: the last bands are empty
+    if kind == "scan":
+        grid = np.zeros((count, samples, 4), dtype=np.float32)
+        grid[..., 0] = rng.normal(size=(count, samples))
+        grid[..., 1] = rng.choice([0.0, 1.0, 2.0], p=[0.9, 0.03, 0.07], size=(count, samples))
+        grid[..., 2] = np.where(grid[..., 1] > 0.5, rng.uniform(0, samples, (count, samples)), 0)
+        grid[..., 3] = rng.random((count, samples)) > 0.02
+        expected = _fold(grid, _scan_combine)
+        programs = ("scan_step", "scan_step", "scan_join")
+    else:
+        grid = np.zeros((count, samples, 4), dtype=np.float32)
+        grid[..., 0] = rng.normal(size=(count, samples))
+        grid[..., 1] = grid[..., 0] + rng.random((count, samples))
+        grid[..., 2] = rng.random((count, samples)) > 0.3
+        expected = _fold(_band_states(grid), _band_combine)
+        programs = ("band_first", "band_step", "band_join")
+    ends = [samples - 3 * b for b in range(ROW_BANDS)]
+    rows = {"u_grid": (samples, count), "u_band_rows": 2, "u_band_ends": ends}
+    source = gl_frame.upload(grid)
+    owned: list[object] = []
+    textures, fbo = gl_frame.target(samples, count)
+    try:
+        scanned = scan_rows(gl_frame, programs, source, samples, count, rows, owned)
+        gl_frame.draw("copy", fbo, (0, 0, samples, count), {}, {"u_source": scanned})
+        result = gl_frame.read_target(fbo)
+    finally:
+        gl_frame.release(source, *owned, *textures, fbo)
+    drawn = np.arange(samples)[None, :] < np.repeat(ends[: (count + 1) // 2], 2)[:count, None]
+    assert drawn.mean() < 1.0
+    exact = [1, 2, 3] if kind == "scan" else [0, 1, 2, 3]
+    np.testing.assert_array_equal(result[drawn][:, exact], expected[drawn][:, exact])
+    if kind == "scan":
+        scale = np.abs(grid[..., 0]).sum(axis=1, keepdims=True)
+        error = np.abs(result[..., 0] - expected[..., 0]) / scale
+        assert error[drawn].max() <= 1e-6

@@ -13,7 +13,9 @@ export const POOL_BYTES = 768 * 2 ** 20; // render targets kept for reuse (frame
 export const PROGRAMS = [
   'copy', 'accumulate', 'present', 'place', 'downsample', 'prepare', 'heights', 'visibility',
   'visibility_layers4', 'visibility_filtered', 'visibility_filtered_layers4', 'ao', 'paint',
-  'compose', 'scan_warp', 'scan_step', 'scan_carry', 'scan_corners', 'heights_lookup', 'heights_lookup_depth', 'band_warp', 'band_step', 'band_first', 'band_query',
+  'compose', 'scan_warp', 'scan_step', 'scan_join', 'scan_blocks', 'scan_carry', 'scan_corners',
+  'heights_lookup', 'heights_lookup_depth', 'band_warp', 'band_step', 'band_first', 'band_join',
+  'band_query',
   'band_merge', 'upsample', 'compose_opaque', 'surface',
   'paint_one_light', 'paint_merged', 'paint_merged_one_light', 'paint_over', 'paint_over_merged',
   'paint_over_packed', 'paint_over_packed_plain', 'paint_over_packed_matte',

@@ -28,6 +28,11 @@ export const ROW_BANDS = 64;
  * serves (scan_passes.py: ROW_END_MARGIN says why three).
  */
 export const ROW_END_MARGIN = 3;
+/**
+ * The two-level scan's block, in samples (scan_passes.py: SCAN_BLOCK says how scanRows uses
+ * it).
+ */
+export const SCAN_BLOCK = 16;
 
 /**
  * @typedef {[number, number]} Point
@@ -136,6 +141,51 @@ export function gridFits(document, lay, polar) {
  */
 
 /**
+ * The segmented scan along the rows of `source` (`count` rays of `samples` samples, drawn as
+ * far along as `rows` says); its targets go to `owned` (scan_passes.py: scan_rows).
+ * `programs`: the first step, the others and the join.
+ * @param {Frame} frame @param {[string, string, string]} programs @param {Texture} source
+ * @param {number} samples @param {number} count @param {RowEnds} rows
+ * @param {(Texture | Framebuffer)[]} owned @returns {Texture}
+ */
+export function scanRows(frame, programs, source, samples, count, rows, owned) {
+  const [first, step, join] = programs;
+  /** @type {import('./frame.js').Rect} */
+  const rect = [0, 0, samples, count];
+  const options = { roundTo: GRID_ROUND, cleared: false };
+  const pair = [frame.target(samples, count, 1, options), frame.target(samples, count, 1, options)];
+  owned.push(...pair.flatMap(([textures, f]) => [...textures, f]));
+  const twoLevel = samples > 4 * SCAN_BLOCK;
+  const block = twoLevel ? SCAN_BLOCK : 0;
+  const reach = twoLevel ? SCAN_BLOCK : samples;
+  let turn = 0;
+  let offset = 1;
+  let name = first;
+  while (offset < reach || name !== step) {
+    const [textures, fbo] = pair[turn];
+    frame.draw(name, fbo, rect, { u_offset: offset, u_block: block, ...rows }, { u_source: source });
+    source = textures[0];
+    turn = 1 - turn;
+    offset *= 4;
+    name = step;
+  }
+  if (!twoLevel) return source;
+  const blocks = Math.ceil(samples / SCAN_BLOCK);
+  const [totals, totalsFbo] = frame.target(blocks, count, 1, options);
+  owned.push(...totals, totalsFbo);
+  frame.draw('scan_blocks', totalsFbo, [0, 0, blocks, count], { u_block: SCAN_BLOCK },
+    { u_source: source });
+  /** @type {RowEnds} */
+  const small = { u_grid: [blocks, count], u_band_rows: rows.u_band_rows,
+    u_band_ends: rows.u_band_ends.map((end) => Math.ceil(end / SCAN_BLOCK)) };
+  const scanned = scanRows(frame, [step, step, join], totals[0], blocks, count, small, owned);
+  const [textures, fbo] = pair[turn];
+  frame.draw(join, fbo, rect, { u_block: SCAN_BLOCK, ...rows },
+    { u_source: source, u_blocks: scanned });
+  return textures[0];
+}
+
+/**
  * @param {Document} document @param {LayerInputs} inputs @param {Light} light
  * @param {number} oversample @param {number} angular
  * @returns {[{count: number, samples: number}, boolean, Object<string, any>]}
@@ -217,17 +267,8 @@ export function scanHeightsInto(frame, document, inputs, light, uniforms, sample
     const [warp, warpFbo] = frame.target(lay.samples, lay.count, 2, options);
     owned.push(...warp, warpFbo);
     frame.draw('scan_warp', warpFbo, grid, common, shape);
-    const pair = [frame.target(lay.samples, lay.count, 1, options),
-      frame.target(lay.samples, lay.count, 1, options)];
-    owned.push(...pair.flatMap(([textures, f]) => [...textures, f]));
-    let source = warp[0];
-    let turn = 0;
-    for (let offset = 1; offset < lay.samples; offset *= 4) {
-      const [textures, target] = pair[turn];
-      frame.draw('scan_step', target, grid, { u_offset: offset, ...rows }, { u_source: source });
-      source = textures[0];
-      turn = 1 - turn;
-    }
+    const source = scanRows(frame, ['scan_step', 'scan_step', 'scan_join'], warp[0], lay.samples,
+      lay.count, rows, owned);
     const [carry, carryFbo] = frame.target(1, lay.count, 1, { roundTo: GRID_ROUND });
     owned.push(...carry, carryFbo);
     if (common.u_full) {

@@ -3,7 +3,7 @@
 // server/render/shadow_passes.py, whose header explains the method.
 
 import { SCAN_OVERSAMPLE } from './quality.js';
-import { GRID_ROUND, parallelRowEnds, polarRowEnds } from './scan_passes.js';
+import { GRID_ROUND, parallelRowEnds, polarRowEnds, scanRows } from './scan_passes.js';
 import { rayFamily } from './scene/shadow_scan.js';
 
 /**
@@ -73,32 +73,6 @@ function familyUniforms(light, width, height, oversample, angular) {
 }
 
 /**
- * The segmented band scan (band_step) over the rows of band_warp's `warp` (as far along as
- * `rows`, lib/rows.glsl, draws them): Hillis–Steele steps ping-ponging between two targets
- * made once (the first step reads `warp`).
- * @param {Frame} frame @param {Texture} warp @param {import('./frame.js').Rect} rect
- * @param {import('./scan_passes.js').RowEnds} rows @param {(Texture | Framebuffer)[]} owned
- */
-function scan(frame, warp, rect, rows, owned) {
-  const [, , samples, rays] = rect;
-  const options = { roundTo: GRID_ROUND, cleared: false };
-  const pair = [frame.target(samples, rays, 1, options), frame.target(samples, rays, 1, options)];
-  owned.push(...pair.flatMap(([textures, fbo]) => [...textures, fbo]));
-  let source = warp;
-  let offset = 1;
-  let turn = 0;
-  for (;;) {
-    const [textures, fbo] = pair[turn];
-    const step = source === warp ? 'band_first' : 'band_step';
-    frame.draw(step, fbo, rect, { u_offset: offset, ...rows }, { u_source: source });
-    source = textures[0];
-    offset *= 4;
-    turn = 1 - turn;
-    if (offset >= samples) return source;
-  }
-}
-
-/**
  * Write light `row`'s hard-shadow visibility of every receiving layer into its channel of
  * the visibility atlas (for a light that is scannable()).
  * @param {Frame} frame @param {LayerInputs[]} layers @param {Light} light @param {number} row
@@ -134,7 +108,8 @@ export function scanLightInto(frame, layers, light, row, common, heights, visFbo
       frame.draw('band_warp', warpFbo, rect, { ...uniforms, u_layer: k }, { u_heights: heights });
       const rows = { u_grid: uniforms.u_grid, u_band_rows: uniforms.u_band_rows,
         u_band_ends: uniforms.u_band_ends };
-      const bands = scan(frame, warp[0], rect, rows, owned);
+      const bands = scanRows(frame, ['band_first', 'band_step', 'band_join'], warp[0], samples,
+        rays, rows, owned);
       frame.blendMax(() => {
         for (const [r, [, fbo]] of blocked) {
           const query = { ...uniforms, u_layer: k, u_receiver: r };

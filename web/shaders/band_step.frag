@@ -6,11 +6,17 @@
 // BAND_FIRST 1 (registry: band_first): the first step, whose source is band_warp's (low,
 // high, inside, 0), made state first (a stretch starts at an inside sample after an
 // outside one).
+// u_block and JOIN 1 (registry: band_join): the two-level scan, as in scan_step.frag.
 #ifndef BAND_FIRST
 #define BAND_FIRST 0
 #endif
+#ifndef JOIN
+#define JOIN 0
+#endif
 uniform sampler2D u_source;
 uniform int u_offset;
+uniform int u_block;          // samples a block (0: fold back to the ray's start)
+uniform sampler2D u_blocks;   // JOIN: texel (b, a) = in(0) (+) .. (+) in(u_block (b + 1) - 1)
 
 out vec4 o_color;
 
@@ -37,16 +43,23 @@ vec4 combine(vec4 left, vec4 right) {
     );
 }
 
-// in(j - k offset) (+) right, or right where j - k offset is before the ray's start.
+// in(j - k offset) (+) right, or right where j - k offset is before the ray's start (before
+// j's block).
 vec4 fold(vec4 right, ivec2 texel, int k) {
     int at = texel.x - k * u_offset;
-    vec4 left = stateAt(ivec2(max(at, 0), texel.y));
-    return at >= 0 ? combine(left, right) : right;
+    int first = u_block > 0 ? texel.x - texel.x % u_block : 0;
+    vec4 left = stateAt(ivec2(max(at, first), texel.y));
+    return at >= first ? combine(left, right) : right;
 }
 
 void main() {
     ivec2 texel = ivec2(gl_FragCoord.xy);
     vec4 right = stateAt(texel);
+#if JOIN == 1
+    int block = texel.x / u_block;
+    vec4 before = texelFetch(u_blocks, ivec2(max(block - 1, 0), texel.y), 0);
+    o_color = block > 0 ? combine(before, right) : right;
+#else
     // radix 4: in(j - 3o) (+) in(j - 2o) (+) in(j - o) (+) in(j), from the right, written
     // out and without branches (SwiftShader runs a constant loop as a loop; the rasterisers
     // fetch on both sides of an if anyway)
@@ -54,4 +67,5 @@ void main() {
     right = fold(right, texel, 2);
     right = fold(right, texel, 3);
     o_color = right;
+#endif
 }

@@ -61,6 +61,12 @@ MAX_GRID_TARGET_BYTES = (1 << 31) - 1
 #: scan_corners the warp one sample past that; the GPU's float32 rays differ from these
 #: float64 reaches by far less than a sample.
 ROW_END_MARGIN = 3
+#: A band's rays are a multiple of this many (llvmpipe's tile): bands thinner than a tile
+#: made llvmpipe rasterise every tile as several partly covered triangles, which cost more
+#: than the trimming saved at the quarter level (scan_warp at 1024² lit from inside:
+#: 4.7–5.2 ms with the full-screen triangle, about the same with 64 bands of 9 rays,
+#: 4.1–4.6 with bands of 64).
+ROW_TILE = 64
 
 #: The two-level scan's block, in samples (``scan_rows``): its first steps fold within
 #: aligned blocks of this many (offsets 1 and 4), scan_blocks takes each block's total onto
@@ -94,7 +100,7 @@ def _row_ends(
     """lib/rows.glsl's uniforms for a grid of ``count`` rays of ``samples`` samples ``h``
     apart, where ``reach(first, last)`` is how far past sample 0 (px) the region reaches
     that rays ``first - 1`` to ``last + 1`` cross (None where they miss it)."""
-    rows = max(1, -(-count // ROW_BANDS))
+    rows = ROW_TILE * max(1, -(-count // (ROW_BANDS * ROW_TILE)))
     ends = []
     for band in range(ROW_BANDS):
         first = band * rows

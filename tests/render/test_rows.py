@@ -24,6 +24,7 @@ from server.render.registry import ROW_BANDS, VERTICES, load_registry
 from server.render.relight import render
 from server.render.scan_passes import (
     ROW_END_MARGIN,
+    ROW_TILE,
     parallel_row_ends,
     polar_row_ends,
 )
@@ -198,12 +199,23 @@ def test_polar_ends_reach_what_the_layer_reads(
         lay.samples,
     )
     rays_of = _polar(lay.theta0, lay.dtheta, lay.s0, lay.h, FEET[foot], lay.count, lay.full)
-    drawn = _check(ends, _points(polygon, 20000, 1), rays_of, lay.samples)
-    # what is cut: a foot in the canvas's middle leaves its corners' far reach to few rays
-    if foot == "inside" and placement == "canvas":
-        assert drawn < 0.85
-    if foot == "near a corner" and placement == "canvas":
-        assert drawn < 0.55
+    _check(ends, _points(polygon, 20000, 1), rays_of, lay.samples)
+
+
+@pytest.mark.parametrize(("foot", "most"), [((230.0, 200.0), 0.75), ((12.0, 500.0), 0.45)])
+def test_the_ends_cut_a_full_levels_grid(foot: tuple[float, float], most: float) -> None:
+    """At the full level's oversample on a 512² layer (bands of 64 rays, 86 bands' worth), the
+    drawn part of the grid of a light over the layer: its middle, and near a corner."""
+    layer = Layer(id="a", channels={"shape": "s"})
+    geometry = layer_geometry(layer, {"s": ring_shape(512, 512, 80.0, 220.0)})
+    lay = polar_layout(geometry, np.array(foot), SCAN_OVERSAMPLE)
+    polygon = _counter_clockwise(layer_corners(geometry))
+    ends = polar_row_ends(
+        [tuple(p) for p in polygon], foot, lay.theta0, lay.dtheta, lay.s0, lay.h, lay.count,
+        lay.samples,
+    )  # fmt: skip
+    rays_of = _polar(lay.theta0, lay.dtheta, lay.s0, lay.h, foot, lay.count, lay.full)
+    assert _check(ends, _points(polygon, 20000, 4), rays_of, lay.samples) < most
 
 
 @pytest.mark.parametrize("direction", [(0.6, -0.3), (1.0, 0.0), (-0.2, -0.9), (0.5, 0.5)])
@@ -221,9 +233,7 @@ def test_parallel_ends_reach_what_the_layer_reads(
         [tuple(p) for p in polygon], lay.normal, dd, lay.u0, lay.v0, lay.h, lay.count, lay.samples
     )
     rays_of = _parallel(lay.normal, dd, lay.u0, lay.v0, lay.h)
-    drawn = _check(ends, _points(polygon, 20000, 2), rays_of, lay.samples)
-    if placement == "canvas" and direction == (0.5, 0.5):
-        assert drawn < 0.9  # the diagonal's far triangle
+    _check(ends, _points(polygon, 20000, 2), rays_of, lay.samples)
 
 
 @pytest.mark.parametrize(
@@ -269,12 +279,13 @@ def test_a_band_past_every_point_draws_nothing_and_a_wide_wedge_is_not_cut() -> 
     # rays leaving the foot away from the square: nothing to draw
     away = polar_row_ends(square, (-5.0, 5.0), math.pi - 0.1, 0.2 / 63, 0.0, 1.0, 64, 40)
     assert away["u_band_ends"] == [0] * ROW_BANDS
-    # four rays round the foot: each band's wedge spans more than a half-turn, so it takes
-    # the whole square (its farthest corner, sqrt(50) away, and the margin)
+    # four rays round the foot, one band (of ROW_TILE rays): its wedge spans more than a
+    # half-turn, so it takes the whole square (its farthest corner, sqrt(50) away, and the
+    # margin)
     few = polar_row_ends(square, (5.0, 5.0), 0.0, math.pi / 2, 0.0, 1.0, 4, 40)
-    assert few["u_band_rows"] == 1
-    assert few["u_band_ends"][:4] == [math.ceil(math.sqrt(50.0)) + ROW_END_MARGIN] * 4
-    assert few["u_band_ends"][4:] == [0] * (ROW_BANDS - 4)
+    assert few["u_band_rows"] == ROW_TILE
+    assert few["u_band_ends"][0] == math.ceil(math.sqrt(50.0)) + ROW_END_MARGIN
+    assert few["u_band_ends"][1:] == [0] * (ROW_BANDS - 1)
 
 
 def _documents() -> dict[str, tuple[Document, dict[str, np.ndarray]]]:

@@ -28,6 +28,8 @@ export const ROW_BANDS = 64;
  * serves (scan_passes.py: ROW_END_MARGIN says why three).
  */
 export const ROW_END_MARGIN = 3;
+/** A band's rays are a multiple of this many (scan_passes.py: ROW_TILE says why). */
+export const ROW_TILE = 64;
 /**
  * The two-level scan's block, in samples (scan_passes.py: SCAN_BLOCK says how scanRows uses
  * it).
@@ -68,7 +70,7 @@ function clip(polygon, n, c) {
  * @param {(first: number, last: number) => number | null} reach @returns {RowEnds}
  */
 function rowEnds(count, samples, h, reach) {
-  const rows = Math.max(1, Math.ceil(count / ROW_BANDS));
+  const rows = ROW_TILE * Math.max(1, Math.ceil(count / (ROW_BANDS * ROW_TILE)));
   const ends = [];
   for (let band = 0; band < ROW_BANDS; band += 1) {
     const first = band * rows;

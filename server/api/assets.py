@@ -167,8 +167,9 @@ def shader_asset() -> Asset:
 
 
 def shader_programs() -> dict[str, Any]:
-    """``{"programs": {name: {"vertex", "fragment", "files", "uniforms"}}}``: every program
-    of `server.render.frame.PROGRAMS` assembled for ``webgl2``, as recorded plans carry them
-    (`server.render.record.program_entry`); a fresh copy (the HTML export inlines it)."""
+    """``{"programs": {name: {"vertex", "fragment", "files", "uniforms", "vertices"}}}``:
+    every program of `server.render.frame.PROGRAMS` assembled for ``webgl2``, as recorded
+    plans carry them (`server.render.record.program_entry`); a fresh copy (the HTML export
+    inlines it)."""
     result: dict[str, Any] = json.loads(shader_asset().body)
     return result

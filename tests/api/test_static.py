@@ -12,6 +12,7 @@ from fastapi.testclient import TestClient
 
 from server.api.assets import import_map, not_modified, shader_programs
 from server.render.frame import PROGRAMS
+from server.render.registry import ROW_BANDS
 from server.webroot import assets_root, esm_entry, runtime_packages
 from tests.api.helpers import API
 
@@ -207,15 +208,21 @@ def test_not_modified_reads_if_none_match() -> None:
     assert not not_modified(None, '"b"')
 
 
+GRID_PASSES = ("scan_warp", "scan_step", "scan_join", "scan_corners", "band_warp", "band_step")
+GRID_PASSES += ("band_first", "band_join")
+
+
 def test_shaders_serve_every_program_for_webgl2(client: TestClient) -> None:
-    """GET /api/v1/shaders has every program of the frame, both stages in GLSL ES 3.00."""
+    """GET /api/v1/shaders has every program of the frame, both stages in GLSL ES 3.00, and
+    the vertices a draw of it takes (a ray grid's rows.vert: two triangles a band)."""
     response = client.get(f"{API}/shaders")
     assert response.status_code == 200
     assert response.headers["content-type"] == "application/json"
     programs = response.json()["programs"]
     assert sorted(programs) == sorted(PROGRAMS)
     for name, program in programs.items():
-        assert set(program) == {"vertex", "fragment", "files", "uniforms"}, name
+        assert set(program) == {"vertex", "fragment", "files", "uniforms", "vertices"}, name
+        assert program["vertices"] == (6 * ROW_BANDS if name.startswith(GRID_PASSES) else 3)
         for stage in ("vertex", "fragment"):
             assert program[stage].startswith("#version 300 es\n"), (name, stage)
             assert "#version 330" not in program[stage]

@@ -20,6 +20,7 @@ PROGRAMS: Responses = {
 
 @router.get("/shaders", response_class=Response, responses=PROGRAMS)
 def shaders(if_none_match: IfNoneMatch = None) -> Response:
-    """Every program's vertex and fragment text for ``webgl2``, its source files and uniforms:
-    ``{"programs": {name: {"vertex", "fragment", "files", "uniforms"}}}`` (strong ETag)."""
+    """Every program's vertex and fragment text for ``webgl2``, its source files, uniforms
+    and the vertices a draw takes: ``{"programs": {name: {"vertex", "fragment", "files",
+    "uniforms", "vertices"}}}`` (strong ETag)."""
     return conditional(shader_asset(), if_none_match)

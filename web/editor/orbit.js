@@ -220,6 +220,9 @@ async function startRecording(recorder, afterRender, stopped, signal) {
     afterRender();
     await sleep(20, signal);
   }
+  // the frame asked for last may have come before the recorder started, and then the video
+  // would open on black until the next position is drawn: once more, now that it records
+  afterRender();
 }
 
 /**

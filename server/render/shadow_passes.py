@@ -55,7 +55,9 @@ def scannable(
 
 def _family_uniforms(
     light: Light, width: int, height: int, oversample: float, angular: float
-) -> tuple[dict[str, Any], int, int]:
+) -> tuple[dict[str, Any], dict[str, Any], int, int]:
+    """The family's uniforms, its grid's row ends (lib/rows.glsl; among the uniforms too),
+    its rays and samples."""
     family = ray_family(light, width, height, oversample, angular)
     uniforms = {
         "u_parallel": int(family.kind == "parallel"),
@@ -88,8 +90,7 @@ def _family_uniforms(
         rows = polar_row_ends(
             canvas, foot, family.theta0, family.dtheta, family.s0, family.h, count, family.samples
         )
-    uniforms.update(rows)
-    return uniforms, count, family.samples
+    return {**uniforms, **rows}, rows, count, family.samples
 
 
 def scan_light_into(
@@ -107,7 +108,7 @@ def scan_light_into(
 ) -> None:
     """Write light ``row``'s hard-shadow visibility of every receiving layer into its
     channel of the visibility atlas (for a light that is :func:`scannable`)."""
-    family, rays, samples = _family_uniforms(light, width, height, oversample, angular)
+    family, rows, rays, samples = _family_uniforms(light, width, height, oversample, angular)
     uniforms = {**common, **family, "u_light_row": row}
     rect = (0, 0, samples, rays)
     owned: list[Any] = []
@@ -126,7 +127,6 @@ def scan_light_into(
             frame.draw(
                 "band_warp", warp_fbo, rect, {**uniforms, "u_layer": k}, {"u_heights": heights}
             )
-            rows = {key: uniforms[key] for key in ("u_grid", "u_band_rows", "u_band_ends")}
             programs = ("band_first", "band_step", "band_join")
             bands = scan_rows(frame, programs, warp[0], samples, rays, rows, owned)
             with frame.blend_max():

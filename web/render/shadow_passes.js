@@ -39,7 +39,9 @@ export function scannable(frame, document, light, oversample = SCAN_OVERSAMPLE, 
 /**
  * @param {Light} light @param {number} width @param {number} height
  * @param {number} oversample @param {number} angular
- * @returns {[Object<string, any>, number, number]}
+ * @returns {[Object<string, any>, import('./scan_passes.js').RowEnds, number, number]}
+ *   the family's uniforms, its grid's row ends (lib/rows.glsl; among the uniforms too),
+ *   its rays and samples
  */
 function familyUniforms(light, width, height, oversample, angular) {
   const family = rayFamily(light, width, height, oversample, angular);
@@ -68,8 +70,7 @@ function familyUniforms(light, width, height, oversample, angular) {
       family.rays, family.samples)
     : polarRowEnds(canvas, family.foot, family.theta0, family.dtheta, family.s0, family.h,
       family.rays, family.samples);
-  Object.assign(uniforms, rows);
-  return [uniforms, family.rays, family.samples];
+  return [{ ...uniforms, ...rows }, rows, family.rays, family.samples];
 }
 
 /**
@@ -81,7 +82,7 @@ function familyUniforms(light, width, height, oversample, angular) {
  */
 export function scanLightInto(frame, layers, light, row, common, heights, visFbo, width, height,
   oversample = SCAN_OVERSAMPLE, angular = 1.0) {
-  const [family, rays, samples] = familyUniforms(light, width, height, oversample, angular);
+  const [family, rows, rays, samples] = familyUniforms(light, width, height, oversample, angular);
   /** @type {Object<string, any>} */
   const uniforms = { ...common, ...family, u_light_row: row };
   /** @type {import('./frame.js').Rect} */
@@ -106,8 +107,6 @@ export function scanLightInto(frame, layers, light, row, common, heights, visFbo
       const [warp, warpFbo] = frame.target(samples, rays, 1, { roundTo: GRID_ROUND, cleared: false });
       owned.push(...warp, warpFbo);
       frame.draw('band_warp', warpFbo, rect, { ...uniforms, u_layer: k }, { u_heights: heights });
-      const rows = { u_grid: uniforms.u_grid, u_band_rows: uniforms.u_band_rows,
-        u_band_ends: uniforms.u_band_ends };
       const bands = scanRows(frame, ['band_first', 'band_step', 'band_join'], warp[0], samples,
         rays, rows, owned);
       frame.blendMax(() => {

@@ -23,7 +23,7 @@ const ALL = [true, true, true, true];
  *   programs: Object<string, ProgramSpec>, textures: Object<string, TextureSpec>,
  *   segments: Segment[]}} Plan
  * @typedef {{key: string, size: number[], textures: WebGLTexture[], fbo: WebGLFramebuffer,
- *   bytes: number, mask: boolean[]}} Target
+ *   bytes: number, mask: boolean[], grid: boolean, linear: boolean}} Target
  * @typedef {{target: Target, ids: number[], outstanding: Set<number>}} Lease
  */
 
@@ -71,8 +71,8 @@ export function createReplayer(gl, plan, data, maxTexture) {
   gl.pixelStorei(gl.PACK_ALIGNMENT, 1);
   /** @type {Map<number, {texture?: WebGLTexture, target: Target | null, lease?: Lease}>} */
   const objects = new Map();
-  /** @type {Map<string, Target[]>} */
-  const pool = new Map();
+  /** @type {Target[]} */
+  const pool = []; // oldest handed back first
   let pooledBytes = 0;
   /** @type {Target | null} */
   let lastTarget = null;
@@ -107,18 +107,37 @@ export function createReplayer(gl, plan, data, maxTexture) {
   }
 
   /**
-   * @param {number[]} size @param {number} attachments @param {boolean} linear
-   * @param {boolean} cleared @returns {Target}
+   * Frame._pooled: the free target of `key` handed back last, or for a `grid` the smallest
+   * free grid target at least as wide and as high, with the same attachments and filter.
+   * @param {string} key @param {number[]} size @param {number} attachments
+   * @param {boolean} linear @param {boolean} grid @returns {Target | undefined}
    */
-  function lend(size, attachments, linear, cleared) {
+  function pooled(key, size, attachments, linear, grid) {
+    let index = -1;
+    for (let i = pool.length - 1; i >= 0 && index < 0; i -= 1) {
+      if (pool[i].key === key) index = i;
+    }
+    if (index < 0 && grid) {
+      pool.forEach((free, i) => {
+        const fits = free.grid && free.linear === linear && free.textures.length === attachments
+          && free.size[0] >= size[0] && free.size[1] >= size[1];
+        if (fits && (index < 0 || free.bytes < pool[index].bytes)) index = i;
+      });
+    }
+    return index < 0 ? undefined : pool.splice(index, 1)[0];
+  }
+
+  /**
+   * @param {number[]} size @param {number} attachments @param {boolean} linear
+   * @param {boolean} cleared @param {boolean} grid @returns {Target}
+   */
+  function lend(size, attachments, linear, cleared, grid) {
     const key = `${size[0]}x${size[1]}x${attachments}${linear ? 'l' : ''}`;
-    const free = pool.get(key);
-    if (free && free.length) {
-      const made = /** @type {Target} */ (free.pop());
-      if (!free.length) pool.delete(key);
-      pooledBytes -= made.bytes;
-      if (cleared) clearWhole(made);
-      return made;
+    const free = pooled(key, size, attachments, linear, grid);
+    if (free) {
+      pooledBytes -= free.bytes;
+      if (cleared) clearWhole(free);
+      return free;
     }
     checkSize(size, 'target');
     const textures = Array.from(
@@ -134,23 +153,21 @@ export function createReplayer(gl, plan, data, maxTexture) {
     if (status !== gl.FRAMEBUFFER_COMPLETE) {
       throw replayError(`target ${key}: framebuffer incomplete (0x${status.toString(16)})`);
     }
-    const made = { key, size, textures, fbo, bytes: 16 * size[0] * size[1] * attachments, mask: ALL };
+    const made = { key, size, textures, fbo, bytes: 16 * size[0] * size[1] * attachments, mask: ALL,
+      grid, linear };
     clearWhole(made);
     return made;
   }
 
   /**
-   * Frame._keep: pool a returned target, dropping the oldest size first past the budget.
+   * Frame._keep: pool a returned target, dropping the oldest handed back past the budget.
    * @param {Target} target
    */
   function keep(target) {
-    if (!pool.has(target.key)) pool.set(target.key, []);
-    /** @type {Target[]} */ (pool.get(target.key)).push(target);
+    pool.push(target);
     pooledBytes += target.bytes;
     while (pooledBytes > plan.pool_bytes) {
-      const [key, list] = /** @type {[string, Target[]]} */ (pool.entries().next().value);
-      const dropped = /** @type {Target} */ (list.shift());
-      if (!list.length) pool.delete(key);
+      const dropped = /** @type {Target} */ (pool.shift());
       pooledBytes -= dropped.bytes;
       if (dropped === lastTarget) lastTarget = null;
       gl.deleteFramebuffer(dropped.fbo);
@@ -264,7 +281,8 @@ export function createReplayer(gl, plan, data, maxTexture) {
   function apply(op, finishes, start) {
     switch (op.op) {
       case 'target': {
-        const target = lend(op.size, op.textures.length, Boolean(op.linear), op.cleared !== false);
+        const target = lend(op.size, op.textures.length, Boolean(op.linear), op.cleared !== false,
+          Boolean(op.grid));
         const lease = { target, ids: [op.fbo, ...op.textures], outstanding: new Set() };
         lease.ids.forEach((id) => lease.outstanding.add(id));
         objects.set(op.fbo, { target, lease });

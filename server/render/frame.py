@@ -35,7 +35,9 @@ from server.render.readback import read_rgba, read_texels
 from server.render.shaders import registry
 from server.render.uniforms import set_uniforms
 
-POOL_BYTES = 768 * 2**20  # render targets kept for reuse
+#: render targets kept for reuse: at 512², full level, the demo's frames reuse 915 MB of
+#: them and those of the relight scene under four lights 1.4 GB (docs/conventions.md)
+POOL_BYTES = 1536 * 2**20
 PROGRAMS = (
     "copy",
     "accumulate",
@@ -130,7 +132,8 @@ class Frame:
         self._idle = ctx.simple_framebuffer((1, 1))
         # render targets handed back by release(), kept for the next frame: allocating a
         # float32 target costs llvmpipe far more than drawing into it (fresh pages)
-        self._pool: dict[tuple[int, int, int, bool], list[_Target]] = {}
+        # oldest handed back first; a grid (round_to > 1) may take a larger free grid target
+        self._pool: list[_Target] = []
         self._owners: dict[int, _Target] = {}  # id of each part of every target made
         self._pooled_bytes = 0
 
@@ -150,17 +153,35 @@ class Frame:
                     self._keep(owner)
 
     def _keep(self, kept: _Target) -> None:
-        self._pool.setdefault(kept.key, []).append(kept)
+        self._pool.append(kept)
         self._pooled_bytes += kept.nbytes
         while self._pooled_bytes > POOL_BYTES:
-            key = next(iter(self._pool))
-            dropped = self._pool[key].pop(0)
-            if not self._pool[key]:
-                del self._pool[key]
+            dropped = self._pool.pop(0)
             self._pooled_bytes -= dropped.nbytes
             for part in dropped.parts:
                 del self._owners[id(part)]
                 part.release()
+
+    def _pooled(self, key: tuple[int, int, int, bool], grid: bool) -> _Target | None:
+        """The free target of ``key`` handed back last, or for a ``grid`` the smallest free
+        grid target at least as wide and as high, with the same attachments and filter."""
+        exact = [i for i, free in enumerate(self._pool) if free.key == key]
+        if exact:
+            return self._pool.pop(exact[-1])
+        if not grid:
+            return None
+        width, height, *kind = key
+        fits = [
+            i
+            for i, free in enumerate(self._pool)
+            if free.grid
+            and list(free.key[2:]) == kind
+            and free.key[0] >= width
+            and free.key[1] >= height
+        ]
+        if not fits:
+            return None
+        return self._pool.pop(min(fits, key=lambda i: self._pool[i].nbytes))
 
     def target(
         self,
@@ -178,14 +199,13 @@ class Frame:
         baseline pass). Hand both back with :meth:`release`: targets are reused across
         frames. ``round_to``: the size is rounded up to a multiple of it (for grids whose
         size moves with the light, drawn into a rectangle of the target: one pooled target
-        serves them all)."""
+        serves them all), and a larger free grid target may serve it: the smallest that
+        fits (each layer and light has its own grid size, and a frame that allocated each
+        anew cost llvmpipe more than it drew; docs/conventions.md)."""
         width, height = rounded_up(width, round_to), rounded_up(height, round_to)
         key = (width, height, attachments, linear)
-        free = self._pool.get(key)
-        if free:
-            made = free.pop()
-            if not free:
-                del self._pool[key]
+        made = self._pooled(key, round_to > 1)
+        if made is not None:
             self._pooled_bytes -= made.nbytes
             if cleared:
                 made.fbo.clear(0.0, 0.0, 0.0, 0.0)
@@ -196,7 +216,8 @@ class Frame:
             mode = moderngl.LINEAR if linear else moderngl.NEAREST
             for texture in textures:
                 texture.filter = (mode, mode)
-            made = _Target(key, textures, self.ctx.framebuffer(color_attachments=textures))
+            fbo = self.ctx.framebuffer(color_attachments=textures)
+            made = _Target(key, textures, fbo, grid=round_to > 1)
             for part in made.parts:
                 self._owners[id(part)] = made
         made.outstanding = {id(part) for part in made.parts}
@@ -366,8 +387,11 @@ class _Target:
         key: tuple[int, int, int, bool],
         textures: list[moderngl.Texture],
         fbo: moderngl.Framebuffer,
+        *,
+        grid: bool = False,
     ) -> None:
         self.key = key  # width, height, attachments, linear
+        self.grid = grid  # made for a grid drawn into a rectangle of it (round_to > 1)
         self.textures = textures
         self.fbo = fbo
         self.parts: list[Any] = [*textures, fbo]

@@ -17,8 +17,9 @@ Plan format (``plan.json``, version 1; ids are plan-wide integers, strings as JS
      "segments": [{"name": name, "ops": [op, ...]}, ...]}
 
 Ops: ``target`` (fbo, textures, size, ``linear: true`` for bilinear filtering, ``cleared:
-false`` where it need not be cleared: a float32 RGBA target, cleared; pooled by size,
-attachment count and filter like `Frame.target`),
+false`` where it need not be cleared, ``grid: true`` for a grid drawn into a rectangle of
+it, which may take a larger pooled grid target: a float32 RGBA target, cleared; pooled by
+size, attachment count and filter like `Frame.target`),
 ``upload`` (texture, size, data: a file beside the JSON of raw little-endian float32 RGBA,
 texel row i = array row i), ``draw`` (program, fbo, rect, uniforms by name, samplers:
 ``[[name, texture], ...]`` bound to units 0, 1, …), ``clear`` (fbo, rgba, rect or null),
@@ -194,6 +195,8 @@ class RecordingFrame(Frame):
             op["linear"] = True
         if not cleared:
             op["cleared"] = False
+        if round_to > 1:
+            op["grid"] = True
         self._op(op)
         return list(textures), fbo
 

@@ -177,48 +177,62 @@ def scan_rows(
     owned: list[Any],
 ) -> moderngl.Texture:
     """The segmented scan along the rows of ``source`` (``count`` rays of ``samples``
-    samples, drawn as far along as ``rows``, lib/rows.glsl, says); its targets go to
-    ``owned``. ``programs``: the first step, the others and the join (``scan_step`` ×2 and
-    ``scan_join``; ``band_first``, ``band_step``, ``band_join``: the first step runs even on a
-    ray of one sample). Hillis–Steele steps of radix 4 on rays of at most 4 · SCAN_BLOCK
-    samples; the two-level scan on longer ones."""
+    samples, drawn as far along as ``rows``, lib/rows.glsl, says); the target holding it goes
+    to ``owned``, and the others it drew into are handed back (the next target of the grid's
+    size, scan_corners', takes the spare one of the pair). ``programs``: the first step, the
+    others and the join (``scan_step`` ×2 and ``scan_join``; ``band_first``, ``band_step``,
+    ``band_join``: the first step runs even on a ray of one sample). Hillis–Steele steps of
+    radix 4 on rays of at most 4 · SCAN_BLOCK samples; the two-level scan on longer ones."""
     first, step, join = programs
     rect = (0, 0, samples, count)
     pair = [frame.target(samples, count, round_to=GRID_ROUND, cleared=False) for _ in range(2)]
-    owned += [t for textures, f in pair for t in (*textures, f)]
-    two_level = samples > 4 * SCAN_BLOCK
-    block = SCAN_BLOCK if two_level else 0
-    reach = SCAN_BLOCK if two_level else samples
-    turn, offset, name = 0, 1, first
-    while offset < reach or name != step:
-        textures, fbo = pair[turn]
-        uniforms = {"u_offset": offset, "u_block": block, **rows}
-        frame.draw(name, fbo, rect, uniforms, {"u_source": source})
-        source, turn, offset, name = textures[0], 1 - turn, offset * 4, step
-    if not two_level:
-        return source
-    blocks = -(-samples // SCAN_BLOCK)
-    totals, totals_fbo = frame.target(blocks, count, round_to=GRID_ROUND, cleared=False)
-    owned += [*totals, totals_fbo]
-    frame.draw(
-        "scan_blocks",
-        totals_fbo,
-        (0, 0, blocks, count),
-        {"u_block": SCAN_BLOCK},
-        {"u_source": source},
-    )
-    ends = [-(-end // SCAN_BLOCK) for end in rows["u_band_ends"]]
-    small = {"u_grid": (blocks, count), "u_band_rows": rows["u_band_rows"], "u_band_ends": ends}
-    scanned = scan_rows(frame, (step, step, join), totals[0], blocks, count, small, owned)
-    textures, fbo = pair[turn]
-    frame.draw(
-        join,
-        fbo,
-        rect,
-        {"u_block": SCAN_BLOCK, **rows},
-        {"u_source": source, "u_blocks": scanned},
-    )
-    return textures[0]
+    spare: list[Any] = []
+    try:
+        two_level = samples > 4 * SCAN_BLOCK
+        block = SCAN_BLOCK if two_level else 0
+        reach = SCAN_BLOCK if two_level else samples
+        turn, offset, name = 0, 1, first
+        while offset < reach or name != step:
+            textures, fbo = pair[turn]
+            uniforms = {"u_offset": offset, "u_block": block, **rows}
+            frame.draw(name, fbo, rect, uniforms, {"u_source": source})
+            source, turn, offset, name = textures[0], 1 - turn, offset * 4, step
+        if two_level:
+            blocks = -(-samples // SCAN_BLOCK)
+            totals, totals_fbo = frame.target(blocks, count, round_to=GRID_ROUND, cleared=False)
+            spare += [*totals, totals_fbo]
+            frame.draw(
+                "scan_blocks",
+                totals_fbo,
+                (0, 0, blocks, count),
+                {"u_block": SCAN_BLOCK},
+                {"u_source": source},
+            )
+            ends = [-(-end // SCAN_BLOCK) for end in rows["u_band_ends"]]
+            small = {
+                "u_grid": (blocks, count),
+                "u_band_rows": rows["u_band_rows"],
+                "u_band_ends": ends,
+            }
+            scanned = scan_rows(frame, (step, step, join), totals[0], blocks, count, small, spare)
+            textures, fbo = pair[turn]
+            frame.draw(
+                join,
+                fbo,
+                rect,
+                {"u_block": SCAN_BLOCK, **rows},
+                {"u_source": source, "u_blocks": scanned},
+            )
+            turn = 1 - turn
+        # pair[1 - turn] holds the scan
+        spare += [*pair[turn][0], pair[turn][1]]
+        owned += [*pair[1 - turn][0], pair[1 - turn][1]]
+        return pair[1 - turn][0][0]
+    except BaseException:
+        owned += [part for textures, fbo in pair for part in (*textures, fbo)]
+        raise
+    finally:
+        frame.release(*spare)
 
 
 def _layer_polygon(inputs: LayerInputs) -> list[Point]:

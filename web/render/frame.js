@@ -9,7 +9,7 @@
 
 import { compilePrograms, glError, setUniform, uniformLocation } from './gl.js';
 
-export const POOL_BYTES = 768 * 2 ** 20; // render targets kept for reuse (frame.py)
+export const POOL_BYTES = 1536 * 2 ** 20; // render targets kept for reuse (frame.py)
 export const PROGRAMS = [
   'copy', 'accumulate', 'present', 'place', 'downsample', 'prepare', 'heights', 'visibility',
   'visibility_layers4', 'visibility_filtered', 'visibility_filtered_layers4', 'ao', 'paint',
@@ -176,7 +176,9 @@ export class FrameBase {
 
 /**
  * @typedef {{key: string, textures: Texture[], fbo: Framebuffer, parts: (Texture | Framebuffer)[],
- *   outstanding: Set<number>, bytes: number}} Lent a target of Frame.target and its lent parts
+ *   outstanding: Set<number>, bytes: number, grid: boolean, linear: boolean}} Lent a target of
+ *   Frame.target and its lent parts; `grid`: made for a grid drawn into a rectangle of it
+ *   (roundTo > 1)
  */
 
 /**
@@ -206,8 +208,9 @@ export class Frame extends FrameBase {
     gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
     gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
     gl.pixelStorei(gl.PACK_ALIGNMENT, 1);
-    /** @type {Map<string, Lent[]>} */
-    this._pool = new Map();
+    // oldest handed back first; a grid (roundTo > 1) may take a larger free grid target
+    /** @type {Lent[]} */
+    this._pool = [];
     /** @type {Map<number, Lent>} */
     this._owners = new Map();
     this._pooledBytes = 0;
@@ -300,24 +303,41 @@ export class Frame extends FrameBase {
     const w = roundedUp(width, roundTo);
     const h = roundedUp(height, roundTo);
     const key = `${w}x${h}x${attachments}${linear ? 'l' : ''}`;
-    const free = this._pool.get(key);
-    /** @type {Lent} */
-    let made;
-    if (free && free.length) {
-      made = /** @type {Lent} */ (free.pop());
-      if (!free.length) this._pool.delete(key);
+    let made = this._pooled(key, [w, h], attachments, linear, roundTo > 1);
+    if (made) {
       this._pooledBytes -= made.bytes;
       if (cleared) this._clearWhole(made);
     } else {
-      made = this._make(key, [w, h], attachments, linear);
+      made = this._make(key, [w, h], attachments, linear, roundTo > 1);
     }
     made.outstanding = new Set(made.parts.map((part) => part.id));
     return [[...made.textures], made.fbo];
   }
 
+  /**
+   * The free target of `key` handed back last, or for a `grid` the smallest free grid target
+   * at least as wide and as high, with the same attachments and filter (frame.py: _pooled).
+   * @param {string} key @param {[number, number]} size @param {number} attachments
+   * @param {boolean} linear @param {boolean} grid @returns {Lent | undefined}
+   */
+  _pooled(key, size, attachments, linear, grid) {
+    let index = -1;
+    for (let i = this._pool.length - 1; i >= 0 && index < 0; i -= 1) {
+      if (this._pool[i].key === key) index = i;
+    }
+    if (index < 0 && grid) {
+      this._pool.forEach((free, i) => {
+        const fits = free.grid && free.linear === linear && free.textures.length === attachments
+          && free.fbo.size[0] >= size[0] && free.fbo.size[1] >= size[1];
+        if (fits && (index < 0 || free.bytes < this._pool[index].bytes)) index = i;
+      });
+    }
+    return index < 0 ? undefined : this._pool.splice(index, 1)[0];
+  }
+
   /** @param {string} key @param {[number, number]} size @param {number} attachments
-   *  @param {boolean} linear @returns {Lent} */
-  _make(key, size, attachments, linear) {
+   *  @param {boolean} linear @param {boolean} grid @returns {Lent} */
+  _make(key, size, attachments, linear, grid) {
     const gl = this.gl;
     this._checkSize(size, 'target');
     const format = this.targetFormat === 'rgba16f' ? gl.RGBA16F : gl.RGBA32F;
@@ -342,7 +362,7 @@ export class Frame extends FrameBase {
       mask: [true, true, true, true] };
     const parts = [...textures, fbo];
     /** @type {Lent} */
-    const made = { key, textures, fbo, parts, outstanding: new Set(),
+    const made = { key, textures, fbo, parts, outstanding: new Set(), grid, linear,
       bytes: (this.targetFormat === 'rgba16f' ? 8 : 16) * size[0] * size[1] * attachments };
     parts.forEach((part) => this._owners.set(part.id, made));
     this._clearWhole(made);
@@ -370,14 +390,10 @@ export class Frame extends FrameBase {
 
   /** @param {Lent} kept */
   _keep(kept) {
-    const list = this._pool.get(kept.key) || [];
-    list.push(kept);
-    this._pool.set(kept.key, list);
+    this._pool.push(kept);
     this._pooledBytes += kept.bytes;
     while (this._pooledBytes > POOL_BYTES) {
-      const [key, oldest] = /** @type {[string, Lent[]]} */ (this._pool.entries().next().value);
-      const dropped = /** @type {Lent} */ (oldest.shift());
-      if (!oldest.length) this._pool.delete(key);
+      const dropped = /** @type {Lent} */ (this._pool.shift());
       this._pooledBytes -= dropped.bytes;
       this._destroy(dropped);
     }
@@ -396,8 +412,8 @@ export class Frame extends FrameBase {
 
   /** Delete every pooled target (the objects still lent stay). */
   drain() {
-    for (const list of this._pool.values()) list.forEach((lent) => this._destroy(lent));
-    this._pool.clear();
+    this._pool.forEach((lent) => this._destroy(lent));
+    this._pool = [];
     this._pooledBytes = 0;
   }
 

@@ -100,6 +100,7 @@ export class RecordingFrame extends FrameBase {
     const op = { op: 'target', fbo: fbo.id, textures: textures.map((t) => t.id), size: [...size] };
     if (linear) op.linear = true;
     if (!cleared) op.cleared = false;
+    if (roundTo > 1) op.grid = true;
     this._op(op);
     return [textures, fbo];
   }

@@ -144,8 +144,9 @@ export function gridFits(document, lay, polar) {
 
 /**
  * The segmented scan along the rows of `source` (`count` rays of `samples` samples, drawn as
- * far along as `rows` says); its targets go to `owned` (scan_passes.py: scan_rows).
- * `programs`: the first step, the others and the join.
+ * far along as `rows` says); the target holding it goes to `owned`, and the others it drew
+ * into are handed back (scan_passes.py: scan_rows). `programs`: the first step, the others
+ * and the join.
  * @param {Frame} frame @param {[string, string, string]} programs @param {Texture} source
  * @param {number} samples @param {number} count @param {RowEnds} rows
  * @param {(Texture | Framebuffer)[]} owned @returns {Texture}
@@ -156,35 +157,51 @@ export function scanRows(frame, programs, source, samples, count, rows, owned) {
   const rect = [0, 0, samples, count];
   const options = { roundTo: GRID_ROUND, cleared: false };
   const pair = [frame.target(samples, count, 1, options), frame.target(samples, count, 1, options)];
-  owned.push(...pair.flatMap(([textures, f]) => [...textures, f]));
-  const twoLevel = samples > 4 * SCAN_BLOCK;
-  const block = twoLevel ? SCAN_BLOCK : 0;
-  const reach = twoLevel ? SCAN_BLOCK : samples;
+  /** @type {(Texture | Framebuffer)[]} */
+  const spare = [];
+  /** @param {import('./frame.js').Target} target */
+  const parts = ([textures, fbo]) => [...textures, fbo];
   let turn = 0;
-  let offset = 1;
-  let name = first;
-  while (offset < reach || name !== step) {
-    const [textures, fbo] = pair[turn];
-    frame.draw(name, fbo, rect, { u_offset: offset, u_block: block, ...rows }, { u_source: source });
-    source = textures[0];
-    turn = 1 - turn;
-    offset *= 4;
-    name = step;
+  try {
+    const twoLevel = samples > 4 * SCAN_BLOCK;
+    const block = twoLevel ? SCAN_BLOCK : 0;
+    const reach = twoLevel ? SCAN_BLOCK : samples;
+    let offset = 1;
+    let name = first;
+    while (offset < reach || name !== step) {
+      const [textures, fbo] = pair[turn];
+      frame.draw(name, fbo, rect, { u_offset: offset, u_block: block, ...rows },
+        { u_source: source });
+      source = textures[0];
+      turn = 1 - turn;
+      offset *= 4;
+      name = step;
+    }
+    if (twoLevel) {
+      const blocks = Math.ceil(samples / SCAN_BLOCK);
+      const totals = frame.target(blocks, count, 1, options);
+      spare.push(...parts(totals));
+      frame.draw('scan_blocks', totals[1], [0, 0, blocks, count], { u_block: SCAN_BLOCK },
+        { u_source: source });
+      /** @type {RowEnds} */
+      const small = { u_grid: [blocks, count], u_band_rows: rows.u_band_rows,
+        u_band_ends: rows.u_band_ends.map((end) => Math.ceil(end / SCAN_BLOCK)) };
+      const scanned = scanRows(frame, [step, step, join], totals[0][0], blocks, count, small,
+        spare);
+      frame.draw(join, pair[turn][1], rect, { u_block: SCAN_BLOCK, ...rows },
+        { u_source: source, u_blocks: scanned });
+      turn = 1 - turn;
+    }
+  } catch (error) {
+    owned.push(...pair.flatMap(parts));
+    frame.release(...spare);
+    throw error;
   }
-  if (!twoLevel) return source;
-  const blocks = Math.ceil(samples / SCAN_BLOCK);
-  const [totals, totalsFbo] = frame.target(blocks, count, 1, options);
-  owned.push(...totals, totalsFbo);
-  frame.draw('scan_blocks', totalsFbo, [0, 0, blocks, count], { u_block: SCAN_BLOCK },
-    { u_source: source });
-  /** @type {RowEnds} */
-  const small = { u_grid: [blocks, count], u_band_rows: rows.u_band_rows,
-    u_band_ends: rows.u_band_ends.map((end) => Math.ceil(end / SCAN_BLOCK)) };
-  const scanned = scanRows(frame, [step, step, join], totals[0], blocks, count, small, owned);
-  const [textures, fbo] = pair[turn];
-  frame.draw(join, fbo, rect, { u_block: SCAN_BLOCK, ...rows },
-    { u_source: source, u_blocks: scanned });
-  return textures[0];
+  // pair[1 - turn] holds the scan
+  spare.push(...parts(pair[turn]));
+  owned.push(...parts(pair[1 - turn]));
+  frame.release(...spare);
+  return pair[1 - turn][0][0];
 }
 
 /**

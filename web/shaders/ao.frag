@@ -19,6 +19,15 @@
 #ifndef SLOPE_GRADIENT
 #define SLOPE_GRADIENT 0
 #endif
+// HOIST_BASE 1: a sample's layer base as base(p) + r tilt.e, worked out once a direction (in
+// place of layerBase at every sample). With the filtered fetch and the slopes along each
+// direction (ao_filtered*: the full level and its frames at rest) llvmpipe's frame takes
+// 30 % less (512², relight lit from inside, 125 -> 80 ms; the demo 368 -> 274); with the
+// gradient's slopes (ao_gradient*) the same code is slower there (1024², quarter level,
+// 6.8 -> 12.4 ms), so those keep layerBase.
+#ifndef HOIST_BASE
+#define HOIST_BASE (FILTERED_HEIGHTS == 1 && SLOPE_GRADIENT == 0)
+#endif
 
 const int MAX_DIRECTIONS = 64;
 const float PI = 3.14159265358979;
@@ -74,6 +83,11 @@ float unionAbove(float lo[MAX_LAYERS], float hi[MAX_LAYERS], int count, float fl
 vec2 bandAlong(int l, vec2 p, float z, vec2 e) {
     float bandLo = 2.0;
     float bandHi = -2.0;
+#if HOIST_BASE == 1
+    // solidAt's layer base along e: linear in r
+    float base0 = layerBase(l, p);
+    float rise = dot(u_layer_tilt[l], e);
+#endif
     for (int j = 1; j <= 16; ++j) {
         if (j > u_samples) {
             break;
@@ -82,7 +96,15 @@ vec2 bandAlong(int l, vec2 p, float z, vec2 e) {
         bool inside;
         float bottom;
         float top;
+#if HOIST_BASE == 1
+        vec3 h = filteredHeights(l, 0, p + r * e);
+        float base = base0 + r * rise;
+        inside = h.z >= 0.5;
+        top = base + h.x;
+        bottom = base + h.y;
+#else
         solidAt(l, 0, p + r * e, inside, bottom, top);
+#endif
         if (inside) {
             float riseLo = bottom - z;
             float riseHi = top - z;

@@ -99,11 +99,16 @@ export function createReplayer(gl, plan, data, maxTexture) {
     return texture;
   }
 
-  /** @param {Target} target */
-  function clearWhole(target) {
+  /** @param {Target} target @param {number[] | null} [size] from the origin (all of it) */
+  function clearWhole(target, size = null) {
     gl.bindFramebuffer(gl.FRAMEBUFFER, target.fbo);
     gl.colorMask(true, true, true, true);
+    if (size) {
+      gl.enable(gl.SCISSOR_TEST);
+      gl.scissor(0, 0, size[0], size[1]);
+    }
     target.textures.forEach((_, i) => gl.clearBufferfv(gl.COLOR, i, [0, 0, 0, 0]));
+    if (size) gl.disable(gl.SCISSOR_TEST);
   }
 
   /**
@@ -136,7 +141,9 @@ export function createReplayer(gl, plan, data, maxTexture) {
     const free = pooled(key, size, attachments, linear, grid);
     if (free) {
       pooledBytes -= free.bytes;
-      if (cleared) clearWhole(free);
+      // a larger grid target: only the rectangle asked for is read, and cleared
+      const whole = free.size[0] === size[0] && free.size[1] === size[1];
+      if (cleared) clearWhole(free, whole ? null : size);
       return free;
     }
     checkSize(size, 'target');

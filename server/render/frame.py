@@ -208,7 +208,9 @@ class Frame:
         if made is not None:
             self._pooled_bytes -= made.nbytes
             if cleared:
-                made.fbo.clear(0.0, 0.0, 0.0, 0.0)
+                # a larger grid target: only the rectangle asked for is read, and cleared
+                rect = None if made.key[:2] == (width, height) else (0, 0, width, height)
+                made.fbo.clear(0.0, 0.0, 0.0, 0.0, viewport=rect)
         else:
             textures = [
                 self.ctx.texture((width, height), 4, dtype="f4") for _ in range(attachments)

@@ -45,31 +45,50 @@ def fresh(gl_ctx: moderngl.Context) -> Iterator[Frame]:
 
 
 def test_a_grid_takes_the_smallest_free_grid_target_that_fits(fresh: Frame) -> None:
-    small = fresh.target(300, 200, round_to=GRID_ROUND)
-    large = fresh.target(600, 400, round_to=GRID_ROUND)
+    grid = {"round_to": GRID_ROUND, "cleared": False}
+    small = fresh.target(300, 200, **grid)
+    large = fresh.target(600, 400, **grid)
     assert small[0][0].size == (384, 256) and large[0][0].size == (640, 512)
     fresh.release(*large[0], large[1], *small[0], small[1])
     counted = _Counted(fresh)
-    taken = fresh.target(100, 100, round_to=GRID_ROUND)
+    taken = fresh.target(100, 100, **grid)
     assert taken[0][0] is small[0][0]
-    wider = fresh.target(500, 100, round_to=GRID_ROUND)
+    wider = fresh.target(500, 100, **grid)
     assert wider[0][0] is large[0][0]
     assert counted.made == []
     # none free that fits: a new one, of the request's own rounded size
-    again = fresh.target(100, 100, round_to=GRID_ROUND)
+    again = fresh.target(100, 100, **grid)
     assert counted.made == [(128, 128)]
-    fresh.release(*taken[0], taken[1], *wider[0], wider[1], *again[0], again[1])
+    for textures, fbo in (taken, wider, again):
+        fresh.release(*textures, fbo)
+
+
+def test_a_cleared_grid_in_a_larger_target_is_cleared_where_it_lies(fresh: Frame) -> None:
+    """Only the rectangle asked for (rounded) is read, so only it is cleared: clearing the
+    whole of a larger target would cost what the smaller one is spared."""
+    ones = fresh.upload(np.ones((256, 384, 4), dtype=np.float32))
+    large = fresh.target(300, 200, round_to=GRID_ROUND, cleared=False)
+    fresh.draw("copy", large[1], (0, 0, 384, 256), {}, {"u_source": ones})
+    fresh.release(*large[0], large[1])
+    small = fresh.target(100, 100, round_to=GRID_ROUND)
+    try:
+        assert small[0][0] is large[0][0]
+        texels = fresh.read_target(small[1])
+        assert not texels[:128, :128].any()
+        assert (texels[128:] == 1).all() and (texels[:, 128:] == 1).all()
+    finally:
+        fresh.release(ones, *small[0], small[1])
 
 
 def test_a_target_of_its_own_size_takes_no_other(fresh: Frame) -> None:
     """Canvas targets are read with texture coordinates: only their own size serves; nor
     does a grid take a target of another filter or attachment count."""
-    grid = fresh.target(300, 200, round_to=GRID_ROUND)
+    grid = fresh.target(300, 200, round_to=GRID_ROUND, cleared=False)
     fresh.release(*grid[0], grid[1])
     counted = _Counted(fresh)
     canvas = fresh.target(300, 200)
-    linear = fresh.target(100, 100, round_to=GRID_ROUND, linear=True)
-    pair = fresh.target(100, 100, 2, round_to=GRID_ROUND)
+    linear = fresh.target(100, 100, round_to=GRID_ROUND, linear=True, cleared=False)
+    pair = fresh.target(100, 100, 2, round_to=GRID_ROUND, cleared=False)
     assert counted.made == [(300, 200), (128, 128), (128, 128), (128, 128)]
     exact = fresh.target(384, 256)  # the grid's own size: the same target either way
     assert exact[0][0] is grid[0][0]

@@ -285,10 +285,11 @@ export class Frame extends FrameBase {
     this._scissor = on;
   }
 
-  /** @param {Lent} lent */
-  _clearWhole(lent) {
+  /** @param {Lent} lent @param {Rect | null} [rect] all of it by default */
+  _clearWhole(lent, rect = null) {
     this._bind(lent.fbo);
-    this._scissorTest(false);
+    this._scissorTest(Boolean(rect));
+    if (rect) this.gl.scissor(rect[0], rect[1], rect[2], rect[3]);
     lent.textures.forEach((_, i) => this.gl.clearBufferfv(this.gl.COLOR, i, [0, 0, 0, 0]));
   }
 
@@ -306,7 +307,9 @@ export class Frame extends FrameBase {
     let made = this._pooled(key, [w, h], attachments, linear, roundTo > 1);
     if (made) {
       this._pooledBytes -= made.bytes;
-      if (cleared) this._clearWhole(made);
+      // a larger grid target: only the rectangle asked for is read, and cleared
+      const whole = made.fbo.size[0] === w && made.fbo.size[1] === h;
+      if (cleared) this._clearWhole(made, whole ? null : [0, 0, w, h]);
     } else {
       made = this._make(key, [w, h], attachments, linear, roundTo > 1);
     }

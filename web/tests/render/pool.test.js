@@ -43,28 +43,29 @@ function release(frame, ...targets) {
 
 test('a grid takes the smallest free grid target that fits', () => {
   const { frame, made } = standIn();
-  const small = frame.target(300, 200, 1, { roundTo: 128 });
-  const large = frame.target(600, 400, 1, { roundTo: 128 });
+  const grid = { roundTo: 128, cleared: false };
+  const small = frame.target(300, 200, 1, grid);
+  const large = frame.target(600, 400, 1, grid);
   assert.deepEqual([small[1].size, large[1].size], [[384, 256], [640, 512]]);
   release(frame, large, small);
   const before = made.textures;
-  const taken = frame.target(100, 100, 1, { roundTo: 128 });
-  const wider = frame.target(500, 100, 1, { roundTo: 128 });
+  const taken = frame.target(100, 100, 1, { roundTo: 128 }); // cleared where it lies
+  const wider = frame.target(500, 100, 1, grid);
   assert.equal(taken[0][0], small[0][0]);
   assert.equal(wider[0][0], large[0][0]);
   assert.equal(made.textures, before);
-  const again = frame.target(100, 100, 1, { roundTo: 128 });
+  const again = frame.target(100, 100, 1, grid);
   assert.deepEqual([made.textures - before, again[1].size], [1, [128, 128]]);
 });
 
 test('a target of its own size takes no other, nor a grid one of another kind', () => {
   const { frame, made } = standIn();
-  const grid = frame.target(300, 200, 1, { roundTo: 128 });
+  const grid = frame.target(300, 200, 1, { roundTo: 128, cleared: false });
   release(frame, grid);
   const before = made.textures;
   frame.target(300, 200);
-  frame.target(100, 100, 1, { roundTo: 128, linear: true });
-  frame.target(100, 100, 2, { roundTo: 128 });
+  frame.target(100, 100, 1, { roundTo: 128, linear: true, cleared: false });
+  frame.target(100, 100, 2, { roundTo: 128, cleared: false });
   assert.equal(made.textures - before, 4);
   assert.equal(frame.target(384, 256)[0][0], grid[0][0]);
 });

@@ -42,6 +42,21 @@ def layer_arrays(layers: Sequence[LayerInputs], width: int, height: int) -> dict
     }
 
 
+#: the march's constant layer loops (visibility.frag LAYER_LOOP; registry visibility*_layersN)
+MARCH_LAYER_LOOPS = (1, 2, 4)
+
+
+def march_layers_suffix(layers: Sequence[LayerInputs]) -> str:
+    """The visibility variant's suffix (``_layers1``, ``_layers2``, ``_layers4``, or none)
+    whose constant layer loop reaches the last casting layer: only casters enter the march's
+    loops, and CPU rasterisers run every unrolled body, taken or not (the demo's third layer,
+    its glass, casts nothing)."""
+    casting = [i for i, inputs in enumerate(layers) if inputs.layer.material.casts_shadows]
+    visits = max(casting, default=0) + 1
+    loop = next((n for n in MARCH_LAYER_LOOPS if visits <= n), None)
+    return "" if loop is None else f"_layers{loop}"
+
+
 def light_arrays(document: Document, lights: Sequence[Light]) -> dict[str, Any]:
     """The per-light uniform arrays of visibility.frag and paint.frag."""
     settings = document.render
@@ -252,9 +267,8 @@ def visibility_pass(
         columns = max(1, len(layers))
         premultiplied = premultiplied_heights(frame, heights, columns, width, height, len(lights))
         samplers["u_heights_filtered"] = premultiplied[0][0]
-    # constant layer loops where there are at most four layers (visibility.frag LAYER_LOOP)
     program = "visibility" + ("_filtered" if premultiplied is not None else "")
-    program += "_layers4" if len(layers) <= 4 else ""
+    program += march_layers_suffix(layers)
     for index, inputs in enumerate(layers):
         rect = (index * width, 0, width, height)
         receives = lights and document.render.shadows and inputs.layer.material.receives_shadows

@@ -382,6 +382,33 @@ def test_the_layer_loops_bound_leaves_the_shadows_as_they_are(gl_frame: Frame) -
     assert np.abs(few.rgba - many.rgba).max() <= 1e-5
 
 
+@pytest.mark.parametrize("casting", [(True, False, False), (True, True, False), (False,) * 3])
+def test_the_march_visits_the_layers_up_to_the_last_caster(
+    gl_frame: Frame, casting: tuple[bool, ...], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """visibility*_layers1 and _layers2 stop their loops past the last casting layer (the
+    demo's glass casts nothing): the visibility is the loops' of every layer to the bit."""
+    from server.render import passes
+
+    document, images = _marched_demo()
+    layers = [
+        layer.model_copy(
+            update={"material": layer.material.model_copy(update={"casts_shadows": c})}
+        )
+        for layer, c in zip(document.layers, casting, strict=True)
+    ]
+    document = document.model_copy(update={"layers": layers})
+    chosen = passes.march_layers_suffix([layer_inputs(x, images, 64, 64) for x in layers])
+    assert chosen == ("_layers2" if casting[1] else "_layers1")
+    short = render(gl_frame, document, images, passes=True)
+    monkeypatch.setattr(passes, "MARCH_LAYER_LOOPS", ())  # every layer, up to eight
+    whole = render(gl_frame, document, images, passes=True)
+    assert short.passes is not None and whole.passes is not None
+    assert np.array_equal(short.passes.visibility, whole.passes.visibility)
+    if casting[0]:
+        assert short.passes.visibility[..., :2].min() < 0.5  # the lights cast shadows here
+
+
 def test_frame_demo_document(gl_frame: Frame, heights: str) -> None:
     """The demo (impossible ring, glass, two lights, soft shadow) at 64²."""
     document, images = build_demo(64)

@@ -12,7 +12,9 @@ import { compilePrograms, glError, setUniform, uniformLocation } from './gl.js';
 export const POOL_BYTES = 1536 * 2 ** 20; // render targets kept for reuse (frame.py)
 export const PROGRAMS = [
   'copy', 'accumulate', 'present', 'place', 'downsample', 'prepare', 'heights', 'visibility',
-  'visibility_layers4', 'visibility_filtered', 'visibility_filtered_layers4', 'ao', 'paint',
+  'visibility_layers1', 'visibility_layers2', 'visibility_layers4', 'visibility_filtered',
+  'visibility_filtered_layers1', 'visibility_filtered_layers2', 'visibility_filtered_layers4',
+  'ao', 'paint',
   'compose', 'scan_warp', 'scan_step', 'scan_join', 'scan_blocks', 'scan_carry', 'scan_corners',
   'heights_lookup', 'heights_lookup_depth', 'band_warp', 'band_step', 'band_first', 'band_join',
   'band_query',

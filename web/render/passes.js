@@ -43,6 +43,23 @@ export function layerArrays(layers, width, height) {
   };
 }
 
+/** The march's constant layer loops (visibility.frag LAYER_LOOP; passes.py). */
+export const MARCH_LAYER_LOOPS = [1, 2, 4];
+
+/**
+ * The visibility variant's suffix whose constant layer loop reaches the last casting layer
+ * (passes.py: march_layers_suffix): only casters enter the march's loops.
+ * @param {LayerInputs[]} layers @returns {string}
+ */
+export function marchLayersSuffix(layers) {
+  let visits = 1;
+  layers.forEach((inputs, i) => {
+    if (inputs.layer.material.casts_shadows) visits = Math.max(visits, i + 1);
+  });
+  const loop = MARCH_LAYER_LOOPS.find((n) => visits <= n);
+  return loop === undefined ? '' : `_layers${loop}`;
+}
+
 /**
  * The per-light uniform arrays of visibility.frag and paint.frag.
  * @param {Document} document @param {Light[]} lights
@@ -251,9 +268,8 @@ export function* visibilitySteps(frame, document, layers, lights, heights, fbo, 
       height, lights.length);
     samplers.u_heights_filtered = premultiplied[0][0];
   }
-  // constant layer loops where there are at most four layers (visibility.frag LAYER_LOOP)
   const program = `visibility${premultiplied !== null ? '_filtered' : ''}` +
-    `${layers.length <= 4 ? '_layers4' : ''}`;
+    marchLayersSuffix(layers);
   try {
     for (const [index, inputs] of layers.entries()) {
       /** @type {import('./frame.js').Rect} */

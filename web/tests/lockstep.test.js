@@ -129,7 +129,8 @@ test('the JS orchestrator records the Python plan for every case', () => {
       `${theirs.length} in Python`);
   }
   // the set exercises the scan, band, walk, compose and real-time paint variants
-  for (const name of ['scan_warp', 'band_query', 'heights', 'visibility_filtered_layers4',
+  for (const name of ['scan_warp', 'band_query', 'heights', 'visibility_filtered_layers2',
+    'visibility_filtered_layers4',
     'ceilings', 'ceilings_top', 'compose', 'compose_opaque', 'paint_over_packed_matte',
     'paint_over_merged', 'ao_multiscale', 'ao_filtered_one', 'ao_gradient_one', 'upsample',
     'accumulate']) {

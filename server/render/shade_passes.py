@@ -242,16 +242,19 @@ def _paint_rect(
 def _paint_program(
     lights: int, over: bool, merged: bool, packed: bool, plain: bool, *, specular: bool
 ) -> str:
-    """The paint variant (programs.json) that compiles only what a layer's paint uses."""
+    """The paint variant (programs.json) that compiles only what a layer's paint uses, its
+    light loop bounded by 1, 2 or 4 (paint.frag LIGHT_LOOP)."""
+    two = "_two_lights" if lights == 2 else ""
     if not over:
         name = "paint_merged" if merged else "paint"
-        return name + ("_one_light" if lights <= 1 else "")
+        return name + ("_one_light" if lights <= 1 else two)
     if not merged:
-        return "paint" if lights > 1 else "paint_over"
+        return "paint" + two if lights > 1 else "paint_over"
+    many = two or "_lights"
     if not packed:
-        return "paint_over_merged_lights" if lights > 1 else "paint_over_merged"
+        return "paint_over_merged" + (many if lights > 1 else "")
     plain_matte = ("_plain" if plain else "") + ("" if specular else "_matte")
-    return "paint_over_packed" + plain_matte + ("_lights" if lights > 1 else "")
+    return "paint_over_packed" + plain_matte + (many if lights > 1 else "")
 
 
 def layer_order(document: Document, layers: Sequence[LayerInputs]) -> str:

@@ -23,7 +23,10 @@ export const PROGRAMS = [
   'paint_over_packed', 'paint_over_packed_plain', 'paint_over_packed_matte',
   'paint_over_packed_plain_matte', 'paint_over_merged_lights', 'paint_over_packed_lights',
   'paint_over_packed_plain_lights', 'paint_over_packed_matte_lights',
-  'paint_over_packed_plain_matte_lights', 'surface_packed', 'merge', 'ao_envelope',
+  'paint_over_packed_plain_matte_lights', 'paint_two_lights', 'paint_merged_two_lights',
+  'paint_over_merged_two_lights', 'paint_over_packed_two_lights',
+  'paint_over_packed_plain_two_lights', 'paint_over_packed_matte_two_lights',
+  'paint_over_packed_plain_matte_two_lights', 'surface_packed', 'merge', 'ao_envelope',
   'ao_multiscale', 'premultiply', 'ceilings', 'ceilings_top', 'ao_filtered', 'ao_one', 'ao_two',
   'ao_filtered_one',
   'ao_filtered_two', 'ao_gradient', 'ao_gradient_one', 'ao_gradient_two'

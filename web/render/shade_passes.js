@@ -236,16 +236,18 @@ function paintRect(inputs, column, whole, flipped, width, height) {
 }
 
 /**
- * The paint variant (programs.json) that compiles only what a layer's paint uses.
+ * The paint variant (programs.json) that compiles only what a layer's paint uses, its light
+ * loop bounded by 1, 2 or 4 (paint.frag LIGHT_LOOP).
  * @param {number} lights @param {boolean} over @param {boolean} merged @param {boolean} packed
  * @param {boolean} plain @param {boolean} specular
  */
 function paintProgram(lights, over, merged, packed, plain, specular) {
-  if (!over) return (merged ? 'paint_merged' : 'paint') + (lights <= 1 ? '_one_light' : '');
-  const many = lights > 1;
-  if (!merged) return many ? 'paint' : 'paint_over';
-  if (!packed) return many ? 'paint_over_merged_lights' : 'paint_over_merged';
-  return `paint_over_packed${plain ? '_plain' : ''}${specular ? '' : '_matte'}${many ? '_lights' : ''}`;
+  const two = lights === 2 ? '_two_lights' : '';
+  if (!over) return (merged ? 'paint_merged' : 'paint') + (lights <= 1 ? '_one_light' : two);
+  const many = lights > 1 ? two || '_lights' : '';
+  if (!merged) return lights > 1 ? `paint${two}` : 'paint_over';
+  if (!packed) return `paint_over_merged${many}`;
+  return `paint_over_packed${plain ? '_plain' : ''}${specular ? '' : '_matte'}${many}`;
 }
 
 /**

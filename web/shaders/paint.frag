@@ -14,7 +14,9 @@
 const int MAX_LIGHTS = 4;
 // The light loop's bound: the registry's paint_one_light variant defines it as 1, for
 // documents with at most one light (a loop with a constant bound of one costs CPU
-// rasterisers such as llvmpipe far less than one bounded by a uniform).
+// rasterisers such as llvmpipe far less than one bounded by a uniform), and the
+// *_two_lights variants as 2 (the unrolled bodies past the light count run anyway: the
+// demo's two-light paint at 1024², quarter level, 41 -> 29 ms).
 #ifndef LIGHT_LOOP
 #define LIGHT_LOOP 4  // MAX_LIGHTS (a macro: #if compares it)
 #endif

@@ -409,6 +409,40 @@ def test_the_march_visits_the_layers_up_to_the_last_caster(
         assert short.passes.visibility[..., :2].min() < 0.5  # the lights cast shadows here
 
 
+@pytest.mark.parametrize("level", ["full", "quarter"])
+def test_the_two_light_paints_are_the_four_light_ones(
+    gl_frame: Frame, level: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """paint*_two_lights bound the light loop by 2 where the *_lights ones bound it by 4:
+    the demo's two lights give the same frame to the bit either way."""
+    from server.render import shade_passes
+    from server.render.quality import LEVELS
+
+    document, images = build_demo(64)
+    assert len(document.lights) == 2
+    quality = next(q for q in LEVELS if q.name == level)
+    drawn: list[str] = []
+    chosen = shade_passes._paint_program
+
+    def spy(*args: object, **kwargs: object) -> str:
+        name = chosen(*args, **kwargs)  # type: ignore[arg-type]
+        drawn.append(name)
+        return name
+
+    monkeypatch.setattr(shade_passes, "_paint_program", spy)
+    two = render(gl_frame, document, images, quality=quality).rgba
+    assert drawn and all(name.endswith("_two_lights") for name in drawn)
+
+    def four(*args: object, **kwargs: object) -> str:
+        name: str = chosen(*args, **kwargs)  # type: ignore[arg-type]
+        if name.startswith("paint_over"):
+            return name.replace("_two_lights", "_lights")
+        return name.removesuffix("_two_lights")
+
+    monkeypatch.setattr(shade_passes, "_paint_program", four)
+    assert np.array_equal(two, render(gl_frame, document, images, quality=quality).rgba)
+
+
 def test_frame_demo_document(gl_frame: Frame, heights: str) -> None:
     """The demo (impossible ring, glass, two lights, soft shadow) at 64²."""
     document, images = build_demo(64)

@@ -42,6 +42,32 @@ def layer_arrays(layers: Sequence[LayerInputs], width: int, height: int) -> dict
     }
 
 
+#: what visibility.frag and ao.frag write where the receiver has no heights
+UNSHADOWED = (1.0, 1.0, 1.0, 1.0)
+UNOCCLUDED = (1.0, 0.0, 0.0, 1.0)
+
+
+def covered_draw_rect(
+    frame: Frame,
+    fbo: moderngl.Framebuffer,
+    inputs: LayerInputs,
+    column: tuple[int, int],
+    width: int,
+    height: int,
+    outside: tuple[float, float, float, float],
+) -> tuple[int, int, int, int]:
+    """Where a receiver's visibility or AO draws: its covered rectangle of its column
+    (``inputs.covered``), the rest of the column cleared to ``outside``, what the pass
+    writes where the layer has no heights (so the atlas is the same as a draw over the whole
+    column: the merge and the upsample read it all)."""
+    x, y, w, h = inputs.covered
+    whole = (column[0], column[1], width, height)
+    if (w, h) == (width, height):
+        return whole
+    frame.clear(fbo, outside, whole)
+    return column[0] + x, column[1] + y, w, h
+
+
 #: the march's constant layer loops (visibility.frag LAYER_LOOP; registry visibility*_layersN)
 MARCH_LAYER_LOOPS = (1, 2, 4)
 
@@ -278,7 +304,8 @@ def visibility_pass(
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
         tiles = {"u_tiles": ceilings[0], "u_tops": ceilings[1]}
-        frame.draw(program, fbo, rect, uniforms, {**samplers, **tiles})
+        drawn = covered_draw_rect(frame, fbo, inputs, rect[:2], width, height, UNSHADOWED)
+        frame.draw(program, fbo, drawn, uniforms, {**samplers, **tiles})
     if ceilings is not None:
         frame.release(*ceilings[2])
     if premultiplied is not None:
@@ -351,9 +378,10 @@ def ao_pass(
         program += "_one" if len(casters) == 1 else "_two"
         common = {**common, "u_casters": (casters[0], casters[-1])}
     for index in receivers:
-        rect = (index * width, 0, width, height)
-        uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
-        frame.draw(program, fbo, rect, uniforms, samplers)
+        column = (index * width, 0)
+        uniforms = {**common, "u_origin": column, "u_receiver": index}
+        drawn = covered_draw_rect(frame, fbo, layers[index], column, width, height, UNOCCLUDED)
+        frame.draw(program, fbo, drawn, uniforms, samplers)
     if premultiplied is not None:
         frame.release(*premultiplied[0], premultiplied[1])
 

@@ -409,6 +409,26 @@ def test_the_march_visits_the_layers_up_to_the_last_caster(
         assert short.passes.visibility[..., :2].min() < 0.5  # the lights cast shadows here
 
 
+def test_visibility_and_ao_drawn_where_the_layer_covers_are_those_of_its_column(
+    gl_frame: Frame, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The march and the AO draw only a receiver's covered rectangle and clear the rest of
+    its column to what they write where it has no heights: the atlases are those of draws
+    over the whole column, to the bit (the demo's ring and glass cover 39 % and 18 % of it)."""
+    from server.render import passes
+
+    document, images = _marched_demo()
+    covered = render(gl_frame, document, images, passes=True).passes
+    monkeypatch.setattr(
+        passes, "covered_draw_rect", lambda _f, _b, _i, column, w, h, _o: (*column, w, h)
+    )
+    whole = render(gl_frame, document, images, passes=True).passes
+    assert covered is not None and whole is not None
+    assert np.array_equal(covered.visibility, whole.visibility)
+    assert np.array_equal(covered.ao, whole.ao)
+    assert covered.ao.min() < 0.9 and covered.visibility[..., :2].min() < 0.5
+
+
 @pytest.mark.parametrize("level", ["full", "quarter"])
 def test_the_two_light_paints_are_the_four_light_ones(
     gl_frame: Frame, level: str, monkeypatch: pytest.MonkeyPatch

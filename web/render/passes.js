@@ -43,6 +43,26 @@ export function layerArrays(layers, width, height) {
   };
 }
 
+/** What visibility.frag and ao.frag write where the receiver has no heights (passes.py). */
+export const UNSHADOWED = [1.0, 1.0, 1.0, 1.0];
+export const UNOCCLUDED = [1.0, 0.0, 0.0, 1.0];
+
+/**
+ * Where a receiver's visibility or AO draws: its covered rectangle of its column, the rest
+ * of the column cleared to `outside` (passes.py: covered_draw_rect).
+ * @param {Frame} frame @param {Framebuffer} fbo @param {LayerInputs} inputs
+ * @param {[number, number]} column @param {number} width @param {number} height
+ * @param {number[]} outside @returns {import('./frame.js').Rect}
+ */
+export function coveredDrawRect(frame, fbo, inputs, column, width, height, outside) {
+  const [x, y, w, h] = inputs.covered;
+  /** @type {import('./frame.js').Rect} */
+  const whole = [column[0], column[1], width, height];
+  if (w === width && h === height) return whole;
+  frame.clear(fbo, /** @type {[number, number, number, number]} */ (outside), whole);
+  return [column[0] + x, column[1] + y, w, h];
+}
+
 /** The march's constant layer loops (visibility.frag LAYER_LOOP; passes.py). */
 export const MARCH_LAYER_LOOPS = [1, 2, 4];
 
@@ -282,7 +302,9 @@ export function* visibilitySteps(frame, document, layers, lights, heights, fbo, 
         continue;
       }
       const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-      frame.draw(program, fbo, rect, uniforms,
+      const drawn = coveredDrawRect(frame, fbo, inputs, [rect[0], rect[1]], width, height,
+        UNSHADOWED);
+      frame.draw(program, fbo, drawn, uniforms,
         { ...samplers, u_tiles: ceilings.tiles, u_tops: ceilings.tops });
       yield 'visibility';
     }
@@ -362,10 +384,12 @@ export function* aoSteps(frame, document, layers, heights, prepared, fbo, width,
   }
   try {
     for (const index of receivers) {
-      /** @type {import('./frame.js').Rect} */
-      const rect = [index * width, 0, width, height];
-      const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };
-      frame.draw(program, fbo, rect, uniforms, samplers);
+      /** @type {[number, number]} */
+      const column = [index * width, 0];
+      const uniforms = { ...common, u_origin: column, u_receiver: index };
+      const drawn = coveredDrawRect(frame, fbo, layers[index], column, width, height,
+        UNOCCLUDED);
+      frame.draw(program, fbo, drawn, uniforms, samplers);
       yield 'ao';
     }
   } finally {

@@ -133,7 +133,8 @@ def scan_light_into(
                 for r, (_, fbo) in blocked.items():
                     query = {**uniforms, "u_layer": k, "u_receiver": r}
                     samplers = {"u_heights": heights, "u_bands": bands}
-                    frame.draw("band_query", fbo, (0, 0, width, height), query, samplers)
+                    # a receiver's blocked flags are read where it covers (0 elsewhere)
+                    frame.draw("band_query", fbo, layers[r].covered, query, samplers)
         with frame.color_mask(vis_fbo, (row == 0, row == 1, row == 2, row == 3)):
             for r, (texture, _) in blocked.items():
                 origin = (r * width, 0)

@@ -112,7 +112,8 @@ export function scanLightInto(frame, layers, light, row, common, heights, visFbo
       frame.blendMax(() => {
         for (const [r, [, fbo]] of blocked) {
           const query = { ...uniforms, u_layer: k, u_receiver: r };
-          frame.draw('band_query', fbo, [0, 0, width, height], query,
+          // a receiver's blocked flags are read where it covers (0 elsewhere)
+          frame.draw('band_query', fbo, layers[r].covered, query,
             { u_heights: heights, u_bands: bands });
         }
       });

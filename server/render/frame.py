@@ -331,19 +331,22 @@ class Frame:
         self, source: moderngl.Texture, max_levels: int | None = None
     ) -> tuple[moderngl.Texture, int]:
         """A mip atlas of ``source`` (lib/mips.glsl layout) and its level count (at most
-        ``max_levels``: the levels past it are not made)."""
+        ``max_levels``: the levels past it are not made). Its targets are not cleared: each
+        level is drawn whole, and the atlas is read only within its levels (gridTexel
+        clamps), never in the gaps of its layout."""
         width, height = source.size
         levels = [source]
         made = []
         while max(levels[-1].size) > 1 and (max_levels is None or len(levels) < max_levels):
             w, h = levels[-1].size
-            textures, fbo = self.target(max((w + 1) // 2, 1), max((h + 1) // 2, 1))
+            size = max((w + 1) // 2, 1), max((h + 1) // 2, 1)
+            textures, fbo = self.target(*size, cleared=False)
             self.draw("downsample", fbo, (0, 0, *textures[0].size), {}, {"u_source": levels[-1]})
             self.release(fbo)
             levels.append(textures[0])
             made.append(textures[0])
         (atlas_w, atlas_h), corners = mip_layout([level.size for level in levels])
-        textures, fbo = self.target(atlas_w, atlas_h)
+        textures, fbo = self.target(atlas_w, atlas_h, cleared=False)
         for (x, y), level in zip(corners, levels, strict=True):
             self.draw("place", fbo, (x, y, *level.size), {"u_offset": (x, y)}, {"u_source": level})
         self.release(fbo, *made)

@@ -93,7 +93,8 @@ export class FrameBase {
   /* c8 ignore stop */
 
   /**
-   * A mip atlas of `source` (lib/mips.glsl layout) and its level count (at most maxLevels).
+   * A mip atlas of `source` (lib/mips.glsl layout) and its level count (at most maxLevels);
+   * its targets are not cleared (frame.py: mip_atlas).
    * @param {Texture} source @param {number | null} [maxLevels] @returns {[Texture, number]}
    */
   mipAtlas(source, maxLevels = null) {
@@ -103,7 +104,7 @@ export class FrameBase {
       (maxLevels === null || levels.length < maxLevels)) {
       const [w, h] = levels[levels.length - 1].size;
       const [textures, fbo] = this.target(Math.max(Math.floor((w + 1) / 2), 1),
-        Math.max(Math.floor((h + 1) / 2), 1));
+        Math.max(Math.floor((h + 1) / 2), 1), 1, { cleared: false });
       this.draw('downsample', fbo, [0, 0, ...textures[0].size], {},
         { u_source: levels[levels.length - 1] });
       this.release(fbo);
@@ -111,7 +112,7 @@ export class FrameBase {
       made.push(textures[0]);
     }
     const [[atlasW, atlasH], corners] = mipLayout(levels.map((level) => level.size));
-    const [textures, fbo] = this.target(atlasW, atlasH);
+    const [textures, fbo] = this.target(atlasW, atlasH, 1, { cleared: false });
     corners.forEach(([x, y], i) => {
       this.draw('place', fbo, [x, y, ...levels[i].size], { u_offset: [x, y] },
         { u_source: levels[i] });

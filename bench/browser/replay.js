@@ -99,8 +99,9 @@ export function createReplayer(gl, plan, data, maxTexture) {
     return texture;
   }
 
-  /** @param {Target} target @param {number[] | null} [size] from the origin (all of it) */
-  function clearWhole(target, size = null) {
+  /** Clear a target's attachments to 0: `size` of it from the origin, or all of it.
+   *  @param {Target} target @param {number[] | null} [size] */
+  function clearTarget(target, size = null) {
     gl.bindFramebuffer(gl.FRAMEBUFFER, target.fbo);
     gl.colorMask(true, true, true, true);
     if (size) {
@@ -143,7 +144,7 @@ export function createReplayer(gl, plan, data, maxTexture) {
       pooledBytes -= free.bytes;
       // a larger grid target: only the rectangle asked for is read, and cleared
       const whole = free.size[0] === size[0] && free.size[1] === size[1];
-      if (cleared) clearWhole(free, whole ? null : size);
+      if (cleared) clearTarget(free, whole ? null : size);
       return free;
     }
     checkSize(size, 'target');
@@ -162,7 +163,7 @@ export function createReplayer(gl, plan, data, maxTexture) {
     }
     const made = { key, size, textures, fbo, bytes: 16 * size[0] * size[1] * attachments, mask: ALL,
       grid, linear };
-    clearWhole(made);
+    clearTarget(made);
     return made;
   }
 

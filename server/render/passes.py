@@ -300,7 +300,7 @@ def visibility_pass(
         receives = lights and document.render.shadows and inputs.layer.material.receives_shadows
         if not receives or ceilings is None:
             # lit; scanned lights' channels are written by the band scans below
-            frame.clear(fbo, (1.0, 1.0, 1.0, 1.0), rect)
+            frame.clear(fbo, UNSHADOWED, rect)
             continue
         uniforms = {**common, "u_origin": rect[:2], "u_receiver": index}
         tiles = {"u_tiles": ceilings[0], "u_tops": ceilings[1]}

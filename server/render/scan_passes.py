@@ -186,7 +186,8 @@ def scan_rows(
     first, step, join = programs
     rect = (0, 0, samples, count)
     pair = [frame.target(samples, count, round_to=GRID_ROUND, cleared=False) for _ in range(2)]
-    spare: list[Any] = []
+    scratch: list[Any] = []  # the block totals and their scan
+    held = None  # the one of the pair holding the scan, once done
     try:
         two_level = samples > 4 * SCAN_BLOCK
         block = SCAN_BLOCK if two_level else 0
@@ -200,7 +201,7 @@ def scan_rows(
         if two_level:
             blocks = -(-samples // SCAN_BLOCK)
             totals, totals_fbo = frame.target(blocks, count, round_to=GRID_ROUND, cleared=False)
-            spare += [*totals, totals_fbo]
+            scratch += [*totals, totals_fbo]
             frame.draw(
                 "scan_blocks",
                 totals_fbo,
@@ -214,7 +215,7 @@ def scan_rows(
                 "u_band_rows": rows["u_band_rows"],
                 "u_band_ends": ends,
             }
-            scanned = scan_rows(frame, (step, step, join), totals[0], blocks, count, small, spare)
+            scanned = scan_rows(frame, (step, step, join), totals[0], blocks, count, small, scratch)
             textures, fbo = pair[turn]
             frame.draw(
                 join,
@@ -224,15 +225,12 @@ def scan_rows(
                 {"u_source": source, "u_blocks": scanned},
             )
             turn = 1 - turn
-        # pair[1 - turn] holds the scan
-        spare += [*pair[turn][0], pair[turn][1]]
-        owned += [*pair[1 - turn][0], pair[1 - turn][1]]
-        return pair[1 - turn][0][0]
-    except BaseException:
-        owned += [part for textures, fbo in pair for part in (*textures, fbo)]
-        raise
+        held = pair[1 - turn]
+        owned += [*held[0], held[1]]
+        return held[0][0]
     finally:
-        frame.release(*spare)
+        spare = [part for target in pair if target is not held for part in (*target[0], target[1])]
+        frame.release(*scratch, *spare)
 
 
 def _layer_polygon(inputs: LayerInputs) -> list[Point]:

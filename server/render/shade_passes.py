@@ -250,11 +250,11 @@ def _paint_program(
         return name + ("_one_light" if lights <= 1 else two)
     if not merged:
         return "paint" + two if lights > 1 else "paint_over"
-    many = two or "_lights"
+    many = (two or "_lights") if lights > 1 else ""
     if not packed:
-        return "paint_over_merged" + (many if lights > 1 else "")
+        return "paint_over_merged" + many
     plain_matte = ("_plain" if plain else "") + ("" if specular else "_matte")
-    return "paint_over_packed" + plain_matte + (many if lights > 1 else "")
+    return "paint_over_packed" + plain_matte + many
 
 
 def layer_order(document: Document, layers: Sequence[LayerInputs]) -> str:

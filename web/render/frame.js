@@ -291,8 +291,9 @@ export class Frame extends FrameBase {
     this._scissor = on;
   }
 
-  /** @param {Lent} lent @param {Rect | null} [rect] all of it by default */
-  _clearWhole(lent, rect = null) {
+  /** Clear a lent target's attachments to 0: `rect` of it, or all of it.
+   *  @param {Lent} lent @param {Rect | null} [rect] */
+  _clearLent(lent, rect = null) {
     this._bind(lent.fbo);
     this._scissorTest(Boolean(rect));
     if (rect) this.gl.scissor(rect[0], rect[1], rect[2], rect[3]);
@@ -315,7 +316,7 @@ export class Frame extends FrameBase {
       this._pooledBytes -= made.bytes;
       // a larger grid target: only the rectangle asked for is read, and cleared
       const whole = made.fbo.size[0] === w && made.fbo.size[1] === h;
-      if (cleared) this._clearWhole(made, whole ? null : [0, 0, w, h]);
+      if (cleared) this._clearLent(made, whole ? null : [0, 0, w, h]);
     } else {
       made = this._make(key, [w, h], attachments, linear, roundTo > 1);
     }
@@ -374,7 +375,7 @@ export class Frame extends FrameBase {
     const made = { key, textures, fbo, parts, outstanding: new Set(), grid, linear,
       bytes: (this.targetFormat === 'rgba16f' ? 8 : 16) * size[0] * size[1] * attachments };
     parts.forEach((part) => this._owners.set(part.id, made));
-    this._clearWhole(made);
+    this._clearLent(made);
     return made;
   }
 

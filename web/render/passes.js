@@ -44,7 +44,9 @@ export function layerArrays(layers, width, height) {
 }
 
 /** What visibility.frag and ao.frag write where the receiver has no heights (passes.py). */
+/** @type {[number, number, number, number]} */
 export const UNSHADOWED = [1.0, 1.0, 1.0, 1.0];
+/** @type {[number, number, number, number]} */
 export const UNOCCLUDED = [1.0, 0.0, 0.0, 1.0];
 
 /**
@@ -52,14 +54,14 @@ export const UNOCCLUDED = [1.0, 0.0, 0.0, 1.0];
  * of the column cleared to `outside` (passes.py: covered_draw_rect).
  * @param {Frame} frame @param {Framebuffer} fbo @param {LayerInputs} inputs
  * @param {[number, number]} column @param {number} width @param {number} height
- * @param {number[]} outside @returns {import('./frame.js').Rect}
+ * @param {[number, number, number, number]} outside @returns {import('./frame.js').Rect}
  */
 export function coveredDrawRect(frame, fbo, inputs, column, width, height, outside) {
   const [x, y, w, h] = inputs.covered;
   /** @type {import('./frame.js').Rect} */
   const whole = [column[0], column[1], width, height];
   if (w === width && h === height) return whole;
-  frame.clear(fbo, /** @type {[number, number, number, number]} */ (outside), whole);
+  frame.clear(fbo, outside, whole);
   return [column[0] + x, column[1] + y, w, h];
 }
 
@@ -298,7 +300,7 @@ export function* visibilitySteps(frame, document, layers, lights, heights, fbo, 
         inputs.layer.material.receives_shadows;
       if (!receives || !ceilings) {
         // lit; scanned lights' channels are written by the band scans below
-        frame.clear(fbo, [1.0, 1.0, 1.0, 1.0], rect);
+        frame.clear(fbo, UNSHADOWED, rect);
         continue;
       }
       const uniforms = { ...common, u_origin: [rect[0], rect[1]], u_receiver: index };

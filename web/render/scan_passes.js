@@ -158,14 +158,14 @@ export function scanRows(frame, programs, source, samples, count, rows, owned) {
   const options = { roundTo: GRID_ROUND, cleared: false };
   const pair = [frame.target(samples, count, 1, options), frame.target(samples, count, 1, options)];
   /** @type {(Texture | Framebuffer)[]} */
-  const spare = [];
-  /** @param {import('./frame.js').Target} target */
-  const parts = ([textures, fbo]) => [...textures, fbo];
-  let turn = 0;
+  const scratch = []; // the block totals and their scan
+  /** @type {import('./frame.js').Target | null} */
+  let held = null; // the one of the pair holding the scan, once done
   try {
     const twoLevel = samples > 4 * SCAN_BLOCK;
     const block = twoLevel ? SCAN_BLOCK : 0;
     const reach = twoLevel ? SCAN_BLOCK : samples;
+    let turn = 0;
     let offset = 1;
     let name = first;
     while (offset < reach || name !== step) {
@@ -179,29 +179,27 @@ export function scanRows(frame, programs, source, samples, count, rows, owned) {
     }
     if (twoLevel) {
       const blocks = Math.ceil(samples / SCAN_BLOCK);
-      const totals = frame.target(blocks, count, 1, options);
-      spare.push(...parts(totals));
-      frame.draw('scan_blocks', totals[1], [0, 0, blocks, count], { u_block: SCAN_BLOCK },
+      const [totals, totalsFbo] = frame.target(blocks, count, 1, options);
+      scratch.push(...totals, totalsFbo);
+      frame.draw('scan_blocks', totalsFbo, [0, 0, blocks, count], { u_block: SCAN_BLOCK },
         { u_source: source });
       /** @type {RowEnds} */
       const small = { u_grid: [blocks, count], u_band_rows: rows.u_band_rows,
         u_band_ends: rows.u_band_ends.map((end) => Math.ceil(end / SCAN_BLOCK)) };
-      const scanned = scanRows(frame, [step, step, join], totals[0][0], blocks, count, small,
-        spare);
+      const scanned = scanRows(frame, [step, step, join], totals[0], blocks, count, small,
+        scratch);
       frame.draw(join, pair[turn][1], rect, { u_block: SCAN_BLOCK, ...rows },
         { u_source: source, u_blocks: scanned });
       turn = 1 - turn;
     }
-  } catch (error) {
-    owned.push(...pair.flatMap(parts));
-    frame.release(...spare);
-    throw error;
+    held = pair[1 - turn];
+    owned.push(...held[0], held[1]);
+    return held[0][0];
+  } finally {
+    const spare = pair.filter((target) => target !== held)
+      .flatMap(([textures, fbo]) => [...textures, fbo]);
+    frame.release(...scratch, ...spare);
   }
-  // pair[1 - turn] holds the scan
-  spare.push(...parts(pair[turn]));
-  owned.push(...parts(pair[1 - turn]));
-  frame.release(...spare);
-  return pair[1 - turn][0][0];
 }
 
 /**

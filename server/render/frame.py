@@ -110,6 +110,11 @@ PROGRAMS = (
     "ao_gradient",
     "ao_gradient_one",
     "ao_gradient_two",
+    *(
+        f"ao_gradient{casters}_d{directions}s{samples}"
+        for casters in ("", "_one", "_two")
+        for directions, samples in ((4, 4), (8, 4), (8, 8))
+    ),
 )
 
 

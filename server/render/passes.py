@@ -83,6 +83,19 @@ def march_layers_suffix(layers: Sequence[LayerInputs]) -> str:
     return "" if loop is None else f"_layers{loop}"
 
 
+#: the reduced levels' AO loop bounds, (directions, samples) (ao.frag AO_DIRECTION_LOOP)
+AO_LOOPS = ((4, 4), (8, 4), (8, 8))
+
+
+def ao_loops_suffix(directions: int, samples: int) -> str:
+    """The gradient AO variant's suffix (``_d4s4``, ``_d8s4``, ``_d8s8``, or none) whose
+    constant direction and sample loops are the first of `AO_LOOPS` to reach ``directions``
+    and ``samples``: CPU rasterisers run every unrolled sample, taken or not, and the
+    default bounds are 64 and 16."""
+    loops = next((ds for ds in AO_LOOPS if directions <= ds[0] and samples <= ds[1]), None)
+    return "" if loops is None else f"_d{loops[0]}s{loops[1]}"
+
+
 def light_arrays(document: Document, lights: Sequence[Light]) -> dict[str, Any]:
     """The per-light uniform arrays of visibility.frag and paint.frag."""
     settings = document.render
@@ -377,6 +390,8 @@ def ao_pass(
         # the bands' union written out (ao.frag CASTERS)
         program += "_one" if len(casters) == 1 else "_two"
         common = {**common, "u_casters": (casters[0], casters[-1])}
+    if program.startswith("ao_gradient"):
+        program += ao_loops_suffix(settings.ao_directions, samples)
     for index in receivers:
         column = (index * width, 0)
         uniforms = {**common, "u_origin": column, "u_receiver": index}

@@ -409,6 +409,58 @@ def test_the_march_visits_the_layers_up_to_the_last_caster(
         assert short.passes.visibility[..., :2].min() < 0.5  # the lights cast shadows here
 
 
+@pytest.mark.parametrize(
+    ("level", "loops"),
+    [("quarter", "_d4s4"), ("quarter-horizon-ao", "_d8s4"), ("half", "_d8s8")],
+)
+def test_the_ao_loop_variants_are_the_unbounded_ones(
+    gl_frame: Frame, level: str, loops: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The reduced levels' AO takes the variant whose constant direction and sample loops
+    are the first of AO_LOOPS to reach its counts (4 or 8 directions, 4 or 8 samples): the
+    AO is that of the loops bounded by 64 and 16, to the bit; loops shorter than its counts
+    change it."""
+    from server.render import passes
+    from server.render.quality import LEVELS
+
+    document, images = build_demo(64)
+    # a radius of 4.8 px at the quarter level's 16 px and 9.6 px at the half level's 32 px:
+    # more samples than the levels' caps
+    settings = document.render.model_copy(update={"ao_radius": 0.3})
+    document = document.model_copy(update={"render": settings})
+    quality = next(q for q in LEVELS if q.name == level)
+    chosen: list[str] = []
+    suffix = passes.ao_loops_suffix
+
+    def spy(directions: int, samples: int) -> str:
+        chosen.append(suffix(directions, samples))
+        return chosen[-1]
+
+    monkeypatch.setattr(passes, "ao_loops_suffix", spy)
+    bounded = render(gl_frame, document, images, quality=quality, passes=True).passes
+    assert chosen and set(chosen) == {loops}
+    monkeypatch.setattr(passes, "ao_loops_suffix", lambda _d, _s: "")
+    whole = render(gl_frame, document, images, quality=quality, passes=True).passes
+    assert bounded is not None and whole is not None
+    assert bounded.ao.min() < 0.9
+    assert np.array_equal(bounded.ao, whole.ao)
+    if loops != "_d4s4":
+        monkeypatch.setattr(passes, "ao_loops_suffix", lambda _d, _s: "_d4s4")
+        short = render(gl_frame, document, images, quality=quality, passes=True).passes
+        assert short is not None and not np.array_equal(short.ao, whole.ao)
+
+
+def test_the_ao_loops_suffix_is_the_first_bounds_that_reach_the_counts() -> None:
+    """Counts up to (4, 4), (8, 4), (8, 8) take those bounds; past them the unbounded
+    program (64 directions, 16 samples)."""
+    from server.render.passes import ao_loops_suffix
+
+    assert ao_loops_suffix(4, 4) == ao_loops_suffix(1, 2) == "_d4s4"
+    assert ao_loops_suffix(8, 4) == ao_loops_suffix(5, 1) == "_d8s4"
+    assert ao_loops_suffix(4, 5) == ao_loops_suffix(8, 8) == "_d8s8"
+    assert ao_loops_suffix(9, 4) == ao_loops_suffix(8, 9) == ao_loops_suffix(64, 16) == ""
+
+
 def test_visibility_and_ao_drawn_where_the_layer_covers_are_those_of_its_column(
     gl_frame: Frame, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -29,7 +29,9 @@ export const PROGRAMS = [
   'paint_over_packed_plain_matte_two_lights', 'surface_packed', 'merge', 'ao_envelope',
   'ao_multiscale', 'premultiply', 'ceilings', 'ceilings_top', 'ao_filtered', 'ao_one', 'ao_two',
   'ao_filtered_one',
-  'ao_filtered_two', 'ao_gradient', 'ao_gradient_one', 'ao_gradient_two'
+  'ao_filtered_two', 'ao_gradient', 'ao_gradient_one', 'ao_gradient_two',
+  ...['', '_one', '_two'].flatMap((casters) => ['d4s4', 'd8s4', 'd8s8'].map(
+    (loops) => `ao_gradient${casters}_${loops}`))
 ];
 
 /**

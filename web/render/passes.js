@@ -82,6 +82,20 @@ export function marchLayersSuffix(layers) {
   return loop === undefined ? '' : `_layers${loop}`;
 }
 
+/** The reduced levels' AO loop bounds, [directions, samples] (ao.frag AO_DIRECTION_LOOP; passes.py). */
+export const AO_LOOPS = [[4, 4], [8, 4], [8, 8]];
+
+/**
+ * The gradient AO variant's suffix whose constant direction and sample loops are the first
+ * of AO_LOOPS to reach `directions` and `samples` (passes.py: ao_loops_suffix): CPU
+ * rasterisers run every unrolled sample, taken or not.
+ * @param {number} directions @param {number} samples @returns {string}
+ */
+export function aoLoopsSuffix(directions, samples) {
+  const loops = AO_LOOPS.find(([d, s]) => directions <= d && samples <= s);
+  return loops === undefined ? '' : `_d${loops[0]}s${loops[1]}`;
+}
+
 /**
  * The per-light uniform arrays of visibility.frag and paint.frag.
  * @param {Document} document @param {Light[]} lights
@@ -384,6 +398,7 @@ export function* aoSteps(frame, document, layers, heights, prepared, fbo, width,
     program += casters.length === 1 ? '_one' : '_two';
     common.u_casters = [casters[0], casters[casters.length - 1]];
   }
+  if (program.startsWith('ao_gradient')) program += aoLoopsSuffix(settings.ao_directions, samples);
   try {
     for (const index of receivers) {
       /** @type {[number, number]} */

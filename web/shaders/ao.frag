@@ -30,6 +30,18 @@
 #endif
 
 const int MAX_DIRECTIONS = 64;
+// AO_DIRECTION_LOOP, AO_SAMPLE_LOOP: the constant bounds of the direction and sample loops,
+// which stop at u_directions and u_samples (the orchestrators pick the variant whose
+// bounds are the smallest at least those: passes.ao_loops). llvmpipe unrolls the sample
+// loop and runs the body of every sample up to its bound, taken or not: the reduced levels
+// take 4 samples of 16 (and 4 or 8 directions), and their *_d4s4, *_d8s4, *_d8s8 variants
+// cost the relight scene's AO at 1024², quarter level, 10.2 -> 6.8 ms, the same to the bit.
+#ifndef AO_DIRECTION_LOOP
+#define AO_DIRECTION_LOOP 64  // MAX_DIRECTIONS (a macro: the variants define it)
+#endif
+#ifndef AO_SAMPLE_LOOP
+#define AO_SAMPLE_LOOP 16
+#endif
 const float PI = 3.14159265358979;
 
 uniform vec2 u_origin;
@@ -88,7 +100,7 @@ vec2 bandAlong(int l, vec2 p, float z, vec2 e) {
     float base0 = layerBase(l, p);
     float rise = dot(u_layer_tilt[l], e);
 #endif
-    for (int j = 1; j <= 16; ++j) {
+    for (int j = 1; j <= AO_SAMPLE_LOOP; ++j) {
         if (j > u_samples) {
             break;
         }
@@ -120,7 +132,7 @@ float horizonAo(vec2 p, float z) {
 #if SLOPE_GRADIENT == 1
     vec2 gradient = frontGradient(u_receiver, p, z);
 #endif
-    for (int k = 0; k < MAX_DIRECTIONS; ++k) {
+    for (int k = 0; k < AO_DIRECTION_LOOP; ++k) {
         if (k >= u_directions) {
             break;
         }

@@ -132,7 +132,8 @@ test('the JS orchestrator records the Python plan for every case', () => {
   for (const name of ['scan_warp', 'band_query', 'heights', 'visibility_filtered_layers2',
     'visibility_filtered_layers4',
     'ceilings', 'ceilings_top', 'compose', 'compose_opaque', 'paint_over_packed_matte',
-    'paint_over_merged', 'ao_multiscale', 'ao_filtered_one', 'ao_gradient_one', 'upsample',
+    'paint_over_merged', 'ao_multiscale', 'ao_filtered_one', 'ao_gradient_one_d4s4',
+    'ao_gradient_two_d8s4', 'upsample',
     'accumulate']) {
     assert.ok(programs.has(name), `no case draws ${name}`);
   }

@@ -5,6 +5,7 @@ import assert from 'node:assert/strict';
 import { test } from 'node:test';
 
 import { FULL, LEVELS, applyQuality, choose, level, quality } from '../../render/quality.js';
+import { AO_LOOPS, aoLoopsSuffix } from '../../render/passes.js';
 import { python } from '../python.js';
 
 test('the levels are the Python ones, field for field', () => {
@@ -43,4 +44,16 @@ test('bad knobs and unknown names are refused with the field named', () => {
     /extra_lights_scale: expected a fraction in \(0, scale = 0.25\], got 0.5/);
   assert.throws(() => quality({ ao_samples: 0 }), /ao_samples/);
   assert.throws(() => level('ultra'), /unknown level "ultra"; known: full, half/);
+});
+
+test('the AO loop bounds and their choice are the Python ones', () => {
+  const counts = [[1, 2], [4, 4], [5, 1], [8, 4], [4, 5], [8, 8], [9, 4], [8, 9], [64, 16]];
+  const theirs = python(`
+import json
+from server.render.passes import AO_LOOPS, ao_loops_suffix
+counts = ${JSON.stringify(counts)}
+print(json.dumps([[list(l) for l in AO_LOOPS], [ao_loops_suffix(d, s) for d, s in counts]]))`);
+  assert.deepEqual([AO_LOOPS, counts.map(([d, s]) => aoLoopsSuffix(d, s))], theirs);
+  assert.deepEqual(counts.map(([d, s]) => aoLoopsSuffix(d, s)).slice(0, 7),
+    ['_d4s4', '_d4s4', '_d8s4', '_d8s4', '_d8s8', '_d8s8', '']);
 });

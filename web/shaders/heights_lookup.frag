@@ -184,8 +184,9 @@ float scannedHeight(vec2 p, out bool exact, out vec2 shortFrom, out int shortSte
     return height;
 }
 
-// The walks a pixel may take, as one loop (the rasterisers run a loop's body, and its exit's
-// bisection, at least once for every pixel: two walks cost every pixel two of each): first,
+// The walks a pixel may take, as one loop (the rasterisers run a loop's body at least once
+// for every pixel, walking or not: one walkStep, one shape sample; two loops would cost
+// every pixel two): first,
 // where shortSteps > 0, the short walk from the pixel's own ray at the corners' last start
 // (scannedHeight; `from`, its field `fromField`, `fromInside` whether it is in the domain),
 // whose height is added to the lookup's `f0`; then, where that walk does not exit within its
@@ -196,8 +197,9 @@ float walked(vec2 p, vec2 field, float f0, bool exact, vec2 from, vec2 fromField
     bool second = shortSteps <= 0;  // the walk under way is the whole one
     Walk w = walkFrom(second ? p : from, second ? field : fromField);
     int steps = second ? (exact ? u_max_steps : 0) : (fromInside ? shortSteps : 0);
-    // the short walk's steps, then (at most) the whole one's; 0 where no walk is taken
-    int bound = second ? steps : steps + 1 + u_max_steps;
+    // the short walk's steps and exit, then (at most) the whole one's; 0 where no walk is
+    // taken
+    int bound = second ? steps + WALK_EXIT : steps + 2 * WALK_EXIT + 1 + u_max_steps;
     for (int k = 0; k < bound; ++k) {
         if (w.i >= steps) {
             if (second) {

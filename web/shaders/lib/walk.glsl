@@ -51,27 +51,10 @@ float along(vec2 p, vec2 d, out float alpha) {
     return dot(s.field, d);
 }
 
-float exitFraction(vec2 pos, vec2 d) {
-    float lo = 0.0;
-    float hi = 1.0;
-    // a bound the compiler cannot fold, so the loop is not unrolled: where no pixel of a
-    // block exits, the rasterisers run one step of it (its body), not BISECTIONS
-    int bisections = BISECTIONS + min(u_max_steps, 0);
-    for (int i = 0; i < bisections; ++i) {
-        float mid = 0.5 * (lo + hi);
-        float a;
-        along(pos - mid * u_step * d, d, a);
-        if (a >= INSIDE) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    return 0.5 * (lo + hi);
-}
-
 // A walk under way from `start` toward the light: its sums, where it stands, its steps so
-// far, and whether it has left the domain.
+// far, its exit's bisection (`bisection` steps of it done, -1 while inside; the bracket
+// [lo, hi] of the exit, in fractions of a step past `pos`), and whether it has left the
+// domain.
 struct Walk {
     vec2 start;
     vec2 d;
@@ -81,43 +64,68 @@ struct Walk {
     float fPrev;
     float zPrev;
     int i;
+    int bisection;
+    float lo;
+    float hi;
     bool exited;
 };
+
+// Iterations of walkStep past a walk's steps that its exit takes: the bisection, then the
+// piece to the exit.
+const int WALK_EXIT = BISECTIONS + 1;
 
 // A walk from `start` (inside the domain, where the field is `field`), no step taken.
 Walk walkFrom(vec2 start, vec2 field) {
     vec2 d = rayDirection(u_light_kind, u_light, start, u_default_dir);
-    return Walk(start, d, start, 0.0, 0.0, dot(field, d), depthAt(start), 0, false);
+    return Walk(start, d, start, 0.0, 0.0, dot(field, d), depthAt(start), 0, -1, 0.0, 1.0,
+        false);
 }
 
-// One step of `w`: the trapezoid of N·d to the next sample, or, where that sample is out
-// of the domain, the piece to the exit (bisection), and `exited`.
+// One shape sample of `w`: while inside, the trapezoid of N·d to the next sample; where
+// that sample is out of the domain, the exit's BISECTIONS steps on the bilinear alpha from
+// the last sample inside, then the piece to the exit, and `exited`. One sample a call, so
+// that a caller's loop runs one sample, not a bisection's worth, for the pixels of a block
+// that do not walk (the rasterisers run a loop's body at least once, and a nested loop's at
+// least once per step).
 void walkStep(inout Walk w) {
+    bool bisecting = w.bisection >= 0;
+    bool piece = w.bisection == BISECTIONS;
+    float mid = 0.5 * (w.lo + w.hi);
     // each step from the start itself, not from the last one: float32 sums of 0.25 px steps
     // drift by ~1e-4 px over a long walk, enough to flip a step that grazes an edge
-    vec2 q = w.start - float(w.i + 1) * u_step * w.d;
+    vec2 q = bisecting ? w.pos - mid * u_step * w.d : w.start - float(w.i + 1) * u_step * w.d;
     float a;
     float f = along(q, w.d, a);
-    if (a < INSIDE) {
-        float h = exitFraction(w.pos, w.d) * u_step;
-        vec2 b = w.pos - h * w.d;
-        float ab;
-        w.g0 += h * 0.5 * (w.fPrev + along(b, w.d, ab));
+    float z = 0.0;
+    if (u_has_depth == 1) {
+        z = depthAt(q);
+    }
+    if (piece) {
+        float h = mid * u_step;
+        w.g0 += h * 0.5 * (w.fPrev + f);
         if (u_has_depth == 1) {
-            w.g1 += depthStep(w.zPrev, depthAt(b), h);
+            w.g1 += depthStep(w.zPrev, z, h);
         }
         w.exited = true;
-        return;
+    } else if (bisecting) {
+        if (a >= INSIDE) {
+            w.lo = mid;
+        } else {
+            w.hi = mid;
+        }
+        w.bisection += 1;
+    } else if (a < INSIDE) {
+        w.bisection = 0;
+    } else {
+        w.g0 += u_step * 0.5 * (w.fPrev + f);
+        if (u_has_depth == 1) {
+            w.g1 += depthStep(w.zPrev, z, u_step);
+            w.zPrev = z;
+        }
+        w.pos = q;
+        w.fPrev = f;
+        w.i += 1;
     }
-    w.g0 += u_step * 0.5 * (w.fPrev + f);
-    if (u_has_depth == 1) {
-        float z = depthAt(q);
-        w.g1 += depthStep(w.zPrev, z, u_step);
-        w.zPrev = z;
-    }
-    w.pos = q;
-    w.fPrev = f;
-    w.i += 1;
 }
 
 // -s0*G0 + s1*G1 so far.
@@ -130,11 +138,12 @@ float walkValue(Walk w) {
 // a block in the loop where the rasteriser runs masked-out pixels along).
 float walkHeight(vec2 p, vec2 field, int steps) {
     Walk w = walkFrom(p, field);
-    for (int i = 0; i < steps; ++i) {
-        walkStep(w);
-        if (w.exited) {
+    for (int k = 0; k < steps + WALK_EXIT; ++k) {
+        // w.i reaches `steps` only between samples inside (an exit keeps it)
+        if (w.exited || w.i >= steps) {
             break;
         }
+        walkStep(w);
     }
     return walkValue(w);
 }

@@ -31,10 +31,10 @@
 
 const int MAX_DIRECTIONS = 64;
 // AO_DIRECTION_LOOP, AO_SAMPLE_LOOP: the constant bounds of the direction and sample loops,
-// which stop at u_directions and u_samples (the orchestrators pick the variant whose
-// bounds are the smallest at least those: passes.ao_loops). llvmpipe unrolls the sample
-// loop and runs the body of every sample up to its bound, taken or not: the reduced levels
-// take 4 samples of 16 (and 4 or 8 directions), and their *_d4s4, *_d8s4, *_d8s8 variants
+// which stop at u_directions and u_samples (the orchestrators pick the variant whose bounds
+// are the first to reach those: passes.ao_loops_suffix). llvmpipe unrolls the sample loop
+// and runs the body of every sample up to its bound, taken or not: the reduced levels take
+// 4 or 8 samples of 16 (and 4 or 8 directions), and their *_d4s4, *_d8s4, *_d8s8 variants
 // cost the relight scene's AO at 1024², quarter level, 10.2 -> 6.8 ms, the same to the bit.
 #ifndef AO_DIRECTION_LOOP
 #define AO_DIRECTION_LOOP 64  // MAX_DIRECTIONS (a macro: the variants define it)

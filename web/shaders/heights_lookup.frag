@@ -198,8 +198,10 @@ float walked(vec2 p, vec2 field, float f0, bool exact, vec2 from, vec2 fromField
     Walk w = walkFrom(second ? p : from, second ? field : fromField);
     int steps = second ? (exact ? u_max_steps : 0) : (fromInside ? shortSteps : 0);
     // the short walk's steps and exit, then (at most) the whole one's; 0 where no walk is
-    // taken
-    int bound = second ? steps + WALK_EXIT : steps + 2 * WALK_EXIT + 1 + u_max_steps;
+    // taken (a rasteriser that skips a loop no pixel of a block enters, as SwiftShader may,
+    // skips it there)
+    int bound = second ? (steps > 0 ? steps + WALK_EXIT : 0)
+        : steps + 2 * WALK_EXIT + 1 + u_max_steps;
     for (int k = 0; k < bound; ++k) {
         if (w.i >= steps) {
             if (second) {

@@ -138,7 +138,7 @@ float walkValue(Walk w) {
 // a block in the loop where the rasteriser runs masked-out pixels along).
 float walkHeight(vec2 p, vec2 field, int steps) {
     Walk w = walkFrom(p, field);
-    for (int k = 0; k < steps + WALK_EXIT; ++k) {
+    for (int k = 0; k < (steps > 0 ? steps + WALK_EXIT : 0); ++k) {
         // w.i reaches `steps` only between samples inside (an exit keeps it)
         if (w.exited || w.i >= steps) {
             break;

@@ -9,6 +9,7 @@
 // result; the page does not rely on what WebGL's finish() does in a browser).
 
 import { compilePrograms, createContext, replayError, setUniform } from './gl.js';
+import { pooledIndex } from '../../web/render/frame.js';
 
 const FORMAT = 'mock3d-plan';
 const VERSION = 1;
@@ -113,23 +114,12 @@ export function createReplayer(gl, plan, data, maxTexture) {
   }
 
   /**
-   * Frame._pooled: the free target of `key` handed back last, or for a `grid` the smallest
-   * free grid target at least as wide and as high, with the same attachments and filter.
+   * Frame._pooled: the free target a request takes, out of the pool (pooledIndex).
    * @param {string} key @param {number[]} size @param {number} attachments
    * @param {boolean} linear @param {boolean} grid @returns {Target | undefined}
    */
   function pooled(key, size, attachments, linear, grid) {
-    let index = -1;
-    for (let i = pool.length - 1; i >= 0 && index < 0; i -= 1) {
-      if (pool[i].key === key) index = i;
-    }
-    if (index < 0 && grid) {
-      pool.forEach((free, i) => {
-        const fits = free.grid && free.linear === linear && free.textures.length === attachments
-          && free.size[0] >= size[0] && free.size[1] >= size[1];
-        if (fits && (index < 0 || free.bytes < pool[index].bytes)) index = i;
-      });
-    }
+    const index = pooledIndex(pool, (free) => free.size, key, size, attachments, linear, grid);
     return index < 0 ? undefined : pool.splice(index, 1)[0];
   }
 

@@ -38,6 +38,9 @@ from server.render.uniforms import set_uniforms
 #: render targets kept for reuse: at 512², full level, the demo's frames reuse 915 MB of
 #: them and those of the relight scene under four lights 1.4 GB (docs/conventions.md)
 POOL_BYTES = 1536 * 2**20
+#: the reduced levels' AO loop bounds, (directions, samples): the ao_gradient*_dNsM variants
+#: (ao.frag AO_DIRECTION_LOOP, AO_SAMPLE_LOOP; passes.ao_loops_suffix picks one)
+AO_LOOPS = ((4, 4), (8, 4), (8, 8))
 PROGRAMS = (
     "copy",
     "accumulate",
@@ -113,7 +116,7 @@ PROGRAMS = (
     *(
         f"ao_gradient{casters}_d{directions}s{samples}"
         for casters in ("", "_one", "_two")
-        for directions, samples in ((4, 4), (8, 4), (8, 8))
+        for directions, samples in AO_LOOPS
     ),
 )
 

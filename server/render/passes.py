@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import moderngl
 import numpy as np
 
+from server.render.frame import AO_LOOPS
 from server.render.limits import MAX_LAYERS, MAX_LIGHTS
 from server.render.quality import SCAN_OVERSAMPLE
 from server.render.scan_passes import scan_heights_into
@@ -81,10 +82,6 @@ def march_layers_suffix(layers: Sequence[LayerInputs]) -> str:
     visits = max(casting, default=0) + 1
     loop = next((n for n in MARCH_LAYER_LOOPS if visits <= n), None)
     return "" if loop is None else f"_layers{loop}"
-
-
-#: the reduced levels' AO loop bounds, (directions, samples) (ao.frag AO_DIRECTION_LOOP)
-AO_LOOPS = ((4, 4), (8, 4), (8, 8))
 
 
 def ao_loops_suffix(directions: int, samples: int) -> str:

@@ -10,6 +10,13 @@
 import { compilePrograms, glError, setUniform, uniformLocation } from './gl.js';
 
 export const POOL_BYTES = 1536 * 2 ** 20; // render targets kept for reuse (frame.py)
+/**
+ * The reduced levels' AO loop bounds, [directions, samples]: the ao_gradient*_dNsM variants
+ * (ao.frag AO_DIRECTION_LOOP, AO_SAMPLE_LOOP; passes.js aoLoopsSuffix picks one; frame.py).
+ * @type {[number, number][]}
+ */
+export const AO_LOOPS = [[4, 4], [8, 4], [8, 8]];
+
 export const PROGRAMS = [
   'copy', 'accumulate', 'present', 'place', 'downsample', 'prepare', 'heights', 'visibility',
   'visibility_layers1', 'visibility_layers2', 'visibility_layers4', 'visibility_filtered',
@@ -30,8 +37,8 @@ export const PROGRAMS = [
   'ao_multiscale', 'premultiply', 'ceilings', 'ceilings_top', 'ao_filtered', 'ao_one', 'ao_two',
   'ao_filtered_one',
   'ao_filtered_two', 'ao_gradient', 'ao_gradient_one', 'ao_gradient_two',
-  ...['', '_one', '_two'].flatMap((casters) => ['d4s4', 'd8s4', 'd8s8'].map(
-    (loops) => `ao_gradient${casters}_${loops}`))
+  ...['', '_one', '_two'].flatMap((casters) => AO_LOOPS.map(
+    ([directions, samples]) => `ao_gradient${casters}_d${directions}s${samples}`))
 ];
 
 /**
@@ -183,6 +190,32 @@ export class FrameBase {
 }
 
 /**
+ * Which free target of `pool` (oldest handed back first) a request takes (frame.py:
+ * Frame._pooled; bench/browser/replay.js pools the same way): the one of `key` handed back
+ * last, or for a `grid` the smallest free grid target at least as wide and as high, with the
+ * same attachments and filter. Its index, -1 for none.
+ * @template {{key: string, textures: unknown[], bytes: number, grid: boolean, linear: boolean}} T
+ * @param {T[]} pool @param {(free: T) => number[]} sizeOf @param {string} key
+ * @param {number[]} size @param {number} attachments @param {boolean} linear
+ * @param {boolean} grid @returns {number}
+ */
+export function pooledIndex(pool, sizeOf, key, size, attachments, linear, grid) {
+  let index = -1;
+  for (let i = pool.length - 1; i >= 0 && index < 0; i -= 1) {
+    if (pool[i].key === key) index = i;
+  }
+  if (index < 0 && grid) {
+    pool.forEach((free, i) => {
+      const [w, h] = sizeOf(free);
+      const fits = free.grid && free.linear === linear && free.textures.length === attachments
+        && w >= size[0] && h >= size[1];
+      if (fits && (index < 0 || free.bytes < pool[index].bytes)) index = i;
+    });
+  }
+  return index;
+}
+
+/**
  * @typedef {{key: string, textures: Texture[], fbo: Framebuffer, parts: (Texture | Framebuffer)[],
  *   outstanding: Set<number>, bytes: number, grid: boolean, linear: boolean}} Lent a target of
  *   Frame.target and its lent parts; `grid`: made for a grid drawn into a rectangle of it
@@ -326,24 +359,12 @@ export class Frame extends FrameBase {
     return [[...made.textures], made.fbo];
   }
 
-  /**
-   * The free target of `key` handed back last, or for a `grid` the smallest free grid target
-   * at least as wide and as high, with the same attachments and filter (frame.py: _pooled).
+  /** The free target a request takes, out of the pool (pooledIndex).
    * @param {string} key @param {[number, number]} size @param {number} attachments
-   * @param {boolean} linear @param {boolean} grid @returns {Lent | undefined}
-   */
+   * @param {boolean} linear @param {boolean} grid @returns {Lent | undefined} */
   _pooled(key, size, attachments, linear, grid) {
-    let index = -1;
-    for (let i = this._pool.length - 1; i >= 0 && index < 0; i -= 1) {
-      if (this._pool[i].key === key) index = i;
-    }
-    if (index < 0 && grid) {
-      this._pool.forEach((free, i) => {
-        const fits = free.grid && free.linear === linear && free.textures.length === attachments
-          && free.fbo.size[0] >= size[0] && free.fbo.size[1] >= size[1];
-        if (fits && (index < 0 || free.bytes < this._pool[index].bytes)) index = i;
-      });
-    }
+    const index = pooledIndex(this._pool, (free) => free.fbo.size, key, size, attachments,
+      linear, grid);
     return index < 0 ? undefined : this._pool.splice(index, 1)[0];
   }
 

@@ -2,6 +2,7 @@
 // The geometry passes of a frame, one function each (mirrors server/render/passes.py; see
 // frame.py for the atlases; shade_passes.js has the shading passes).
 
+import { AO_LOOPS } from './frame.js';
 import { MAX_LAYERS, MAX_LIGHTS } from './limits.js';
 import { SCAN_OVERSAMPLE } from './quality.js';
 import { scanHeightsInto } from './scan_passes.js';
@@ -81,9 +82,6 @@ export function marchLayersSuffix(layers) {
   const loop = MARCH_LAYER_LOOPS.find((n) => visits <= n);
   return loop === undefined ? '' : `_layers${loop}`;
 }
-
-/** The reduced levels' AO loop bounds, [directions, samples] (ao.frag AO_DIRECTION_LOOP; passes.py). */
-export const AO_LOOPS = [[4, 4], [8, 4], [8, 8]];
 
 /**
  * The gradient AO variant's suffix whose constant direction and sample loops are the first

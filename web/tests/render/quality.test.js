@@ -5,7 +5,8 @@ import assert from 'node:assert/strict';
 import { test } from 'node:test';
 
 import { FULL, LEVELS, applyQuality, choose, level, quality } from '../../render/quality.js';
-import { AO_LOOPS, aoLoopsSuffix } from '../../render/passes.js';
+import { AO_LOOPS } from '../../render/frame.js';
+import { aoLoopsSuffix } from '../../render/passes.js';
 import { python } from '../python.js';
 
 test('the levels are the Python ones, field for field', () => {
@@ -50,7 +51,8 @@ test('the AO loop bounds and their choice are the Python ones', () => {
   const counts = [[1, 2], [4, 4], [5, 1], [8, 4], [4, 5], [8, 8], [9, 4], [8, 9], [64, 16]];
   const theirs = python(`
 import json
-from server.render.passes import AO_LOOPS, ao_loops_suffix
+from server.render.frame import AO_LOOPS
+from server.render.passes import ao_loops_suffix
 counts = ${JSON.stringify(counts)}
 print(json.dumps([[list(l) for l in AO_LOOPS], [ao_loops_suffix(d, s) for d, s in counts]]))`);
   assert.deepEqual([AO_LOOPS, counts.map(([d, s]) => aoLoopsSuffix(d, s))], theirs);
